@@ -1,0 +1,53 @@
+//! The one error type of the Rust API. Each kind maps to one stable C status code
+//! (see `ffi::status`), so a Rust caller and a C caller learn the same thing.
+
+use std::fmt;
+
+/// What went wrong, in a category a caller can branch on, plus a message a user can act on.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Error {
+    /// A required pointer argument was NULL (only produced at the C boundary).
+    Null(String),
+    /// An argument is outside its documented domain (a zero count, an absurd parameter).
+    InvalidArgument(String),
+    /// The mesh arrays are unusable: non-finite coordinates, an index out of range,
+    /// or nothing left after cleaning.
+    InvalidMesh(String),
+    /// A count whose byte size does not fit in memory addressing.
+    TooLarge(String),
+    /// A caller-supplied output buffer is smaller than the result.
+    BufferTooSmall(String),
+    /// A file could not be opened or read.
+    Io(String),
+    /// A file was read but its content is malformed (truncated, wrong counts, bad syntax).
+    Format(String),
+    /// A numerical method failed (factorization, convergence).
+    Numerical(String),
+}
+
+impl Error {
+    /// The message alone, without the category.
+    pub fn message(&self) -> &str {
+        match self {
+            Error::Null(m)
+            | Error::InvalidArgument(m)
+            | Error::InvalidMesh(m)
+            | Error::TooLarge(m)
+            | Error::BufferTooSmall(m)
+            | Error::Io(m)
+            | Error::Format(m)
+            | Error::Numerical(m) => m,
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.message())
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Shorthand used throughout the crate.
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,67 @@
+//! Turning the caller's raw pointers into checked Rust references and slices. Every
+//! pointer is checked for NULL, alignment and a byte size that fits in `isize`.
+
+use crate::error::{Error, Result};
+
+fn byte_size<T>(len: usize, name: &str) -> Result<usize> {
+    len.checked_mul(std::mem::size_of::<T>())
+        .filter(|&b| b <= isize::MAX as usize)
+        .ok_or_else(|| {
+            Error::TooLarge(format!(
+                "{name}: {len} elements of {} bytes overflow the address space",
+                std::mem::size_of::<T>()
+            ))
+        })
+}
+
+fn check_pointer<T>(ptr: *const T, name: &str) -> Result<()> {
+    if ptr.is_null() {
+        return Err(Error::Null(format!("{name} is NULL")));
+    }
+    if (ptr as usize) % std::mem::align_of::<T>() != 0 {
+        return Err(Error::InvalidArgument(format!(
+            "{name} is not aligned to {} bytes",
+            std::mem::align_of::<T>()
+        )));
+    }
+    Ok(())
+}
+
+/// A read-only view of `len` elements at `ptr`.
+///
+/// # Safety
+/// If `ptr` is non-NULL and aligned, it must point to `len` initialized `T`s that stay
+/// valid and unmodified for `'a`.
+pub(crate) unsafe fn slice<'a, T>(ptr: *const T, len: usize, name: &str) -> Result<&'a [T]> {
+    check_pointer(ptr, name)?;
+    byte_size::<T>(len, name)?;
+    // SAFETY: non-NULL, aligned, size fits isize; validity is the caller's promise.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, len) })
+}
+
+/// A writable view of `len` elements at `ptr`.
+///
+/// # Safety
+/// If `ptr` is non-NULL and aligned, it must point to `len` writable `T`s not aliased
+/// elsewhere for `'a`.
+pub(crate) unsafe fn slice_mut<'a, T>(ptr: *mut T, len: usize, name: &str) -> Result<&'a mut [T]> {
+    check_pointer(ptr.cast_const(), name)?;
+    byte_size::<T>(len, name)?;
+    // SAFETY: as for `slice`, plus exclusivity, which the caller promises.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
+}
+
+/// Checks that an out-parameter is usable before any work is done.
+pub(crate) fn out_ptr<T>(ptr: *mut T, name: &str) -> Result<()> {
+    check_pointer(ptr.cast_const(), name)
+}
+
+/// Checks that a caller's buffer of `capacity` elements can hold `needed`.
+pub(crate) fn capacity(needed: usize, capacity: usize, name: &str) -> Result<()> {
+    if capacity < needed {
+        return Err(Error::BufferTooSmall(format!(
+            "{name} holds {capacity} elements but {needed} are needed"
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,212 @@
+//! Status codes, the per-thread last-error message, and the one guard every export
+//! goes through (null checks, panic capture, status mapping).
+
+use std::cell::{Cell, RefCell};
+use std::ffi::c_char;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Once;
+
+use crate::error::Error;
+
+/// The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
+/// (all positive). Codes are never renumbered or reused.
+pub type LdfStatus = i32;
+
+/// Success.
+pub const LDF_OK: LdfStatus = 0;
+/// A required pointer argument was NULL.
+pub const LDF_ERR_NULL: LdfStatus = 1;
+/// An argument is outside its documented domain (also: a handle that is not live).
+pub const LDF_ERR_INVALID_ARG: LdfStatus = 2;
+/// The mesh cannot be used: no vertices or triangles, a non-finite coordinate, an index
+/// out of range, or no usable triangle after cleaning.
+pub const LDF_ERR_INVALID_MESH: LdfStatus = 3;
+/// A count whose byte size overflows the address space.
+pub const LDF_ERR_TOO_LARGE: LdfStatus = 4;
+/// An output buffer is smaller than the result; the message gives the size needed.
+pub const LDF_ERR_BUFFER_TOO_SMALL: LdfStatus = 5;
+/// A file could not be opened or read.
+pub const LDF_ERR_IO: LdfStatus = 6;
+/// A file's content is malformed (truncated, wrong counts, bad syntax).
+pub const LDF_ERR_FORMAT: LdfStatus = 7;
+/// A numerical method failed (factorization, convergence).
+pub const LDF_ERR_NUMERICAL: LdfStatus = 8;
+/// A progress callback asked to stop; nothing was built.
+pub const LDF_ERR_CANCELLED: LdfStatus = 9;
+/// A bug inside libldf was caught at the boundary; the message says where. Please report it.
+pub const LDF_ERR_PANIC: LdfStatus = 10;
+
+pub(crate) fn status_of(e: &Error) -> LdfStatus {
+    match e {
+        Error::Null(_) => LDF_ERR_NULL,
+        Error::InvalidArgument(_) => LDF_ERR_INVALID_ARG,
+        Error::InvalidMesh(_) => LDF_ERR_INVALID_MESH,
+        Error::TooLarge(_) => LDF_ERR_TOO_LARGE,
+        Error::BufferTooSmall(_) => LDF_ERR_BUFFER_TOO_SMALL,
+        Error::Io(_) => LDF_ERR_IO,
+        Error::Format(_) => LDF_ERR_FORMAT,
+        Error::Numerical(_) => LDF_ERR_NUMERICAL,
+    }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
+    /// Set while this thread runs inside `guard`, so the panic hook stays quiet there.
+    static IN_GUARD: Cell<bool> = const { Cell::new(false) };
+    static PANIC_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+pub(crate) fn set_last_error(message: &str) {
+    LAST_ERROR.with(|m| {
+        let mut m = m.borrow_mut();
+        m.clear();
+        m.push_str(message);
+    });
+}
+
+static HOOK: Once = Once::new();
+
+/// Panics inside libldf calls are reported through the status and message, never on
+/// stderr; panics elsewhere in the process go to the hook that was there before.
+fn install_panic_hook() {
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if IN_GUARD.with(|g| g.get()) {
+                let payload = info
+                    .payload()
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic payload".into());
+                let place = info
+                    .location()
+                    .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                    .unwrap_or_default();
+                PANIC_MESSAGE.with(|m| *m.borrow_mut() = Some(format!("{payload}{place}")));
+            } else {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// Runs `f` with panics caught: sets the message on failure, maps it to a status.
+pub(crate) fn guard(f: impl FnOnce() -> Result<(), Error>) -> LdfStatus {
+    guard_or(LDF_ERR_PANIC, || match f() {
+        Ok(()) => LDF_OK,
+        Err(e) => {
+            set_last_error(e.message());
+            status_of(&e)
+        }
+    })
+}
+
+/// Runs an infallible body with panics caught, returning `on_panic` if one happens.
+pub(crate) fn guard_or<T>(on_panic: T, f: impl FnOnce() -> T) -> T {
+    install_panic_hook();
+    let was_inside = IN_GUARD.with(|g| g.replace(true));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    IN_GUARD.with(|g| g.set(was_inside));
+    match result {
+        Ok(value) => value,
+        Err(_) => {
+            let detail = PANIC_MESSAGE
+                .with(|m| m.borrow_mut().take())
+                .unwrap_or_else(|| "no detail".into());
+            set_last_error(&format!("internal error in libldf (please report): {detail}"));
+            on_panic
+        }
+    }
+}
+
+/// Copies this thread's last failure message into `buf` as a NUL-terminated string,
+/// truncated to fit `len` bytes, and returns the length it needs, NUL included (so a
+/// return value larger than `len` means it was truncated).
+///
+/// The message is the one of the most recent call on this thread that returned a
+/// failure status; successful calls leave it as it was. With no failure yet it is the
+/// empty string (returns 1). `buf` may be NULL (then `len` is ignored and nothing is
+/// written): call once with NULL to learn the size. Thread-safe; never fails.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_last_error(buf: *mut c_char, len: usize) -> usize {
+    guard_or(0, || {
+        LAST_ERROR.with(|m| {
+            let m = m.borrow();
+            let bytes = m.as_bytes();
+            if !buf.is_null() && len > 0 {
+                let n = bytes.len().min(len - 1);
+                // SAFETY: the caller promises `buf` holds `len` writable bytes; we write n + 1 <= len.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf.cast::<u8>(), n);
+                    *buf.add(n) = 0;
+                }
+            }
+            bytes.len() + 1
+        })
+    })
+}
+
+/// The name of a status code as a static NUL-terminated string ("LDF_OK",
+/// "LDF_ERR_NULL", ...; "LDF_ERR_UNKNOWN" for a value this library does not define).
+/// Never NULL, never to be freed. Thread-safe.
+#[no_mangle]
+pub extern "C" fn ldf_status_name(status: LdfStatus) -> *const c_char {
+    guard_or(b"LDF_ERR_UNKNOWN\0".as_ptr().cast(), || status_name(status).as_ptr().cast())
+}
+
+fn status_name(status: LdfStatus) -> &'static [u8] {
+    match status {
+        LDF_OK => b"LDF_OK\0",
+        LDF_ERR_NULL => b"LDF_ERR_NULL\0",
+        LDF_ERR_INVALID_ARG => b"LDF_ERR_INVALID_ARG\0",
+        LDF_ERR_INVALID_MESH => b"LDF_ERR_INVALID_MESH\0",
+        LDF_ERR_TOO_LARGE => b"LDF_ERR_TOO_LARGE\0",
+        LDF_ERR_BUFFER_TOO_SMALL => b"LDF_ERR_BUFFER_TOO_SMALL\0",
+        LDF_ERR_IO => b"LDF_ERR_IO\0",
+        LDF_ERR_FORMAT => b"LDF_ERR_FORMAT\0",
+        LDF_ERR_NUMERICAL => b"LDF_ERR_NUMERICAL\0",
+        LDF_ERR_CANCELLED => b"LDF_ERR_CANCELLED\0",
+        LDF_ERR_PANIC => b"LDF_ERR_PANIC\0",
+        _ => b"LDF_ERR_UNKNOWN\0",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn last_error() -> String {
+        LAST_ERROR.with(|m| m.borrow().clone())
+    }
+
+    #[test]
+    fn a_panic_becomes_a_status_and_a_message() {
+        let status = guard(|| panic!("boom {}", 7));
+        assert_eq!(status, LDF_ERR_PANIC);
+        let msg = last_error();
+        assert!(msg.contains("boom 7") && msg.contains("status.rs"), "{msg}");
+        assert_eq!(guard_or(42usize, || panic!("x")), 42);
+    }
+
+    #[test]
+    fn errors_map_to_their_codes() {
+        assert_eq!(guard(|| Err(Error::Format("bad".into()))), LDF_ERR_FORMAT);
+        assert_eq!(last_error(), "bad");
+        // Success leaves the previous message in place.
+        assert_eq!(guard(|| Ok(())), LDF_OK);
+        assert_eq!(last_error(), "bad");
+    }
+
+    #[test]
+    fn last_error_copies_and_truncates() {
+        set_last_error("hello");
+        let mut buf = [1 as c_char; 4];
+        // SAFETY: buf has 4 bytes.
+        let need = unsafe { ldf_last_error(buf.as_mut_ptr(), buf.len()) };
+        assert_eq!(need, 6);
+        assert_eq!(&buf.map(|c| c as u8), b"hel\0");
+        // SAFETY: NULL is allowed.
+        assert_eq!(unsafe { ldf_last_error(std::ptr::null_mut(), 0) }, 6);
+    }
+}

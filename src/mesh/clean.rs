@@ -1,0 +1,175 @@
+//! Validation and clean-up of the caller's arrays: what is refused, what is dropped,
+//! and the numbering maps between the caller's mesh and the working mesh.
+
+use std::collections::{HashMap, HashSet};
+
+use super::geometry::{cross, is_zero_area, norm, sub, Vec3};
+use super::report::{TriangleStatus, VertexStatus};
+use super::topology::UnionFind;
+use crate::error::{Error, Result};
+
+/// The outcome of cleaning: the working mesh in its own numbering, plus the maps.
+pub(crate) struct Cleaned {
+    pub(crate) positions: Vec<Vec3>,
+    pub(crate) triangles: Vec<[u32; 3]>,
+    /// Working vertex -> caller's vertex (increasing, so relative order is kept).
+    pub(crate) to_input: Vec<u32>,
+    /// Caller's vertex -> working vertex, `u32::MAX` where left out.
+    pub(crate) from_input: Vec<u32>,
+    pub(crate) vertex_status: Vec<VertexStatus>,
+    pub(crate) triangle_status: Vec<TriangleStatus>,
+    pub(crate) components: usize,
+}
+
+pub(crate) const LEFT_OUT: u32 = u32::MAX;
+
+/// Refuses what cannot be repaired: empty input, non-finite coordinates, indices out of
+/// range, more vertices than a `u32` index can name.
+pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+    let n = positions.len();
+    if n == 0 {
+        return Err(Error::InvalidMesh("the mesh has no vertices".into()));
+    }
+    if triangles.is_empty() {
+        return Err(Error::InvalidMesh("the mesh has no triangles".into()));
+    }
+    if n > u32::MAX as usize {
+        return Err(Error::TooLarge(format!(
+            "{n} vertices: triangle indices are 32-bit, so at most {} vertices can be used",
+            u32::MAX
+        )));
+    }
+    let mut bad = positions.iter().enumerate().filter(|(_, p)| !p.iter().all(|x| x.is_finite()));
+    if let Some((first, p)) = bad.next() {
+        let count = 1 + bad.count();
+        return Err(Error::InvalidMesh(format!(
+            "vertex {first} has a non-finite coordinate ({}, {}, {}); {count} vertex(es) in all",
+            p[0], p[1], p[2]
+        )));
+    }
+    let mut out_of_range = triangles.iter().enumerate().filter(|(_, t)| t.iter().any(|&i| i as usize >= n));
+    if let Some((first, t)) = out_of_range.next() {
+        let count = 1 + out_of_range.count();
+        return Err(Error::InvalidMesh(format!(
+            "triangle {first} is ({}, {}, {}) but vertex indices must be below {n}; \
+             {count} triangle(s) in all",
+            t[0], t[1], t[2]
+        )));
+    }
+    Ok(())
+}
+
+/// Drops degenerate and duplicate triangles, keeps the largest component (by area; ties
+/// by vertex count, then by lowest vertex index), and renumbers the vertices kept.
+pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleaned> {
+    let n = positions.len();
+    let mut triangle_status = vec![TriangleStatus::Kept; triangles.len()];
+    let mut seen: HashSet<[u32; 3]> = HashSet::with_capacity(triangles.len());
+    let mut area = vec![0.0; triangles.len()];
+    for (t, tri) in triangles.iter().enumerate() {
+        let [a, b, c] = *tri;
+        if a == b || b == c || a == c {
+            triangle_status[t] = TriangleStatus::RepeatedIndex;
+            continue;
+        }
+        let (pa, pb, pc) = (positions[a as usize], positions[b as usize], positions[c as usize]);
+        if is_zero_area(pa, pb, pc) {
+            triangle_status[t] = TriangleStatus::ZeroArea;
+            continue;
+        }
+        let mut key = *tri;
+        key.sort_unstable();
+        if !seen.insert(key) {
+            triangle_status[t] = TriangleStatus::Duplicate;
+            continue;
+        }
+        area[t] = 0.5 * norm(cross(sub(pb, pa), sub(pc, pa)));
+    }
+    drop(seen);
+
+    // Triangles that passed the per-triangle checks; components are decided below.
+    let valid_mask: Vec<bool> = triangle_status.iter().map(|&s| s == TriangleStatus::Kept).collect();
+    let valid = |t: usize| valid_mask[t];
+    if !valid_mask.iter().any(|&v| v) {
+        let count = |s| triangle_status.iter().filter(|&&x| x == s).count();
+        return Err(Error::InvalidMesh(format!(
+            "no usable triangle: of {} triangle(s), {} repeat an index, {} have zero area, \
+             {} are duplicates",
+            triangles.len(),
+            count(TriangleStatus::RepeatedIndex),
+            count(TriangleStatus::ZeroArea),
+            count(TriangleStatus::Duplicate)
+        )));
+    }
+
+    let mut uf = UnionFind::new(n);
+    let mut referenced = vec![false; n];
+    for (t, tri) in triangles.iter().enumerate() {
+        if valid(t) {
+            uf.union(tri[0], tri[1]);
+            uf.union(tri[1], tri[2]);
+            for &v in tri {
+                referenced[v as usize] = true;
+            }
+        }
+    }
+    // Per component root: area, vertex count, lowest vertex.
+    let mut stats: HashMap<u32, (f64, usize, u32)> = HashMap::new();
+    for v in 0..n as u32 {
+        if referenced[v as usize] {
+            let root = uf.find(v);
+            let e = stats.entry(root).or_insert((0.0, 0, v));
+            e.1 += 1;
+        }
+    }
+    for (t, tri) in triangles.iter().enumerate() {
+        if valid(t) {
+            let root = uf.find(tri[0]);
+            stats.get_mut(&root).expect("component of a valid triangle").0 += area[t];
+        }
+    }
+    let components = stats.len();
+    let keep_root = stats
+        .iter()
+        .max_by(|(_, x), (_, y)| {
+            x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(y.2.cmp(&x.2))
+        })
+        .map(|(&root, _)| root)
+        .expect("at least one component");
+
+    let mut vertex_status = vec![VertexStatus::Unreferenced; n];
+    let mut from_input = vec![LEFT_OUT; n];
+    let mut to_input = Vec::new();
+    let mut kept_positions = Vec::new();
+    for v in 0..n {
+        if referenced[v] {
+            if uf.find(v as u32) == keep_root {
+                vertex_status[v] = VertexStatus::Kept;
+                from_input[v] = to_input.len() as u32;
+                to_input.push(v as u32);
+                kept_positions.push(positions[v]);
+            } else {
+                vertex_status[v] = VertexStatus::OtherComponent;
+            }
+        }
+    }
+    let mut kept_triangles = Vec::new();
+    for (t, tri) in triangles.iter().enumerate() {
+        if valid(t) {
+            if uf.find(tri[0]) == keep_root {
+                kept_triangles.push(tri.map(|v| from_input[v as usize]));
+            } else {
+                triangle_status[t] = TriangleStatus::OtherComponent;
+            }
+        }
+    }
+    Ok(Cleaned {
+        positions: kept_positions,
+        triangles: kept_triangles,
+        to_input,
+        from_input,
+        vertex_status,
+        triangle_status,
+        components,
+    })
+}

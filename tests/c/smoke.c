@@ -1,0 +1,388 @@
+/* C smoke test of libldf's C ABI, compiled by the `cc` crate inside `cargo test`
+ * (tests/c_smoke.rs) and linked against the built libldf.so and libldf.a in turn.
+ * Every export is called; every documented error path is hit.
+ * Usage: smoke <scratch directory for malformed files>                        */
+#include "ldf.h"
+#include "ldf.h" /* a second inclusion must be harmless */
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int failures = 0;
+static int checks = 0;
+
+#define CHECK(cond)                                                              \
+    do {                                                                         \
+        ++checks;                                                                \
+        if (!(cond)) {                                                           \
+            ++failures;                                                          \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
+        }                                                                        \
+    } while (0)
+
+/* The status must be `want`, and the thread's message must mention `word`. */
+#define EXPECT_ERR(call, want, word) expect_err((call), (want), (word), __LINE__, #call)
+
+static void expect_err(LdfStatus got, LdfStatus want, const char *word, int line, const char *text) {
+    char msg[512];
+    size_t need = ldf_last_error(msg, sizeof msg);
+    ++checks;
+    if (got != want || need <= 1 || (word && !strstr(msg, word))) {
+        ++failures;
+        fprintf(stderr, "smoke.c:%d: %s\n  got %s (want %s), message \"%s\" (want \"%s\")\n", line,
+                text, ldf_status_name(got), ldf_status_name(want), msg, word ? word : "");
+    }
+}
+
+/* A regular octahedron with unit-distance vertices: area 4 * sqrt(3). */
+static const double OCTA_XYZ[] = {1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1};
+static const uint32_t OCTA_TRI[] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4,
+                                    2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+
+static void test_version(void) {
+    CHECK(ldf_version() == LDF_VERSION_NUMBER);
+    CHECK(ldf_abi_version() == LDF_ABI_VERSION);
+    CHECK(strcmp(ldf_version_string(), LDF_VERSION_STRING) == 0);
+    CHECK(strcmp(ldf_status_name(LDF_OK), "LDF_OK") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_NULL), "LDF_ERR_NULL") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_INVALID_ARG), "LDF_ERR_INVALID_ARG") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_INVALID_MESH), "LDF_ERR_INVALID_MESH") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_TOO_LARGE), "LDF_ERR_TOO_LARGE") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_BUFFER_TOO_SMALL), "LDF_ERR_BUFFER_TOO_SMALL") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_IO), "LDF_ERR_IO") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_FORMAT), "LDF_ERR_FORMAT") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_NUMERICAL), "LDF_ERR_NUMERICAL") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_CANCELLED), "LDF_ERR_CANCELLED") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_PANIC), "LDF_ERR_PANIC") == 0);
+    CHECK(strcmp(ldf_status_name(-3), "LDF_ERR_UNKNOWN") == 0);
+    CHECK(strcmp(ldf_status_name(12345), "LDF_ERR_UNKNOWN") == 0);
+}
+
+static void test_last_error_copy_out(void) {
+    LdfMesh *m = NULL;
+    char small[8];
+    size_t need;
+    EXPECT_ERR(ldf_mesh_new(NULL, 3, OCTA_TRI, 1, &m), LDF_ERR_NULL, "xyz");
+    need = ldf_last_error(NULL, 0);
+    CHECK(need > sizeof small);
+    memset(small, 'x', sizeof small);
+    CHECK(ldf_last_error(small, sizeof small) == need);
+    CHECK(small[sizeof small - 1] == '\0' && strlen(small) == sizeof small - 1);
+    CHECK(ldf_last_error(small, 1) == need && small[0] == '\0');
+    /* Success leaves the message alone. */
+    CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK);
+    CHECK(ldf_last_error(NULL, 0) == need);
+    ldf_mesh_free(m);
+}
+
+/* Checks L and M of a mesh whose every vertex is kept. */
+static void check_operators(const LdfMesh *m, double area) {
+    size_t n = ldf_mesh_vertex_count(m), nnz = 0, i, k;
+    size_t *row_ptr = calloc(n + 1, sizeof *row_ptr);
+    uint32_t *col;
+    double *val, *mass = calloc(n, sizeof *mass), mass_sum = 0;
+    CHECK(ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz > n);
+    col = calloc(nnz, sizeof *col);
+    val = calloc(nnz, sizeof *val);
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, col, val, nnz - 1), LDF_ERR_BUFFER_TOO_SMALL, "needed");
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, val, nnz) == LDF_OK);
+    CHECK(row_ptr[0] == 0 && row_ptr[n] == nnz);
+    for (i = 0; i < n; ++i) {
+        double row_sum = 0, diag = -1;
+        for (k = row_ptr[i]; k < row_ptr[i + 1]; ++k) {
+            size_t j = col[k], kk;
+            int found = 0;
+            row_sum += val[k];
+            if (j == i) diag = val[k];
+            if (k > row_ptr[i]) CHECK(col[k - 1] < col[k]);
+            for (kk = row_ptr[j]; kk < row_ptr[j + 1]; ++kk)
+                if (col[kk] == i) found = (val[kk] == val[k]);
+            CHECK(found); /* symmetric */
+        }
+        CHECK(fabs(row_sum) < 1e-12);
+        CHECK(diag > 0);
+    }
+    EXPECT_ERR(ldf_mesh_mass(m, mass, n - 1), LDF_ERR_BUFFER_TOO_SMALL, "needed");
+    CHECK(ldf_mesh_mass(m, mass, n) == LDF_OK);
+    for (i = 0; i < n; ++i) mass_sum += mass[i];
+    CHECK(fabs(mass_sum - area) < 1e-12 * area);
+    EXPECT_ERR(ldf_mesh_stiffness_nnz(m, NULL), LDF_ERR_NULL, "nnz");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, NULL, col, val, nnz), LDF_ERR_NULL, "row_ptr");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, NULL, val, nnz), LDF_ERR_NULL, "col_idx");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, col, NULL, nnz), LDF_ERR_NULL, "values");
+    EXPECT_ERR(ldf_mesh_mass(m, NULL, n), LDF_ERR_NULL, "out");
+    free(row_ptr);
+    free(col);
+    free(val);
+    free(mass);
+}
+
+static void test_octahedron(void) {
+    float xyz32[18];
+    LdfMesh *m = NULL, *m32 = NULL;
+    LdfMeshReport r;
+    double area = 0, area32 = 0, mel = 0, lo[3], hi[3], tri_area[8];
+    uint8_t vs[6], ts[8];
+    int i;
+    for (i = 0; i < 18; ++i) xyz32[i] = (float)OCTA_XYZ[i];
+    CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK && m != NULL);
+    CHECK(ldf_mesh_new_f32(xyz32, 6, OCTA_TRI, 8, &m32) == LDF_OK && m32 != NULL);
+    CHECK(ldf_mesh_vertex_count(m) == 6 && ldf_mesh_triangle_count(m) == 8);
+    memset(&r, 0xff, sizeof r);
+    CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK);
+    CHECK(r.input_vertices == 6 && r.vertices == 6 && r.triangles == 8 && r.edges == 12);
+    CHECK(r.components == 1 && r.boundary_edges == 0 && r.boundary_loops == 0);
+    CHECK(r.nonmanifold_edges == 0 && r.nonmanifold_vertices == 0);
+    CHECK(r.inconsistently_oriented_edges == 0 && r.euler_characteristic == 2);
+    CHECK(r.repeated_index_triangles == 0 && r.zero_area_triangles == 0 && r.duplicate_triangles == 0);
+    CHECK(r.unreferenced_vertices == 0 && r.dropped_component_vertices == 0);
+    CHECK(ldf_mesh_area(m, &area) == LDF_OK && fabs(area - 4 * sqrt(3.0)) < 1e-12);
+    CHECK(ldf_mesh_area(m32, &area32) == LDF_OK && fabs(area32 - area) < 1e-6);
+    CHECK(ldf_mesh_mean_edge_length(m, &mel) == LDF_OK && fabs(mel - sqrt(2.0)) < 1e-12);
+    CHECK(ldf_mesh_bounding_box(m, lo, hi) == LDF_OK);
+    CHECK(lo[0] == -1 && lo[1] == -1 && lo[2] == -1 && hi[0] == 1 && hi[1] == 1 && hi[2] == 1);
+    CHECK(ldf_mesh_vertex_status(m, vs, 6) == LDF_OK);
+    CHECK(ldf_mesh_triangle_status(m, ts, 8) == LDF_OK);
+    for (i = 0; i < 6; ++i) CHECK(vs[i] == LDF_VERTEX_KEPT);
+    for (i = 0; i < 8; ++i) CHECK(ts[i] == LDF_TRIANGLE_KEPT);
+    CHECK(ldf_mesh_triangle_areas(m, tri_area, 8) == LDF_OK);
+    for (i = 0; i < 8; ++i) CHECK(fabs(tri_area[i] - sqrt(3.0) / 2) < 1e-12);
+    check_operators(m, area);
+    check_operators(m32, area32);
+
+    /* Every NULL and every undersized buffer. */
+    EXPECT_ERR(ldf_mesh_report(NULL, &r, sizeof r), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_report(m, NULL, sizeof r), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_report(m, &r, 0), LDF_ERR_INVALID_ARG, "report_size");
+    EXPECT_ERR(ldf_mesh_report(m, &r, 7), LDF_ERR_INVALID_ARG, "report_size");
+    {
+        /* An older caller's smaller struct gets only its prefix. */
+        uint64_t prefix[3] = {0, 0, 0};
+        CHECK(ldf_mesh_report(m, (LdfMeshReport *)(void *)prefix, 2 * sizeof(uint64_t)) == LDF_OK);
+        CHECK(prefix[0] == 6 && prefix[1] == 8 && prefix[2] == 0);
+    }
+    EXPECT_ERR(ldf_mesh_vertex_status(m, vs, 5), LDF_ERR_BUFFER_TOO_SMALL, "6");
+    EXPECT_ERR(ldf_mesh_vertex_status(m, NULL, 6), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_vertex_status(NULL, vs, 6), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_triangle_status(m, ts, 7), LDF_ERR_BUFFER_TOO_SMALL, "8");
+    EXPECT_ERR(ldf_mesh_triangle_status(m, NULL, 8), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_triangle_status(NULL, ts, 8), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_triangle_areas(m, tri_area, 7), LDF_ERR_BUFFER_TOO_SMALL, "8");
+    EXPECT_ERR(ldf_mesh_triangle_areas(m, NULL, 8), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_triangle_areas(NULL, tri_area, 8), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_area(NULL, &area), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_area(m, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_mean_edge_length(NULL, &mel), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_mean_edge_length(m, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_bounding_box(NULL, lo, hi), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_bounding_box(m, NULL, hi), LDF_ERR_NULL, "min");
+    EXPECT_ERR(ldf_mesh_bounding_box(m, lo, NULL), LDF_ERR_NULL, "max");
+    EXPECT_ERR(ldf_mesh_stiffness_nnz(NULL, NULL), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(NULL, NULL, NULL, NULL, 0), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_mass(NULL, NULL, 0), LDF_ERR_NULL, "mesh");
+    CHECK(ldf_mesh_vertex_count(NULL) == 0 && ldf_mesh_triangle_count(NULL) == 0);
+    {
+        /* Misaligned output pointer. */
+        double buf[2];
+        EXPECT_ERR(ldf_mesh_area(m, (double *)(void *)((char *)buf + 1)), LDF_ERR_INVALID_ARG, "aligned");
+    }
+    ldf_mesh_free(m);
+    ldf_mesh_free(m32);
+    ldf_mesh_free(NULL); /* no-op */
+}
+
+static void test_refused_inputs(void) {
+    LdfMesh *m = (LdfMesh *)(void *)&failures; /* must stay untouched on failure */
+    LdfMesh *const sentinel = m;
+    double xyz[18];
+    uint32_t tri[24];
+    memcpy(xyz, OCTA_XYZ, sizeof xyz);
+    memcpy(tri, OCTA_TRI, sizeof tri);
+
+    EXPECT_ERR(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_new(NULL, 6, OCTA_TRI, 8, &m), LDF_ERR_NULL, "xyz");
+    EXPECT_ERR(ldf_mesh_new(OCTA_XYZ, 6, NULL, 8, &m), LDF_ERR_NULL, "triangles");
+    EXPECT_ERR(ldf_mesh_new_f32(NULL, 6, OCTA_TRI, 8, &m), LDF_ERR_NULL, "xyz");
+    EXPECT_ERR(ldf_mesh_new_f32((const float *)(const void *)OCTA_XYZ, 6, NULL, 8, &m), LDF_ERR_NULL, "triangles");
+    EXPECT_ERR(ldf_mesh_new_f32((const float *)(const void *)OCTA_XYZ, 6, OCTA_TRI, 8, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_new(OCTA_XYZ, 0, OCTA_TRI, 8, &m), LDF_ERR_INVALID_MESH, "no vertices");
+    EXPECT_ERR(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 0, &m), LDF_ERR_INVALID_MESH, "no triangles");
+    EXPECT_ERR(ldf_mesh_new_f32((const float *)(const void *)OCTA_XYZ, 0, OCTA_TRI, 8, &m), LDF_ERR_INVALID_MESH, "no vertices");
+
+    xyz[7] = NAN;
+    EXPECT_ERR(ldf_mesh_new(xyz, 6, tri, 8, &m), LDF_ERR_INVALID_MESH, "vertex 2");
+    xyz[7] = INFINITY;
+    EXPECT_ERR(ldf_mesh_new(xyz, 6, tri, 8, &m), LDF_ERR_INVALID_MESH, "non-finite");
+    {
+        float f[18];
+        int i;
+        for (i = 0; i < 18; ++i) f[i] = (float)OCTA_XYZ[i];
+        f[17] = -INFINITY;
+        EXPECT_ERR(ldf_mesh_new_f32(f, 6, tri, 8, &m), LDF_ERR_INVALID_MESH, "vertex 5");
+    }
+    xyz[7] = 1;
+    tri[10] = 6;
+    EXPECT_ERR(ldf_mesh_new(xyz, 6, tri, 8, &m), LDF_ERR_INVALID_MESH, "triangle 3");
+    tri[10] = 0xffffffffu;
+    EXPECT_ERR(ldf_mesh_new(xyz, 6, tri, 8, &m), LDF_ERR_INVALID_MESH, "below 6");
+    tri[10] = 0;
+
+    /* Counts whose byte size overflows: refused before any memory is touched. */
+    EXPECT_ERR(ldf_mesh_new(xyz, SIZE_MAX / 2, tri, 8, &m), LDF_ERR_TOO_LARGE, "vertices");
+    EXPECT_ERR(ldf_mesh_new(xyz, 6, tri, SIZE_MAX / 3 + 1, &m), LDF_ERR_TOO_LARGE, "triangles");
+    EXPECT_ERR(ldf_mesh_new(xyz, SIZE_MAX / 24 + 1, tri, 8, &m), LDF_ERR_TOO_LARGE, "overflow");
+    EXPECT_ERR(ldf_mesh_new_f32((const float *)(const void *)xyz, SIZE_MAX / 12 + 1, tri, 8, &m), LDF_ERR_TOO_LARGE, "overflow");
+
+    {
+        /* All triangles degenerate: (i, i, j) and collinear. */
+        const double line[] = {0, 0, 0, 1, 0, 0, 2, 0, 0};
+        const uint32_t bad[] = {0, 0, 1, 0, 1, 2, 2, 2, 2};
+        EXPECT_ERR(ldf_mesh_new(line, 3, bad, 3, &m), LDF_ERR_INVALID_MESH, "no usable triangle");
+    }
+    CHECK(m == sentinel);
+}
+
+static void test_cleaning(void) {
+    LdfMesh *m = NULL;
+    LdfMeshReport r;
+    /* Octahedron + a repeated-index triangle + a duplicate (flipped) + an unreferenced
+     * vertex + a second, smaller piece (a single triangle far away). */
+    double xyz[3 * 10];
+    uint32_t tri[3 * 11];
+    uint8_t vs[10], ts[11];
+    double mass[10], area = 0, sum = 0;
+    int i;
+    memcpy(xyz, OCTA_XYZ, sizeof OCTA_XYZ);
+    memcpy(tri, OCTA_TRI, sizeof OCTA_TRI);
+    xyz[18] = 5; xyz[19] = 5; xyz[20] = 5;                  /* vertex 6: unreferenced */
+    xyz[21] = 10; xyz[22] = 0; xyz[23] = 0;                 /* 7, 8, 9: small piece */
+    xyz[24] = 10.1; xyz[25] = 0; xyz[26] = 0;
+    xyz[27] = 10; xyz[28] = 0.1; xyz[29] = 0;
+    tri[24] = 0; tri[25] = 0; tri[26] = 2;                  /* triangle 8: repeated index */
+    tri[27] = 4; tri[28] = 2; tri[29] = 0;                  /* 9: duplicate of 0, flipped */
+    tri[30] = 7; tri[31] = 8; tri[32] = 9;                  /* 10: other component */
+    CHECK(ldf_mesh_new(xyz, 10, tri, 11, &m) == LDF_OK);
+    CHECK(ldf_mesh_vertex_count(m) == 10 && ldf_mesh_triangle_count(m) == 11);
+    CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK);
+    CHECK(r.vertices == 6 && r.triangles == 8 && r.components == 2);
+    CHECK(r.repeated_index_triangles == 1 && r.duplicate_triangles == 1);
+    CHECK(r.unreferenced_vertices == 1 && r.dropped_component_vertices == 3);
+    CHECK(r.dropped_component_triangles == 1);
+    CHECK(ldf_mesh_vertex_status(m, vs, 10) == LDF_OK);
+    for (i = 0; i < 6; ++i) CHECK(vs[i] == LDF_VERTEX_KEPT);
+    CHECK(vs[6] == LDF_VERTEX_UNREFERENCED);
+    for (i = 7; i < 10; ++i) CHECK(vs[i] == LDF_VERTEX_OTHER_COMPONENT);
+    CHECK(ldf_mesh_triangle_status(m, ts, 11) == LDF_OK);
+    CHECK(ts[8] == LDF_TRIANGLE_REPEATED_INDEX && ts[9] == LDF_TRIANGLE_DUPLICATE);
+    CHECK(ts[10] == LDF_TRIANGLE_OTHER_COMPONENT && ts[0] == LDF_TRIANGLE_KEPT);
+    CHECK(ldf_mesh_mass(m, mass, 10) == LDF_OK);
+    CHECK(ldf_mesh_area(m, &area) == LDF_OK);
+    for (i = 0; i < 6; ++i) sum += mass[i];
+    for (i = 6; i < 10; ++i) CHECK(isnan(mass[i]));
+    CHECK(fabs(sum - area) < 1e-12);
+    {
+        size_t nnz = 0, row_ptr[11];
+        uint32_t col[64];
+        double val[64];
+        CHECK(ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz == 6 + 2 * 12);
+        CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, val, 64) == LDF_OK);
+        for (i = 6; i < 10; ++i) CHECK(row_ptr[i] == row_ptr[i + 1]); /* left-out rows empty */
+    }
+    ldf_mesh_free(m);
+
+    /* A single triangle: one boundary loop. */
+    {
+        const double t_xyz[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+        const uint32_t t_tri[] = {0, 1, 2};
+        CHECK(ldf_mesh_new(t_xyz, 3, t_tri, 1, &m) == LDF_OK);
+        CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK);
+        CHECK(r.boundary_edges == 3 && r.boundary_loops == 1 && r.euler_characteristic == 1);
+        CHECK(ldf_mesh_area(m, &area) == LDF_OK && fabs(area - 0.5) < 1e-15);
+        ldf_mesh_free(m);
+    }
+    /* A non-manifold fan: three triangles on one edge, and a bow tie. */
+    {
+        const double f_xyz[] = {0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1};
+        const uint32_t f_tri[] = {0, 1, 2, 1, 0, 3, 0, 1, 4};
+        const double b_xyz[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, -1, 0, 0, -1, -1, 0};
+        const uint32_t b_tri[] = {0, 1, 2, 0, 3, 4};
+        CHECK(ldf_mesh_new(f_xyz, 5, f_tri, 3, &m) == LDF_OK);
+        CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK && r.nonmanifold_edges == 1);
+        ldf_mesh_free(m);
+        CHECK(ldf_mesh_new(b_xyz, 5, b_tri, 2, &m) == LDF_OK);
+        CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK && r.nonmanifold_vertices == 1);
+        ldf_mesh_free(m);
+    }
+}
+
+static int write_file(const char *dir, const char *name, const char *text, char *path, size_t len) {
+    FILE *f;
+    snprintf(path, len, "%s/%s", dir, name);
+    f = fopen(path, "wb");
+    if (!f) return 0;
+    fputs(text, f);
+    fclose(f);
+    return 1;
+}
+
+static void test_files(const char *dir) {
+    char path[1024];
+    LdfMesh *m = NULL;
+    LdfMeshReport r;
+    EXPECT_ERR(ldf_mesh_read(NULL, &m), LDF_ERR_NULL, "path");
+    EXPECT_ERR(ldf_mesh_read("x.off", NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_read("/nonexistent/dir/mesh.off", &m), LDF_ERR_IO, "mesh.off");
+    EXPECT_ERR(ldf_mesh_read("\xff\xfe.off", &m), LDF_ERR_INVALID_ARG, "UTF-8");
+
+    CHECK(write_file(dir, "quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n", path, sizeof path));
+    CHECK(ldf_mesh_read(path, &m) == LDF_OK); /* quads are fan-triangulated */
+    CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK && r.input_triangles == 2 && r.vertices == 4);
+    ldf_mesh_free(m);
+    CHECK(write_file(dir, "tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", path, sizeof path));
+    CHECK(ldf_mesh_read(path, &m) == LDF_OK);
+    ldf_mesh_free(m);
+    CHECK(write_file(dir, "tri.ply",
+                     "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                     "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                     "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+                     path, sizeof path));
+    CHECK(ldf_mesh_read(path, &m) == LDF_OK);
+    ldf_mesh_free(m);
+
+    m = NULL;
+    CHECK(write_file(dir, "truncated.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "OFF");
+    CHECK(write_file(dir, "counts.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "7");
+    CHECK(write_file(dir, "edge.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "OFF");
+    CHECK(write_file(dir, "garbage.off", "OFF\n3 1 0\n0 0 zero\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "OFF");
+    CHECK(write_file(dir, "truncated.ply",
+                     "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
+                     "property float y\nproperty float z\nend_header\n\1\2\3",
+                     path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "PLY");
+    CHECK(write_file(dir, "bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 9\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_FORMAT, "9");
+    CHECK(write_file(dir, "mesh.stl", "solid x\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_INVALID_ARG, "stl");
+    CHECK(write_file(dir, "nan.off", "OFF\n3 1 0\nnan 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", path, sizeof path));
+    EXPECT_ERR(ldf_mesh_read(path, &m), LDF_ERR_INVALID_MESH, "non-finite");
+    CHECK(m == NULL);
+}
+
+int main(int argc, char **argv) {
+    const char *dir = argc > 1 ? argv[1] : ".";
+    test_version();
+    test_last_error_copy_out();
+    test_octahedron();
+    test_refused_inputs();
+    test_cleaning();
+    test_files(dir);
+    printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
+    return failures == 0 ? 0 : 1;
+}
