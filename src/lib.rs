@@ -12,10 +12,15 @@
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
+// The compiler holds every module but `ffi` to safe code.
+#[deny(unsafe_code)]
 pub mod error;
 pub mod ffi;
+#[deny(unsafe_code)]
 pub mod mesh;
+#[deny(unsafe_code)]
 pub mod operators;
+#[deny(unsafe_code)]
 pub mod shapes;
 
 pub use error::{Error, Result};

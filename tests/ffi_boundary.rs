@@ -78,6 +78,9 @@ fn unsafe_and_extern_c_live_only_in_ffi() {
         let source = fs::read_to_string(&file).unwrap();
         for (i, line) in source.lines().enumerate() {
             let code = line.split("//").next().unwrap();
+            if code.trim_start().starts_with("#![deny(unsafe_op") || code.trim() == "#[deny(unsafe_code)]" {
+                continue;
+            }
             assert!(
                 !code.contains("unsafe") && !code.contains("extern \"C\"") && !code.contains("no_mangle"),
                 "{}:{}: `unsafe`/`extern \"C\"` outside src/ffi: {line}",

@@ -202,3 +202,42 @@ fn mesh_is_send_and_sync() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<Mesh>();
 }
+
+/// Random triangle soups (repeated indices, duplicates, collinear points, several
+/// pieces, stray vertices) never panic, and the report always adds up.
+#[test]
+fn random_soups_are_cleaned_consistently() {
+    let mut state = 0x1234_5678_9abc_def0u64;
+    let mut next = move |n: u64| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state % n
+    };
+    let mut built = 0;
+    for _ in 0..300 {
+        let n = 3 + next(30) as usize;
+        let m = 1 + next(60) as usize;
+        // Coordinates on a coarse lattice, so coincident and collinear points happen.
+        let p: Vec<f64> = (0..3 * n).map(|_| next(4) as f64).collect();
+        let t: Vec<u32> = (0..3 * m).map(|_| next(n as u64) as u32).collect();
+        let Ok(mesh) = Mesh::new(&p, &t) else { continue };
+        built += 1;
+        let r = mesh.report();
+        let dropped = r.repeated_index_triangles + r.zero_area_triangles + r.duplicate_triangles
+            + r.dropped_component_triangles;
+        assert_eq!(r.triangles + dropped, m);
+        assert_eq!(r.vertices + r.unreferenced_vertices + r.dropped_component_vertices, n);
+        assert_eq!(mesh.vertex_status().iter().filter(|&&s| s == VertexStatus::Kept).count(), r.vertices);
+        assert_eq!(r.euler_characteristic, r.vertices as i64 - r.edges as i64 + r.triangles as i64);
+        let mass: f64 = mesh.mass_diagonal().iter().filter(|x| !x.is_nan()).sum();
+        assert!((mass - mesh.total_area()).abs() <= 1e-12 * mesh.total_area().max(1.0));
+        let l = mesh.stiffness_csr();
+        assert!(l.values.iter().all(|v| v.is_finite()));
+        for i in 0..l.n {
+            let row: f64 = l.values[l.row_ptr[i]..l.row_ptr[i + 1]].iter().sum();
+            assert!(row.abs() < 1e-9, "row {i} sums to {row}");
+        }
+    }
+    assert!(built > 150, "only {built} of 300 soups gave a mesh: the generator is too harsh");
+}

@@ -2,7 +2,7 @@
 //! goes through (null checks, panic capture, status mapping).
 
 use std::cell::{Cell, RefCell};
-use std::ffi::c_char;
+use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Once;
 
@@ -152,23 +152,23 @@ pub unsafe extern "C" fn ldf_last_error(buf: *mut c_char, len: usize) -> usize {
 /// Never NULL, never to be freed. Thread-safe.
 #[no_mangle]
 pub extern "C" fn ldf_status_name(status: LdfStatus) -> *const c_char {
-    guard_or(b"LDF_ERR_UNKNOWN\0".as_ptr().cast(), || status_name(status).as_ptr().cast())
+    guard_or(c"LDF_ERR_UNKNOWN".as_ptr(), || status_name(status).as_ptr())
 }
 
-fn status_name(status: LdfStatus) -> &'static [u8] {
+fn status_name(status: LdfStatus) -> &'static CStr {
     match status {
-        LDF_OK => b"LDF_OK\0",
-        LDF_ERR_NULL => b"LDF_ERR_NULL\0",
-        LDF_ERR_INVALID_ARG => b"LDF_ERR_INVALID_ARG\0",
-        LDF_ERR_INVALID_MESH => b"LDF_ERR_INVALID_MESH\0",
-        LDF_ERR_TOO_LARGE => b"LDF_ERR_TOO_LARGE\0",
-        LDF_ERR_BUFFER_TOO_SMALL => b"LDF_ERR_BUFFER_TOO_SMALL\0",
-        LDF_ERR_IO => b"LDF_ERR_IO\0",
-        LDF_ERR_FORMAT => b"LDF_ERR_FORMAT\0",
-        LDF_ERR_NUMERICAL => b"LDF_ERR_NUMERICAL\0",
-        LDF_ERR_CANCELLED => b"LDF_ERR_CANCELLED\0",
-        LDF_ERR_PANIC => b"LDF_ERR_PANIC\0",
-        _ => b"LDF_ERR_UNKNOWN\0",
+        LDF_OK => c"LDF_OK",
+        LDF_ERR_NULL => c"LDF_ERR_NULL",
+        LDF_ERR_INVALID_ARG => c"LDF_ERR_INVALID_ARG",
+        LDF_ERR_INVALID_MESH => c"LDF_ERR_INVALID_MESH",
+        LDF_ERR_TOO_LARGE => c"LDF_ERR_TOO_LARGE",
+        LDF_ERR_BUFFER_TOO_SMALL => c"LDF_ERR_BUFFER_TOO_SMALL",
+        LDF_ERR_IO => c"LDF_ERR_IO",
+        LDF_ERR_FORMAT => c"LDF_ERR_FORMAT",
+        LDF_ERR_NUMERICAL => c"LDF_ERR_NUMERICAL",
+        LDF_ERR_CANCELLED => c"LDF_ERR_CANCELLED",
+        LDF_ERR_PANIC => c"LDF_ERR_PANIC",
+        _ => c"LDF_ERR_UNKNOWN",
     }
 }
 

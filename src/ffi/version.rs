@@ -23,6 +23,7 @@ pub extern "C" fn ldf_version_string() -> *const c_char {
 /// (compare with `LDF_ABI_VERSION`). It changes only when the ABI breaks. Thread-safe.
 #[no_mangle]
 pub extern "C" fn ldf_abi_version() -> u32 {
-    const ABI: u32 = crate::parse_u32(env!("LDF_ABI_MAJOR"));
-    guard_or(0, || ABI)
+    guard_or(0, || ABI_MAJOR)
 }
+
+const ABI_MAJOR: u32 = crate::parse_u32(env!("LDF_ABI_MAJOR"));

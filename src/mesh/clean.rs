@@ -1,11 +1,11 @@
 //! Validation and clean-up of the caller's arrays: what is refused, what is dropped,
 //! and the numbering maps between the caller's mesh and the working mesh.
 
-use std::collections::{HashMap, HashSet};
+use rayon::prelude::*;
 
 use super::geometry::{cross, is_zero_area, norm, sub, Vec3};
 use super::report::{TriangleStatus, VertexStatus};
-use super::topology::UnionFind;
+use super::topology::{group_by_key, UnionFind};
 use crate::error::{Error, Result};
 
 /// The outcome of cleaning: the working mesh in its own numbering, plus the maps.
@@ -63,29 +63,20 @@ pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()>
 /// by vertex count, then by lowest vertex index), and renumbers the vertices kept.
 pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleaned> {
     let n = positions.len();
-    let mut triangle_status = vec![TriangleStatus::Kept; triangles.len()];
-    let mut seen: HashSet<[u32; 3]> = HashSet::with_capacity(triangles.len());
-    let mut area = vec![0.0; triangles.len()];
-    for (t, tri) in triangles.iter().enumerate() {
-        let [a, b, c] = *tri;
-        if a == b || b == c || a == c {
-            triangle_status[t] = TriangleStatus::RepeatedIndex;
-            continue;
-        }
-        let (pa, pb, pc) = (positions[a as usize], positions[b as usize], positions[c as usize]);
-        if is_zero_area(pa, pb, pc) {
-            triangle_status[t] = TriangleStatus::ZeroArea;
-            continue;
-        }
-        let mut key = *tri;
-        key.sort_unstable();
-        if !seen.insert(key) {
-            triangle_status[t] = TriangleStatus::Duplicate;
-            continue;
-        }
-        area[t] = 0.5 * norm(cross(sub(pb, pa), sub(pc, pa)));
-    }
-    drop(seen);
+    let (mut triangle_status, area): (Vec<TriangleStatus>, Vec<f64>) = triangles
+        .par_iter()
+        .map(|&[a, b, c]| {
+            if a == b || b == c || a == c {
+                return (TriangleStatus::RepeatedIndex, 0.0);
+            }
+            let (pa, pb, pc) = (positions[a as usize], positions[b as usize], positions[c as usize]);
+            if is_zero_area(pa, pb, pc) {
+                return (TriangleStatus::ZeroArea, 0.0);
+            }
+            (TriangleStatus::Kept, 0.5 * norm(cross(sub(pb, pa), sub(pc, pa))))
+        })
+        .unzip();
+    mark_duplicates(n, triangles, &mut triangle_status);
 
     // Triangles that passed the per-triangle checks; components are decided below.
     let valid_mask: Vec<bool> = triangle_status.iter().map(|&s| s == TriangleStatus::Kept).collect();
@@ -113,29 +104,28 @@ pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleane
             }
         }
     }
-    // Per component root: area, vertex count, lowest vertex.
-    let mut stats: HashMap<u32, (f64, usize, u32)> = HashMap::new();
+    // Per component root: area, vertex count, lowest vertex (visited in increasing order).
+    let mut stats: Vec<(f64, usize, u32)> = vec![(0.0, 0, u32::MAX); n];
     for v in 0..n as u32 {
         if referenced[v as usize] {
-            let root = uf.find(v);
-            let e = stats.entry(root).or_insert((0.0, 0, v));
-            e.1 += 1;
+            let s = &mut stats[uf.find(v) as usize];
+            s.1 += 1;
+            s.2 = s.2.min(v);
         }
     }
     for (t, tri) in triangles.iter().enumerate() {
         if valid(t) {
-            let root = uf.find(tri[0]);
-            stats.get_mut(&root).expect("component of a valid triangle").0 += area[t];
+            stats[uf.find(tri[0]) as usize].0 += area[t];
         }
     }
-    let components = stats.len();
-    let keep_root = stats
-        .iter()
-        .max_by(|(_, x), (_, y)| {
+    let components = stats.iter().filter(|s| s.1 > 0).count();
+    let keep_root = (0..n)
+        .filter(|&r| stats[r].1 > 0)
+        .max_by(|&a, &b| {
+            let (x, y) = (stats[a], stats[b]);
             x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(y.2.cmp(&x.2))
         })
-        .map(|(&root, _)| root)
-        .expect("at least one component");
+        .expect("at least one component") as u32;
 
     let mut vertex_status = vec![VertexStatus::Unreferenced; n];
     let mut from_input = vec![LEFT_OUT; n];
@@ -172,4 +162,42 @@ pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleane
         triangle_status,
         components,
     })
+}
+
+/// Marks every triangle whose vertex set repeats an earlier (lower-index) triangle's.
+/// Only triangles still `Kept` take part.
+fn mark_duplicates(n: usize, triangles: &[[u32; 3]], status: &mut [TriangleStatus]) {
+    let keys: Vec<[u32; 3]> = triangles
+        .iter()
+        .map(|t| {
+            let mut k = *t;
+            k.sort_unstable();
+            k
+        })
+        .collect();
+    let (start, mut order) = group_by_key(triangles.len(), n, |t| keys[t][0]);
+    for v in 0..n {
+        let group = &mut order[start[v] as usize..start[v + 1] as usize];
+        if group.len() < 2 {
+            continue;
+        }
+        group.sort_unstable_by_key(|&t| (keys[t as usize], t));
+        // Equal keys are now adjacent, in increasing triangle index: within each run the
+        // first triangle still kept stays, the later kept ones are duplicates of it.
+        let mut run_key = None;
+        let mut run_has_kept = false;
+        for &t in group.iter() {
+            let t = t as usize;
+            if run_key != Some(keys[t]) {
+                run_key = Some(keys[t]);
+                run_has_kept = false;
+            }
+            if status[t] == TriangleStatus::Kept {
+                if run_has_kept {
+                    status[t] = TriangleStatus::Duplicate;
+                }
+                run_has_kept = true;
+            }
+        }
+    }
 }

@@ -34,7 +34,8 @@ pub(crate) fn is_zero_area(a: Vec3, b: Vec3, c: Vec3) -> bool {
     let (ab, bc, ca) = (sub(b, a), sub(c, b), sub(a, c));
     let longest_sq = dot(ab, ab).max(dot(bc, bc)).max(dot(ca, ca));
     let twice_area = norm(cross(ab, sub(c, a)));
-    !(twice_area > ZERO_AREA_RELATIVE * longest_sq)
+    // Anything not clearly above the threshold is degenerate, NaN included.
+    twice_area.partial_cmp(&(ZERO_AREA_RELATIVE * longest_sq)) != Some(std::cmp::Ordering::Greater)
 }
 
 /// Axis-aligned bounding box.
@@ -83,9 +84,9 @@ impl Geometry {
         let total_area = face_areas.iter().sum();
         let mut bbox = BoundingBox { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] };
         for p in positions {
-            for k in 0..3 {
-                bbox.min[k] = bbox.min[k].min(p[k]);
-                bbox.max[k] = bbox.max[k].max(p[k]);
+            for (k, &x) in p.iter().enumerate() {
+                bbox.min[k] = bbox.min[k].min(x);
+                bbox.max[k] = bbox.max[k].max(x);
             }
         }
         Geometry { face_areas, face_normals, edge_lengths, mean_edge_length, total_area, bbox }

@@ -97,7 +97,7 @@ impl Mesh {
         clean::validate(&points, &tris)?;
         let cleaned = clean::clean(&points, &tris)?;
         let n = cleaned.positions.len();
-        let edges = Edges::new(&cleaned.triangles);
+        let edges = Edges::new(n, &cleaned.triangles);
         let geometry = Geometry::new(&cleaned.positions, &cleaned.triangles, &edges.pairs);
         let count_t = |s| cleaned.triangle_status.iter().filter(|&&x| x == s).count();
         let count_v = |s| cleaned.vertex_status.iter().filter(|&&x| x == s).count();

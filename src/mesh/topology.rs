@@ -34,6 +34,28 @@ impl UnionFind {
     }
 }
 
+/// Items `0..len` grouped by `key(i) < n_keys`, in linear time (a stable counting sort):
+/// returns `(start, order)` where `order[start[k]..start[k + 1]]` holds the items of key `k`
+/// in increasing order. Mesh keys are vertex indices, so groups are small and a sort
+/// inside each group finishes the job far faster than sorting everything.
+pub(crate) fn group_by_key(len: usize, n_keys: usize, key: impl Fn(usize) -> u32) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n_keys + 1];
+    for i in 0..len {
+        start[key(i) as usize + 1] += 1;
+    }
+    for k in 0..n_keys {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0u32; len];
+    for i in 0..len {
+        let k = key(i) as usize;
+        order[fill[k] as usize] = i as u32;
+        fill[k] += 1;
+    }
+    (start, order)
+}
+
 /// The unique undirected edges of a triangle list and, for each triangle corner, the
 /// edge opposite to it.
 pub(crate) struct Edges {
@@ -49,19 +71,25 @@ pub(crate) struct Edges {
 }
 
 impl Edges {
-    pub(crate) fn new(triangles: &[[u32; 3]]) -> Self {
-        // Every corner's opposite half-edge, keyed by its sorted endpoints; a sort groups
-        // the copies of one edge, which is faster than hashing at these sizes.
-        let mut half: Vec<(u32, u32, u32)> = Vec::with_capacity(triangles.len() * 3);
-        for (t, tri) in triangles.iter().enumerate() {
-            for c in 0..3 {
-                let (a, b) = (tri[(c + 1) % 3], tri[(c + 2) % 3]);
-                let key_lo = a.min(b);
-                let key_hi = a.max(b);
-                half.push((key_lo, key_hi, (t as u32) * 3 + c as u32));
-            }
+    pub(crate) fn new(n_vertices: usize, triangles: &[[u32; 3]]) -> Self {
+        // Every corner's opposite half-edge, keyed by its sorted endpoints and ordered by
+        // them: grouped by the lower endpoint, then sorted within each small group.
+        let endpoints = |corner: usize| {
+            let tri = triangles[corner / 3];
+            let (a, b) = (tri[(corner + 1) % 3], tri[(corner + 2) % 3]);
+            (a.min(b), a.max(b))
+        };
+        let (start, order) = group_by_key(triangles.len() * 3, n_vertices, |c| endpoints(c).0);
+        let mut half: Vec<(u32, u32, u32)> = order
+            .iter()
+            .map(|&c| {
+                let (lo, hi) = endpoints(c as usize);
+                (lo, hi, c)
+            })
+            .collect();
+        for k in 0..n_vertices {
+            half[start[k] as usize..start[k + 1] as usize].sort_unstable();
         }
-        half.sort_unstable();
         let mut pairs = Vec::with_capacity(half.len() / 2 + 1);
         let mut face_count = Vec::with_capacity(half.len() / 2 + 1);
         let mut opposite = vec![[0u32; 3]; triangles.len()];
@@ -141,8 +169,18 @@ pub(crate) fn nonmanifold_vertex_count(n_vertices: usize, triangles: &[[u32; 3]]
             fill[v] += 1;
         }
     }
+    // Scratch buffers reused across vertices: the ring's distinct vertices and a small
+    // union-find over them.
     let mut count = 0;
     let mut nodes: Vec<u32> = Vec::new();
+    let mut parent: Vec<u32> = Vec::new();
+    fn root(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
     for v in 0..n_vertices {
         let ring = &link[start[v] as usize..start[v + 1] as usize];
         if ring.len() <= 1 {
@@ -152,13 +190,19 @@ pub(crate) fn nonmanifold_vertex_count(n_vertices: usize, triangles: &[[u32; 3]]
         nodes.extend(ring.iter().flatten());
         nodes.sort_unstable();
         nodes.dedup();
-        let local = |x: u32, nodes: &[u32]| nodes.binary_search(&x).unwrap() as u32;
-        let mut uf = UnionFind::new(nodes.len());
+        parent.clear();
+        parent.extend(0..nodes.len() as u32);
+        let mut pieces = nodes.len();
         for e in ring {
-            uf.union(local(e[0], &nodes), local(e[1], &nodes));
+            let a = nodes.binary_search(&e[0]).expect("ring vertex") as u32;
+            let b = nodes.binary_search(&e[1]).expect("ring vertex") as u32;
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            if ra != rb {
+                parent[ra as usize] = rb;
+                pieces -= 1;
+            }
         }
-        let root = uf.find(0);
-        if (1..nodes.len() as u32).any(|x| uf.find(x) != root) {
+        if pieces > 1 {
             count += 1;
         }
     }
@@ -172,7 +216,7 @@ mod tests {
     #[test]
     fn two_triangles_share_one_edge() {
         let tris = [[0, 1, 2], [2, 1, 3]];
-        let e = Edges::new(&tris);
+        let e = Edges::new(4, &tris);
         assert_eq!(e.pairs.len(), 5);
         assert_eq!(e.boundary_count(), 4);
         assert_eq!(e.nonmanifold_count(), 0);
@@ -184,13 +228,13 @@ mod tests {
 
     #[test]
     fn flipped_neighbour_is_inconsistent() {
-        let e = Edges::new(&[[0, 1, 2], [1, 2, 3]]);
+        let e = Edges::new(4, &[[0, 1, 2], [1, 2, 3]]);
         assert_eq!(e.inconsistent, 1);
     }
 
     #[test]
     fn three_triangles_on_one_edge_are_nonmanifold() {
-        let e = Edges::new(&[[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
+        let e = Edges::new(5, &[[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
         assert_eq!(e.nonmanifold_count(), 1);
     }
 
