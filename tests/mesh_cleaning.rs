@@ -223,6 +223,29 @@ fn random_soups_are_cleaned_consistently() {
         let t: Vec<u32> = (0..3 * m).map(|_| next(n as u64) as u32).collect();
         let Ok(mesh) = Mesh::new(&p, &t) else { continue };
         built += 1;
+        // A naive reference for the per-triangle verdicts (lattice coordinates make the
+        // zero-area test exact).
+        let mut seen = std::collections::HashSet::new();
+        for (k, c) in t.chunks(3).enumerate() {
+            let q = |i: u32| [p[3 * i as usize], p[3 * i as usize + 1], p[3 * i as usize + 2]];
+            let (a, b, d) = (q(c[0]), q(c[1]), q(c[2]));
+            let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [d[0] - a[0], d[1] - a[1], d[2] - a[2]]);
+            let cross = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+            let mut key = [c[0], c[1], c[2]];
+            key.sort_unstable();
+            let want = if c[0] == c[1] || c[1] == c[2] || c[0] == c[2] {
+                TriangleStatus::RepeatedIndex
+            } else if cross == [0.0; 3] {
+                TriangleStatus::ZeroArea
+            } else if !seen.insert(key) {
+                TriangleStatus::Duplicate
+            } else {
+                TriangleStatus::Kept
+            };
+            let got = mesh.triangle_status()[k];
+            let agrees = got == want || (want == TriangleStatus::Kept && got == TriangleStatus::OtherComponent);
+            assert!(agrees, "triangle {k} {c:?}: got {got:?}, want {want:?}");
+        }
         let r = mesh.report();
         let dropped = r.repeated_index_triangles + r.zero_area_triangles + r.duplicate_triangles
             + r.dropped_component_triangles;

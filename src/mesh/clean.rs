@@ -168,36 +168,33 @@ pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleane
 /// Only triangles still `Kept` take part.
 fn mark_duplicates(n: usize, triangles: &[[u32; 3]], status: &mut [TriangleStatus]) {
     let keys: Vec<[u32; 3]> = triangles
-        .iter()
+        .par_iter()
         .map(|t| {
             let mut k = *t;
             k.sort_unstable();
             k
         })
         .collect();
-    let (start, mut order) = group_by_key(triangles.len(), n, |t| keys[t][0]);
-    for v in 0..n {
-        let group = &mut order[start[v] as usize..start[v + 1] as usize];
-        if group.len() < 2 {
-            continue;
+    // Grouped by lowest vertex, then sorted within each group: equal keys become
+    // adjacent, in increasing triangle index.
+    let (_, order) = group_by_key(triangles.len(), n, |t| keys[t][0]);
+    let mut sorted: Vec<([u32; 3], u32)> = order.iter().map(|&t| (keys[t as usize], t)).collect();
+    sorted.par_chunk_by_mut(|a, b| a.0[0] == b.0[0]).for_each(|group| group.sort_unstable());
+    // Within each run of equal keys the first triangle still kept stays; the later kept
+    // ones are duplicates of it.
+    let mut run_key = None;
+    let mut run_has_kept = false;
+    for &(key, t) in &sorted {
+        if run_key != Some(key) {
+            run_key = Some(key);
+            run_has_kept = false;
         }
-        group.sort_unstable_by_key(|&t| (keys[t as usize], t));
-        // Equal keys are now adjacent, in increasing triangle index: within each run the
-        // first triangle still kept stays, the later kept ones are duplicates of it.
-        let mut run_key = None;
-        let mut run_has_kept = false;
-        for &t in group.iter() {
-            let t = t as usize;
-            if run_key != Some(keys[t]) {
-                run_key = Some(keys[t]);
-                run_has_kept = false;
+        let t = t as usize;
+        if status[t] == TriangleStatus::Kept {
+            if run_has_kept {
+                status[t] = TriangleStatus::Duplicate;
             }
-            if status[t] == TriangleStatus::Kept {
-                if run_has_kept {
-                    status[t] = TriangleStatus::Duplicate;
-                }
-                run_has_kept = true;
-            }
+            run_has_kept = true;
         }
     }
 }

@@ -97,7 +97,10 @@ impl Mesh {
         clean::validate(&points, &tris)?;
         let cleaned = clean::clean(&points, &tris)?;
         let n = cleaned.positions.len();
-        let edges = Edges::new(n, &cleaned.triangles);
+        let (edges, nonmanifold_vertices) = rayon::join(
+            || Edges::new(n, &cleaned.triangles),
+            || topology::nonmanifold_vertex_count(n, &cleaned.triangles),
+        );
         let geometry = Geometry::new(&cleaned.positions, &cleaned.triangles, &edges.pairs);
         let count_t = |s| cleaned.triangle_status.iter().filter(|&&x| x == s).count();
         let count_v = |s| cleaned.vertex_status.iter().filter(|&&x| x == s).count();
@@ -117,7 +120,7 @@ impl Mesh {
             boundary_edges: edges.boundary_count(),
             boundary_loops: edges.boundary_loops(n),
             nonmanifold_edges: edges.nonmanifold_count(),
-            nonmanifold_vertices: topology::nonmanifold_vertex_count(n, &cleaned.triangles),
+            nonmanifold_vertices,
             inconsistently_oriented_edges: edges.inconsistent,
             euler_characteristic: n as i64 - edges.pairs.len() as i64
                 + cleaned.triangles.len() as i64,

@@ -1,6 +1,8 @@
 //! Combinatorial facts about a triangle list: unique edges, components, boundaries,
 //! manifoldness. Pure index work; no coordinates.
 
+use rayon::prelude::*;
+
 /// Disjoint sets with path halving and union by size.
 pub(crate) struct UnionFind {
     parent: Vec<u32>,
@@ -87,9 +89,8 @@ impl Edges {
                 (lo, hi, c)
             })
             .collect();
-        for k in 0..n_vertices {
-            half[start[k] as usize..start[k + 1] as usize].sort_unstable();
-        }
+        drop(start);
+        half.par_chunk_by_mut(|a, b| a.0 == b.0).for_each(|group| group.sort_unstable());
         let mut pairs = Vec::with_capacity(half.len() / 2 + 1);
         let mut face_count = Vec::with_capacity(half.len() / 2 + 1);
         let mut opposite = vec![[0u32; 3]; triangles.len()];
@@ -169,11 +170,22 @@ pub(crate) fn nonmanifold_vertex_count(n_vertices: usize, triangles: &[[u32; 3]]
             fill[v] += 1;
         }
     }
-    // Scratch buffers reused across vertices: the ring's distinct vertices and a small
-    // union-find over them.
-    let mut count = 0;
-    let mut nodes: Vec<u32> = Vec::new();
-    let mut parent: Vec<u32> = Vec::new();
+    // Per vertex, with scratch buffers reused across the vertices of one worker: the
+    // ring's distinct vertices and a small union-find over them.
+    (0..n_vertices)
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(nodes, parent): &mut (Vec<u32>, Vec<u32>), v| {
+                let ring = &link[start[v] as usize..start[v + 1] as usize];
+                ring.len() > 1 && ring_is_disconnected(ring, nodes, parent)
+            },
+        )
+        .filter(|&bow_tie| bow_tie)
+        .count()
+}
+
+fn ring_is_disconnected(ring: &[[u32; 2]], nodes: &mut Vec<u32>, parent: &mut Vec<u32>) -> bool {
     fn root(parent: &mut [u32], mut x: u32) -> u32 {
         while parent[x as usize] != x {
             parent[x as usize] = parent[parent[x as usize] as usize];
@@ -181,32 +193,23 @@ pub(crate) fn nonmanifold_vertex_count(n_vertices: usize, triangles: &[[u32; 3]]
         }
         x
     }
-    for v in 0..n_vertices {
-        let ring = &link[start[v] as usize..start[v + 1] as usize];
-        if ring.len() <= 1 {
-            continue;
-        }
-        nodes.clear();
-        nodes.extend(ring.iter().flatten());
-        nodes.sort_unstable();
-        nodes.dedup();
-        parent.clear();
-        parent.extend(0..nodes.len() as u32);
-        let mut pieces = nodes.len();
-        for e in ring {
-            let a = nodes.binary_search(&e[0]).expect("ring vertex") as u32;
-            let b = nodes.binary_search(&e[1]).expect("ring vertex") as u32;
-            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
-            if ra != rb {
-                parent[ra as usize] = rb;
-                pieces -= 1;
-            }
-        }
-        if pieces > 1 {
-            count += 1;
+    nodes.clear();
+    nodes.extend(ring.iter().flatten());
+    nodes.sort_unstable();
+    nodes.dedup();
+    parent.clear();
+    parent.extend(0..nodes.len() as u32);
+    let mut pieces = nodes.len();
+    for e in ring {
+        let a = nodes.binary_search(&e[0]).expect("ring vertex") as u32;
+        let b = nodes.binary_search(&e[1]).expect("ring vertex") as u32;
+        let (ra, rb) = (root(parent, a), root(parent, b));
+        if ra != rb {
+            parent[ra as usize] = rb;
+            pieces -= 1;
         }
     }
-    count
+    pieces > 1
 }
 
 #[cfg(test)]
