@@ -215,13 +215,13 @@ LdfStatus ldf_mesh_report(const struct LdfMesh *mesh,
                           struct LdfMeshReport *out,
                           size_t report_size);
 
-// Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity`
+// Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity_bytes`
 // bytes (at least `ldf_mesh_vertex_count(mesh)`, else `LDF_ERR_BUFFER_TOO_SMALL`).
 // Thread-safe.
 LdfStatus ldf_mesh_vertex_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
 // Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
-// `capacity` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
+// `capacity_bytes` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
 // `LDF_ERR_BUFFER_TOO_SMALL`). Thread-safe.
 LdfStatus ldf_mesh_triangle_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
@@ -235,7 +235,7 @@ LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh, double *out);
 // (x, y, z). Thread-safe.
 LdfStatus ldf_mesh_bounding_box(const struct LdfMesh *mesh, double *min, double *max);
 
-// Writes the area of each caller triangle into `out` (`capacity` doubles, at least
+// Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
 // `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. Thread-safe.
 LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
@@ -251,7 +251,7 @@ LdfStatus ldf_mesh_stiffness_nnz(const struct LdfMesh *mesh, size_t *nnz);
 // `n x n` with `n = ldf_mesh_vertex_count(mesh)`; rows of left-out vertices are empty.
 // `row_ptr` receives `n + 1` offsets; `col_idx` and `values` receive
 // `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within each row.
-// `capacity` is the length of `col_idx` and `values`: less than nnz gives
+// `capacity_entries` is the length of `col_idx` and `values`: less than nnz gives
 // `LDF_ERR_BUFFER_TOO_SMALL` and writes nothing. Thread-safe.
 LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
                                  size_t *row_ptr,
@@ -261,7 +261,7 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 
 // Copies the diagonal of the lumped (barycentric) mass matrix M, in the caller's
 // numbering: a third of the area of each incident triangle; NaN for left-out vertices.
-// `out` holds `capacity` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
+// `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
 // entries sum to the mesh's area. Thread-safe.
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
@@ -279,6 +279,18 @@ size_t ldf_last_error(char *buf, size_t len);
 // "LDF_ERR_NULL", ...; "LDF_ERR_UNKNOWN" for a value this library does not define).
 // Never NULL, never to be freed. Thread-safe.
 const char *ldf_status_name(LdfStatus status);
+
+// Sets how many worker threads libldf uses for its parallel work: `n >= 1` threads, or
+// 0 for the default (the `RAYON_NUM_THREADS` environment variable if set, else one per
+// core). Calls already running finish on the threads they started with; later calls
+// use the new setting. Results are bitwise identical whatever the thread count.
+// `n > 1024`: `LDF_ERR_INVALID_ARG`. Thread-safe.
+LdfStatus ldf_set_num_threads(size_t n);
+
+// The number of worker threads libldf's parallel work runs on (starting the pool with
+// the default size if nothing has used it yet); 0 if it cannot be started.
+// Thread-safe.
+size_t ldf_num_threads(void);
 
 // The library version as `major * 10000 + minor * 100 + patch` (compare with
 // `LDF_VERSION_NUMBER` from the header you compiled against). Thread-safe.

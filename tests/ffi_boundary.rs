@@ -57,8 +57,8 @@ fn every_export_runs_inside_the_guard() {
             count += 1;
             let first = body.trim_start_matches('{').trim_start();
             assert!(
-                first.starts_with("guard(") || first.starts_with("guard_or("),
-                "{name} in {} does not start with guard(...) / guard_or(...)",
+                ["guard(", "guard_here(", "guard_or_here("].iter().any(|g| first.starts_with(g)),
+                "{name} in {} does not start with one of the guards",
                 file.display()
             );
         }

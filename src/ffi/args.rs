@@ -18,7 +18,7 @@ fn check_pointer<T>(ptr: *const T, name: &str) -> Result<()> {
     if ptr.is_null() {
         return Err(Error::Null(format!("{name} is NULL")));
     }
-    if (ptr as usize) % std::mem::align_of::<T>() != 0 {
+    if !(ptr as usize).is_multiple_of(std::mem::align_of::<T>()) {
         return Err(Error::InvalidArgument(format!(
             "{name} is not aligned to {} bytes",
             std::mem::align_of::<T>()

@@ -4,7 +4,7 @@
 use std::ffi::{c_char, CStr};
 
 use super::args::{capacity, out_ptr, slice, slice_mut};
-use super::status::{guard, guard_or, LdfStatus};
+use super::status::{guard, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 
@@ -199,7 +199,7 @@ pub unsafe extern "C" fn ldf_mesh_read(path: *const c_char, out: *mut *mut LdfMe
 /// caller error (often, not always, caught as `LDF_ERR_INVALID_ARG`).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_free(mesh: *mut LdfMesh) {
-    guard_or((), || {
+    guard_or_here((), || {
         if mesh.is_null() {
             return;
         }
@@ -219,14 +219,14 @@ pub unsafe extern "C" fn ldf_mesh_free(mesh: *mut LdfMesh) {
 /// per-vertex output. 0 for NULL. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_vertex_count(mesh: *const LdfMesh) -> usize {
-    guard_or(0, || mesh_ref(mesh, "mesh").map(|m| m.input_vertex_count()).unwrap_or(0))
+    guard_or_here(0, || mesh_ref(mesh, "mesh").map(|m| m.input_vertex_count()).unwrap_or(0))
 }
 
 /// Triangles the caller passed when building the mesh: the length of per-triangle
 /// outputs. 0 for NULL. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_triangle_count(mesh: *const LdfMesh) -> usize {
-    guard_or(0, || mesh_ref(mesh, "mesh").map(|m| m.input_triangle_count()).unwrap_or(0))
+    guard_or_here(0, || mesh_ref(mesh, "mesh").map(|m| m.input_triangle_count()).unwrap_or(0))
 }
 
 /// Copies the cleaning report into `*out`.
@@ -245,7 +245,7 @@ pub unsafe extern "C" fn ldf_mesh_report(
     guard(|| {
         let m = mesh_ref(mesh, "mesh")?;
         out_ptr(out, "out")?;
-        if report_size == 0 || report_size % 8 != 0 {
+        if report_size == 0 || !report_size.is_multiple_of(8) {
             return Err(Error::InvalidArgument(format!(
                 "report_size is {report_size}; pass sizeof(LdfMeshReport)"
             )));

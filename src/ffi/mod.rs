@@ -1,8 +1,9 @@
 //! The C ABI: the only place with `extern "C"` and `unsafe`. One file per handle, plus
 //! `status` (codes, last error, the guard), `args` (pointer checks) and `version`.
 //!
-//! Every export runs inside `status::guard` (or `guard_or` for the few that cannot fail),
-//! so no panic crosses the boundary and every failure sets this thread's message.
+//! Every export runs inside one of the guards of `status` (`guard` for fallible calls,
+//! which also moves the work onto libldf's own thread pool, see `threads`), so no panic
+//! crosses the boundary and every failure sets the calling thread's message.
 
 // The pointer contract of every export is the same and is stated once, in the header's
 // conventions block and the README ("API conventions"), not per function.
@@ -11,8 +12,10 @@
 mod args;
 pub mod mesh;
 pub mod status;
+pub mod threads;
 pub mod version;
 
 pub use mesh::*;
 pub use status::*;
+pub use threads::{ldf_num_threads, ldf_set_num_threads};
 pub use version::*;

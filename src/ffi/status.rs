@@ -4,8 +4,9 @@
 use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::Once;
+use std::sync::{Mutex, Once};
 
+use super::threads;
 use crate::error::Error;
 
 /// The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
@@ -51,9 +52,22 @@ pub(crate) fn status_of(e: &Error) -> LdfStatus {
 
 thread_local! {
     static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
-    /// Set while this thread runs inside `guard`, so the panic hook stays quiet there.
+    /// Set while this thread runs the body of an export, so the panic hook stays quiet.
     static IN_GUARD: Cell<bool> = const { Cell::new(false) };
-    static PANIC_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Where recent panics inside libldf happened, as `(payload, location)`. Global rather
+/// than per thread: a panic in a parallel loop happens on one worker and is caught on
+/// another. The catcher finds its entry by payload; the list is kept short.
+static PANIC_LOCATIONS: Mutex<Vec<(String, String)>> = Mutex::new(Vec::new());
+const PANIC_LOCATIONS_KEPT: usize = 16;
+
+fn payload_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic payload".into())
 }
 
 pub(crate) fn set_last_error(message: &str) {
@@ -72,18 +86,13 @@ fn install_panic_hook() {
     HOOK.call_once(|| {
         let previous = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            if IN_GUARD.with(|g| g.get()) {
-                let payload = info
-                    .payload()
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| info.payload().downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "unknown panic payload".into());
-                let place = info
-                    .location()
-                    .map(|l| format!(" at {}:{}", l.file(), l.line()))
-                    .unwrap_or_default();
-                PANIC_MESSAGE.with(|m| *m.borrow_mut() = Some(format!("{payload}{place}")));
+            if IN_GUARD.with(|g| g.get()) || threads::is_worker() {
+                let place = info.location().map(|l| format!("{}:{}", l.file(), l.line())).unwrap_or_default();
+                let mut kept = PANIC_LOCATIONS.lock().unwrap_or_else(|e| e.into_inner());
+                if kept.len() == PANIC_LOCATIONS_KEPT {
+                    kept.remove(0);
+                }
+                kept.push((payload_text(info.payload()), place));
             } else {
                 previous(info);
             }
@@ -91,33 +100,60 @@ fn install_panic_hook() {
     });
 }
 
-/// Runs `f` with panics caught: sets the message on failure, maps it to a status.
-pub(crate) fn guard(f: impl FnOnce() -> Result<(), Error>) -> LdfStatus {
-    guard_or(LDF_ERR_PANIC, || match f() {
-        Ok(()) => LDF_OK,
-        Err(e) => {
-            set_last_error(e.message());
-            status_of(&e)
-        }
-    })
-}
-
-/// Runs an infallible body with panics caught, returning `on_panic` if one happens.
-pub(crate) fn guard_or<T>(on_panic: T, f: impl FnOnce() -> T) -> T {
+/// Runs `f` on this thread with panics caught; `Err` carries the panic's message.
+fn caught<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
     install_panic_hook();
     let was_inside = IN_GUARD.with(|g| g.replace(true));
     let result = catch_unwind(AssertUnwindSafe(f));
     IN_GUARD.with(|g| g.set(was_inside));
+    result.map_err(|payload| {
+        let text = payload_text(payload.as_ref());
+        let mut kept = PANIC_LOCATIONS.lock().unwrap_or_else(|e| e.into_inner());
+        let place = kept.iter().rposition(|(p, _)| *p == text).map(|i| kept.remove(i).1);
+        match place {
+            Some(place) => format!("internal error in libldf (please report): {text} at {place}"),
+            None => format!("internal error in libldf (please report): {text}"),
+        }
+    })
+}
+
+fn to_status(result: std::result::Result<Result<(), Error>, String>) -> LdfStatus {
     match result {
-        Ok(value) => value,
-        Err(_) => {
-            let detail = PANIC_MESSAGE
-                .with(|m| m.borrow_mut().take())
-                .unwrap_or_else(|| "no detail".into());
-            set_last_error(&format!("internal error in libldf (please report): {detail}"));
-            on_panic
+        Ok(Ok(())) => LDF_OK,
+        Ok(Err(e)) => {
+            set_last_error(e.message());
+            status_of(&e)
+        }
+        Err(panic) => {
+            set_last_error(&panic);
+            LDF_ERR_PANIC
         }
     }
+}
+
+/// The guard of every fallible export: runs `f` on libldf's worker pool with panics
+/// caught, then, back on the calling thread, sets the message and maps it to a status.
+pub(crate) fn guard(f: impl FnOnce() -> Result<(), Error>) -> LdfStatus {
+    let result = match threads::run_on_pool(|| caught(f)) {
+        Ok(r) => r,
+        Err(e) => Ok(Err(e)),
+    };
+    to_status(result)
+}
+
+/// As `guard`, but on the calling thread: for calls that must see or change this thread's
+/// state, or that manage the pool itself.
+pub(crate) fn guard_here(f: impl FnOnce() -> Result<(), Error>) -> LdfStatus {
+    to_status(caught(f))
+}
+
+/// For the few exports that cannot fail: runs `f` on the calling thread with panics
+/// caught, returning `on_panic` (and setting the message) if one happens.
+pub(crate) fn guard_or_here<T>(on_panic: T, f: impl FnOnce() -> T) -> T {
+    caught(f).unwrap_or_else(|panic| {
+        set_last_error(&panic);
+        on_panic
+    })
 }
 
 /// Copies this thread's last failure message into `buf` as a NUL-terminated string,
@@ -130,7 +166,7 @@ pub(crate) fn guard_or<T>(on_panic: T, f: impl FnOnce() -> T) -> T {
 /// written): call once with NULL to learn the size. Thread-safe; never fails.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_last_error(buf: *mut c_char, len: usize) -> usize {
-    guard_or(0, || {
+    guard_or_here(0, || {
         LAST_ERROR.with(|m| {
             let m = m.borrow();
             let bytes = m.as_bytes();
@@ -152,7 +188,7 @@ pub unsafe extern "C" fn ldf_last_error(buf: *mut c_char, len: usize) -> usize {
 /// Never NULL, never to be freed. Thread-safe.
 #[no_mangle]
 pub extern "C" fn ldf_status_name(status: LdfStatus) -> *const c_char {
-    guard_or(c"LDF_ERR_UNKNOWN".as_ptr(), || status_name(status).as_ptr())
+    guard_or_here(c"LDF_ERR_UNKNOWN".as_ptr(), || status_name(status).as_ptr())
 }
 
 fn status_name(status: LdfStatus) -> &'static CStr {
@@ -186,7 +222,31 @@ mod tests {
         assert_eq!(status, LDF_ERR_PANIC);
         let msg = last_error();
         assert!(msg.contains("boom 7") && msg.contains("status.rs"), "{msg}");
-        assert_eq!(guard_or(42usize, || panic!("x")), 42);
+        assert_eq!(guard_or_here(42usize, || panic!("x")), 42);
+    }
+
+    #[test]
+    fn a_panic_in_a_parallel_loop_is_caught_too() {
+        use rayon::prelude::*;
+        let status = guard(|| {
+            (0..10_000).into_par_iter().for_each(|i| assert!(i != 5_000, "deep {i}"));
+            Ok(())
+        });
+        assert_eq!(status, LDF_ERR_PANIC);
+        let msg = last_error();
+        assert!(msg.contains("deep 5000"), "{msg}");
+    }
+
+    #[test]
+    fn guarded_work_runs_on_the_pool_and_the_message_lands_here() {
+        let on_worker = std::cell::Cell::new(false);
+        let status = guard(|| {
+            on_worker.set(threads::is_worker());
+            Err(Error::InvalidArgument("seen by the caller".into()))
+        });
+        assert!(on_worker.get());
+        assert_eq!(status, LDF_ERR_INVALID_ARG);
+        assert_eq!(last_error(), "seen by the caller");
     }
 
     #[test]

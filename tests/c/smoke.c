@@ -375,6 +375,30 @@ static void test_files(const char *dir) {
     CHECK(m == NULL);
 }
 
+/* The host chooses libldf's thread count; results do not depend on it. */
+static void test_threads(void) {
+    size_t nnz = 0, n, row_ptr[7];
+    uint32_t col[64];
+    double one[64], two[64], mass1[6], mass2[6];
+    LdfMesh *m = NULL;
+    CHECK(ldf_num_threads() >= 1);
+    EXPECT_ERR(ldf_set_num_threads(100000), LDF_ERR_INVALID_ARG, "100000");
+    CHECK(ldf_set_num_threads(1) == LDF_OK && ldf_num_threads() == 1);
+    CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK);
+    n = ldf_mesh_vertex_count(m);
+    CHECK(n == 6 && ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz <= 64);
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, one, 64) == LDF_OK);
+    CHECK(ldf_mesh_mass(m, mass1, 6) == LDF_OK);
+    ldf_mesh_free(m);
+    CHECK(ldf_set_num_threads(2) == LDF_OK && ldf_num_threads() == 2);
+    CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK);
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, two, 64) == LDF_OK);
+    CHECK(ldf_mesh_mass(m, mass2, 6) == LDF_OK);
+    CHECK(memcmp(one, two, nnz * sizeof one[0]) == 0 && memcmp(mass1, mass2, sizeof mass1) == 0);
+    ldf_mesh_free(m);
+    CHECK(ldf_set_num_threads(0) == LDF_OK && ldf_num_threads() >= 1);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -383,6 +407,7 @@ int main(int argc, char **argv) {
     test_refused_inputs();
     test_cleaning();
     test_files(dir);
+    test_threads();
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }
