@@ -86,7 +86,7 @@ impl Mesh {
     }
 
     fn from_points(points: Vec<[f64; 3]>, triangles: &[u32]) -> Result<Mesh> {
-        if triangles.len() % 3 != 0 {
+        if !triangles.len().is_multiple_of(3) {
             return Err(Error::InvalidArgument(format!(
                 "the triangle array holds {} indices, not a multiple of 3",
                 triangles.len()
@@ -246,7 +246,7 @@ impl Mesh {
 }
 
 fn to_points(len: usize, coord: impl Fn(usize) -> f64) -> Result<Vec<[f64; 3]>> {
-    if len % 3 != 0 {
+    if !len.is_multiple_of(3) {
         return Err(Error::InvalidArgument(format!(
             "the position array holds {len} numbers, not a multiple of 3"
         )));
