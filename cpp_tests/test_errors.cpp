@@ -1,6 +1,7 @@
 // Error paths of the C API as a C++ caller sees them: each bad call returns the
 // documented LDF_ERR_* code, leaves out-parameters alone and sets a non-empty
 // ldf_last_error() message for this thread.
+#include <cstdio>
 #include <cstring>
 #include <thread>
 
@@ -65,6 +66,28 @@ int main() {
 
   expect(ldf_mesh_read(nullptr, &out), LDF_ERR_NULL, "ldf_mesh_read(path = NULL)");
   expect(ldf_mesh_read("/nonexistent/dir/mesh.off", &out), LDF_ERR_IO, "ldf_mesh_read(missing file)");
+  {  // Files written here (ctest runs in the build directory).
+    auto write = [](const char* path, const char* text) {
+      FILE* f = std::fopen(path, "wb");
+      if (f) {
+        std::fputs(text, f);
+        std::fclose(f);
+      }
+      return f != nullptr;
+    };
+    CHECK(write("ldf_err_truncated.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n"), "wrote ldf_err_truncated.off");
+    expect(ldf_mesh_read("ldf_err_truncated.off", &out), LDF_ERR_FORMAT, "ldf_mesh_read(truncated OFF)");
+    CHECK(write("ldf_err_nan.off", "OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n"), "wrote ldf_err_nan.off");
+    expect(ldf_mesh_read("ldf_err_nan.off", &out), LDF_ERR_INVALID_MESH, "ldf_mesh_read(OFF with a NaN coordinate)");
+    CHECK(write("ldf_err_index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), "wrote ldf_err_index.obj");
+    LdfStatus st = ldf_mesh_read("ldf_err_index.obj", &out);
+    const std::string msg = last_error();
+    CHECK((st == LDF_ERR_FORMAT || st == LDF_ERR_INVALID_MESH) && !msg.empty(),
+          std::string("ldf_mesh_read(OBJ face index past the vertices) -> ") + ldf_status_name(st) + ": \"" + msg + "\"");
+    CHECK(write("ldf_err_mesh.txt", "hello\n"), "wrote ldf_err_mesh.txt");
+    expect(ldf_mesh_read("ldf_err_mesh.txt", &out), LDF_ERR_INVALID_ARG, "ldf_mesh_read(unknown extension .txt)");
+    for (const char* p : {"ldf_err_truncated.off", "ldf_err_nan.off", "ldf_err_index.obj", "ldf_err_mesh.txt"}) std::remove(p);
+  }
 
   // Calls on a live mesh with bad arguments.
   LdfMesh* m = nullptr;

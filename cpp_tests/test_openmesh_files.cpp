@@ -8,6 +8,7 @@
 #include "openmesh_util.hpp"
 
 #include <cstdlib>
+#include <cstring>
 
 using namespace ldft;
 
@@ -76,6 +77,27 @@ int main(int argc, char** argv) {
   check_common(file + " f32", a32, reference(a32), r32);
   // ...and close to the double-precision mesh.
   check_f32_vs_f64(file, r64, r32);
+
+  // libldf's own reader keeps the file's numbering, so it must agree with OpenMesh's
+  // arrays element for element (positions within float precision: OpenMesh's OBJ reader
+  // parses through float).
+  LdfMesh* raw = nullptr;
+  CHECK_OK(ldf_mesh_read(data_path(file).c_str(), &raw));
+  MeshPtr mf(raw);
+  if (mf) {
+    const Results rf = fetch(mf.get());
+    const LdfMeshReport& q = rf.report;
+    CHECK(std::memcmp(&q, &rep, sizeof q) == 0, "ldf_mesh_read report == report of OpenMesh's arrays (all fields)");
+    CHECK(rf.vstatus == r64.vstatus && rf.tstatus == r64.tstatus, "ldf_mesh_read status arrays == OpenMesh route");
+    CHECK(rf.row_ptr == r64.row_ptr && rf.col_idx == r64.col_idx, "ldf_mesh_read CSR pattern == OpenMesh route");
+    CHECK_CLOSE(rf.area, r64.area, 1e-6, "ldf_mesh_read area ~ OpenMesh route");
+    double max_abs = 0, worst = 0;
+    for (size_t k = 0; k < rf.values.size() && k < r64.values.size(); ++k) {
+      max_abs = std::max(max_abs, std::fabs(r64.values[k]));
+      worst = std::max(worst, std::fabs(rf.values[k] - r64.values[k]));
+    }
+    CHECK(worst <= 1e-5 * max_abs, "ldf_mesh_read L ~ OpenMesh route (worst " + num(worst) + ")");
+  }
 
   return summary(argv[0]);
 }

@@ -167,8 +167,18 @@ step_examples() {
   "$BUILD/examples-c/mesh_info_static"
   check_needed "$BUILD/examples-c/mesh_info" 1
   check_needed "$BUILD/examples-c/mesh_info_static" 0
-  local f
-  for f in torus.ply grid_hole.obj; do
+  local f msg
+  for f in sphere.off torus.ply grid_hole.obj; do
+    echo "--- mesh_info cpp_tests/data/$f (ldf_mesh_read)"
+    "$BUILD/examples-c/mesh_info" "cpp_tests/data/$f"
+  done
+  echo "--- mesh_info on a missing file: must fail with libldf's message"
+  if msg=$("$BUILD/examples-c/mesh_info" "$BUILD/no-such-mesh.off" 2>&1); then
+    echo "error: mesh_info succeeded on a missing file" >&2; exit 1
+  fi
+  echo "$msg"
+  grep -q "LDF_ERR_IO" <<<"$msg" || { echo "error: no LDF_ERR_IO message" >&2; exit 1; }
+  for f in torus.ply two_pieces.off; do
     echo "--- mesh_info_openmesh cpp_tests/data/$f"
     "$BUILD/examples-openmesh/mesh_info_openmesh" "cpp_tests/data/$f"
   done
