@@ -55,7 +55,13 @@ fn every_export_runs_inside_the_guard() {
         let source = fs::read_to_string(&file).unwrap();
         for (name, body) in exported_functions(&source) {
             count += 1;
-            let first = body.trim_start_matches('{').trim_start();
+            // The first statement, after any comment lines.
+            let first = body
+                .trim_start_matches('{')
+                .lines()
+                .map(str::trim)
+                .find(|l| !l.is_empty() && !l.starts_with("//"))
+                .unwrap_or("");
             assert!(
                 ["guard(", "guard_here(", "guard_or_here("].iter().any(|g| first.starts_with(g)),
                 "{name} in {} does not start with one of the guards",

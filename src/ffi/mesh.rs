@@ -118,6 +118,40 @@ fn counts(n_vertices: usize, n_triangles: usize) -> Result<(usize, usize)> {
     Ok((n3, m3))
 }
 
+/// The body of `ldf_mesh_new*`, for either precision.
+///
+/// # Safety
+/// `xyz` and `triangles`, if non-NULL, hold `n_vertices * 3` and `n_triangles * 3` values.
+unsafe fn new_from_arrays<T>(
+    xyz: *const T,
+    n_vertices: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+    out: *mut *mut LdfMesh,
+    build: fn(&[T], &[u32]) -> Result<Mesh>,
+) -> Result<()> {
+    out_ptr(out, "out")?;
+    let (n3, m3) = counts(n_vertices, n_triangles)?;
+    // SAFETY: the caller promises the sizes above.
+    let (xyz, tris) = unsafe { (slice(xyz, n3, "xyz")?, slice(triangles, m3, "triangles")?) };
+    hand_out(build(xyz, tris)?, out);
+    Ok(())
+}
+
+/// Copies per-element status codes into a caller buffer of `capacity_bytes`.
+///
+/// # Safety
+/// `out`, if non-NULL, holds `capacity_bytes` writable bytes.
+unsafe fn copy_status<S: Copy + Into<u8>>(status: &[S], out: *mut u8, capacity_bytes: usize) -> Result<()> {
+    capacity(status.len(), capacity_bytes, "out")?;
+    // SAFETY: the caller promises `capacity_bytes >= status.len()` writable bytes.
+    let out = unsafe { slice_mut(out, status.len(), "out")? };
+    for (o, &s) in out.iter_mut().zip(status) {
+        *o = s.into();
+    }
+    Ok(())
+}
+
 /// Builds a mesh from double-precision positions.
 ///
 /// `xyz` holds `n_vertices * 3` numbers, row-major (x0 y0 z0 x1 ...: for Eigen/libigl use
@@ -140,14 +174,8 @@ pub unsafe extern "C" fn ldf_mesh_new(
     n_triangles: usize,
     out: *mut *mut LdfMesh,
 ) -> LdfStatus {
-    guard(|| {
-        out_ptr(out, "out")?;
-        let (n3, m3) = counts(n_vertices, n_triangles)?;
-        // SAFETY: the caller promises n_vertices * 3 doubles and n_triangles * 3 indices.
-        let (xyz, tris) = unsafe { (slice(xyz, n3, "xyz")?, slice(triangles, m3, "triangles")?) };
-        hand_out(Mesh::new(xyz, tris)?, out);
-        Ok(())
-    })
+    // SAFETY: forwarded from this function's contract.
+    guard(|| unsafe { new_from_arrays(xyz, n_vertices, triangles, n_triangles, out, Mesh::new) })
 }
 
 /// As `ldf_mesh_new`, from single-precision positions (widened to double inside; every
@@ -160,14 +188,8 @@ pub unsafe extern "C" fn ldf_mesh_new_f32(
     n_triangles: usize,
     out: *mut *mut LdfMesh,
 ) -> LdfStatus {
-    guard(|| {
-        out_ptr(out, "out")?;
-        let (n3, m3) = counts(n_vertices, n_triangles)?;
-        // SAFETY: as in ldf_mesh_new.
-        let (xyz, tris) = unsafe { (slice(xyz, n3, "xyz")?, slice(triangles, m3, "triangles")?) };
-        hand_out(Mesh::from_f32(xyz, tris)?, out);
-        Ok(())
-    })
+    // SAFETY: forwarded from this function's contract.
+    guard(|| unsafe { new_from_arrays(xyz, n_vertices, triangles, n_triangles, out, Mesh::from_f32) })
 }
 
 /// Reads a mesh file and builds a mesh from it, in the file's vertex numbering.
@@ -290,17 +312,8 @@ pub unsafe extern "C" fn ldf_mesh_vertex_status(
     out: *mut u8,
     capacity_bytes: usize,
 ) -> LdfStatus {
-    guard(|| {
-        let m = mesh_ref(mesh, "mesh")?;
-        let status = m.vertex_status();
-        capacity(status.len(), capacity_bytes, "out")?;
-        // SAFETY: the caller promises `capacity_bytes >= status.len()` writable bytes.
-        let out = unsafe { slice_mut(out, status.len(), "out")? };
-        for (o, s) in out.iter_mut().zip(status) {
-            *o = *s as u8;
-        }
-        Ok(())
-    })
+    // SAFETY: forwarded from this function's contract.
+    guard(|| unsafe { copy_status(mesh_ref(mesh, "mesh")?.vertex_status(), out, capacity_bytes) })
 }
 
 /// Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
@@ -312,17 +325,8 @@ pub unsafe extern "C" fn ldf_mesh_triangle_status(
     out: *mut u8,
     capacity_bytes: usize,
 ) -> LdfStatus {
-    guard(|| {
-        let m = mesh_ref(mesh, "mesh")?;
-        let status = m.triangle_status();
-        capacity(status.len(), capacity_bytes, "out")?;
-        // SAFETY: the caller promises `capacity_bytes >= status.len()` writable bytes.
-        let out = unsafe { slice_mut(out, status.len(), "out")? };
-        for (o, s) in out.iter_mut().zip(status) {
-            *o = *s as u8;
-        }
-        Ok(())
-    })
+    // SAFETY: forwarded from this function's contract.
+    guard(|| unsafe { copy_status(mesh_ref(mesh, "mesh")?.triangle_status(), out, capacity_bytes) })
 }
 
 unsafe fn write_scalar(out: *mut f64, value: f64) -> Result<()> {

@@ -79,3 +79,15 @@ impl MeshReport {
             && self.inconsistently_oriented_edges == 0
     }
 }
+
+impl From<VertexStatus> for u8 {
+    fn from(s: VertexStatus) -> u8 {
+        s as u8
+    }
+}
+
+impl From<TriangleStatus> for u8 {
+    fn from(s: TriangleStatus) -> u8 {
+        s as u8
+    }
+}
