@@ -132,8 +132,8 @@ class Ldf:
         lib.ldf_mesh_vertex_count.restype = ctypes.c_size_t
         lib.ldf_mesh_stiffness_nnz.argtypes = [ctypes.c_void_p, c_size_p]
         lib.ldf_mesh_stiffness_nnz.restype = ctypes.c_int32
-        lib.ldf_mesh_stiffness_csr.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                                               ctypes.c_size_t]
+        lib.ldf_mesh_stiffness_csr.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
+                                               ctypes.c_void_p, ctypes.c_size_t]
         lib.ldf_mesh_stiffness_csr.restype = ctypes.c_int32
         lib.ldf_mesh_mass.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t]
         lib.ldf_mesh_mass.restype = ctypes.c_int32
@@ -165,7 +165,7 @@ class Ldf:
         col_idx = np.empty(nnz, dtype=np.uint32)
         values = np.empty(nnz, dtype=np.float64)
         mass = np.empty(n, dtype=np.float64)
-        self.check(self.lib.ldf_mesh_stiffness_csr(mesh, row_ptr.ctypes.data, col_idx.ctypes.data,
+        self.check(self.lib.ldf_mesh_stiffness_csr(mesh, row_ptr.ctypes.data, n + 1, col_idx.ctypes.data,
                                                    values.ctypes.data, nnz), "ldf_mesh_stiffness_csr")
         self.check(self.lib.ldf_mesh_mass(mesh, mass.ctypes.data, n), "ldf_mesh_mass")
         return row_ptr, col_idx, values, mass

@@ -164,7 +164,7 @@ inline Results fetch(const LdfMesh* m) {
   r.row_ptr.assign(nv + 1, 0);
   r.col_idx.assign(r.nnz, 0);
   r.values.assign(r.nnz, 0.0);
-  CHECK_OK(ldf_mesh_stiffness_csr(m, r.row_ptr.data(), r.col_idx.data(), r.values.data(), r.nnz));
+  CHECK_OK(ldf_mesh_stiffness_csr(m, r.row_ptr.data(), r.row_ptr.size(), r.col_idx.data(), r.values.data(), r.nnz));
   r.mass.assign(nv, -1.0);
   CHECK_OK(ldf_mesh_mass(m, r.mass.data(), r.mass.size()));
   return r;

@@ -123,11 +123,13 @@ int main() {
   std::vector<size_t> rp(5);
   std::vector<uint32_t> ci(nnz);
   std::vector<double> vals(nnz, 7.0);
-  expect(ldf_mesh_stiffness_csr(m, rp.data(), ci.data(), vals.data(), nnz - 1), LDF_ERR_BUFFER_TOO_SMALL,
+  expect(ldf_mesh_stiffness_csr(m, rp.data(), rp.size(), ci.data(), vals.data(), nnz - 1), LDF_ERR_BUFFER_TOO_SMALL,
          "stiffness CSR with capacity nnz - 1");
+  expect(ldf_mesh_stiffness_csr(m, rp.data(), rp.size() - 1, ci.data(), vals.data(), nnz), LDF_ERR_BUFFER_TOO_SMALL,
+         "stiffness CSR with row_ptr capacity n");
   CHECK(std::all_of(vals.begin(), vals.end(), [](double v) { return v == 7.0; }),
         "a too-small CSR buffer is left unwritten");
-  expect(ldf_mesh_stiffness_csr(m, nullptr, ci.data(), vals.data(), nnz), LDF_ERR_NULL, "stiffness CSR row_ptr = NULL");
+  expect(ldf_mesh_stiffness_csr(m, nullptr, rp.size(), ci.data(), vals.data(), nnz), LDF_ERR_NULL, "stiffness CSR row_ptr = NULL");
   expect(ldf_mesh_stiffness_nnz(nullptr, &nnz), LDF_ERR_NULL, "ldf_mesh_stiffness_nnz(NULL)");
 
   // The message buffer protocol: size query, truncation, NUL termination.
@@ -147,6 +149,8 @@ int main() {
   std::string other;
   std::thread([&] { other = last_error(); }).join();
   CHECK(other.empty(), "a new thread sees an empty message (\"" + other + "\")");
+
+  expect(ldf_set_num_threads(100000), LDF_ERR_INVALID_ARG, "ldf_set_num_threads(100000)");
 
   // Status names and no-ops.
   CHECK(std::string(ldf_status_name(LDF_OK)) == "LDF_OK", "ldf_status_name(LDF_OK)");

@@ -78,6 +78,23 @@ int main(int argc, char** argv) {
   // ...and close to the double-precision mesh.
   check_f32_vs_f64(file, r64, r32);
 
+  // Thread count: results are documented as bitwise identical.
+  CHECK_OK(ldf_set_num_threads(1));
+  CHECK(ldf_num_threads() == 1, "ldf_set_num_threads(1) -> ldf_num_threads() == 1");
+  {
+    MeshPtr m1 = make_mesh(a);
+    if (m1) {
+      const Results r1 = fetch(m1.get());
+      // (memcmp for M: NaN entries of left-out vertices never compare equal with ==)
+      CHECK(r1.values == r64.values && r1.mass.size() == r64.mass.size() &&
+                std::memcmp(r1.mass.data(), r64.mass.data(), r1.mass.size() * sizeof(double)) == 0 &&
+                r1.area == r64.area &&
+                std::memcmp(&r1.report, &r64.report, sizeof r1.report) == 0,
+            "1 thread: L, M, area and report bitwise equal to the default pool's");
+    }
+  }
+  CHECK_OK(ldf_set_num_threads(0));
+
   // libldf's own reader keeps the file's numbering, so it must agree with OpenMesh's
   // arrays element for element (positions within float precision: OpenMesh's OBJ reader
   // parses through float).

@@ -2,6 +2,7 @@
 // included by several translation units (C++ and C) linked into one program.
 #include <ldf.h>
 
+#include <cstddef>
 #include <cstring>
 #include <type_traits>
 
@@ -26,7 +27,12 @@ static_assert(LDF_OK == 0 && LDF_ERR_NULL > 0 && LDF_ERR_PANIC > LDF_ERR_NULL, "
 static_assert(std::is_same<LdfStatus, int32_t>::value, "LdfStatus is int32_t");
 static_assert(std::is_standard_layout<LdfMeshReport>::value && sizeof(LdfMeshReport) % 8 == 0,
               "LdfMeshReport is a C struct of 8-byte fields");
-static_assert(sizeof(LdfMeshReport) == 18 * 8, "LdfMeshReport has the 18 fields of this version");
+// Fields may only be added at the end (see ldf.h): the ones this test knows keep their
+// offsets, which is what callers built against an older header rely on.
+static_assert(offsetof(LdfMeshReport, input_vertices) == 0 && offsetof(LdfMeshReport, triangles) == 3 * 8 &&
+                  offsetof(LdfMeshReport, components) == 8 * 8 && offsetof(LdfMeshReport, boundary_loops) == 13 * 8 &&
+                  offsetof(LdfMeshReport, euler_characteristic) == 17 * 8 && sizeof(LdfMeshReport) >= 18 * 8,
+              "LdfMeshReport layout of ABI 1");
 
 int main() {
   std::printf("header %s (%d, ABI %d), library %s (%u, ABI %u)\n", LDF_VERSION_STRING, LDF_VERSION_NUMBER,

@@ -186,11 +186,12 @@ LdfStatus ldf_mesh_new_f32(const float *xyz,
 // `path` is a NUL-terminated UTF-8 path; the format follows the extension (`.off`,
 // `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
 // corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
-// (truncated, wrong counts, bad syntax, faces with fewer than three corners):
-// `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
+// (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
+// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
 // the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
 // with `ldf_mesh_free`. Thread-safe.
-LdfStatus ldf_mesh_read(const char *path, struct LdfMesh **out);
+LdfStatus ldf_mesh_read(const char *path,
+                        struct LdfMesh **out);
 
 // Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
 // caller error (often, not always, caught as `LDF_ERR_INVALID_ARG`).
@@ -249,12 +250,15 @@ LdfStatus ldf_mesh_stiffness_nnz(const struct LdfMesh *mesh, size_t *nnz);
 // L is symmetric positive semi-definite (diagonal >= 0, off-diagonal
 // `-(cot a + cot b) / 2`, rows summing to 0; the negative of libigl's `cotmatrix`),
 // `n x n` with `n = ldf_mesh_vertex_count(mesh)`; rows of left-out vertices are empty.
-// `row_ptr` receives `n + 1` offsets; `col_idx` and `values` receive
-// `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within each row.
-// `capacity_entries` is the length of `col_idx` and `values`: less than nnz gives
-// `LDF_ERR_BUFFER_TOO_SMALL` and writes nothing. Thread-safe.
+// `row_ptr` receives `n + 1` offsets (`row_ptr_capacity` is its length); `col_idx` and
+// `values` receive `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within
+// each row (`capacity_entries` is their length). Either capacity too small:
+// `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
+// `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
+// convert while copying. Thread-safe.
 LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
                                  size_t *row_ptr,
+                                 size_t row_ptr_capacity,
                                  uint32_t *col_idx,
                                  double *values,
                                  size_t capacity_entries);

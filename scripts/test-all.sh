@@ -5,7 +5,8 @@
 #
 #  1. system packages  installs what is missing (apt-get, as root or with sudo; otherwise
 #                      stops and prints the command to run)
-#  2. cargo test       Rust unit/integration tests and the C smoke test (release profile)
+#  2. cargo test       cargo build --release, the Rust unit/integration tests and the
+#                      C smoke test (cargo test --release), then the main job's example
 #  3. header           scripts/gen-header.sh --check (include/ldf.h matches src/ffi)
 #  4. cmake install    top-level CMakeLists.txt: cargo build, install into build/test-prefix
 #  5. cpp_tests        C++ tests (OpenMesh, CGAL) against the installed package, via ctest
@@ -69,8 +70,9 @@ on_exit() {
 trap on_exit EXIT
 
 check_needed() {  # check_needed EXE 0|1: does EXE's dynamic section need libldf.so.<ABI>?
-  local exe="$1" want="$2" soname="libldf.so.$ABI"
-  if readelf -d "$exe" | grep -qF "[$soname]"; then
+  local exe="$1" want="$2" soname="libldf.so.$ABI" dyn
+  dyn=$(readelf -d "$exe")  # (not piped into grep -q: with pipefail, SIGPIPE could fail it)
+  if grep -qF "[$soname]" <<<"$dyn"; then
     [ "$want" = 1 ] || { echo "error: $exe needs $soname, but should be linked statically" >&2; return 1; }
   else
     [ "$want" = 0 ] || { echo "error: $exe does not need $soname" >&2; return 1; }
@@ -80,13 +82,15 @@ check_needed() {  # check_needed EXE 0|1: does EXE's dynamic section need libldf
 
 ABI=$(sed -n 's/^abi_major *= *\([0-9]*\).*/\1/p' Cargo.toml | head -n1)
 VERSION=$(sed -n 's/^version *= *"\([0-9.]*\)".*/\1/p' Cargo.toml | head -n1)
+[ -n "$ABI" ] && [ -n "$VERSION" ] || { echo "error: cannot read version/abi_major from Cargo.toml" >&2; exit 1; }
 
 # ---- 1. system packages ------------------------------------------------------------------
 step_packages() {
   if command -v dpkg >/dev/null; then
-    local p missing=() sudo=()
+    local p st missing=() sudo=()
     for p in "${PACKAGES[@]}"; do
-      dpkg -s "$p" 2>/dev/null | grep -q '^Status: install ok installed' || missing+=("$p")
+      st=$(dpkg -s "$p" 2>/dev/null || true)
+      grep -q '^Status: install ok installed' <<<"$st" || missing+=("$p")
     done
     if [ "${#missing[@]}" -eq 0 ]; then
       echo "all present: ${PACKAGES[*]}"
@@ -118,9 +122,11 @@ step_packages() {
 
 # ---- 2. cargo test -----------------------------------------------------------------------
 step_cargo() {
-  # --release: the CMake step builds the release library next, and reuses every
-  # dependency compiled here instead of compiling them a second time.
+  # --release: the same build the CMake step uses, so nothing is compiled twice.
+  cargo build --release --lib --jobs "$JOBS"
   cargo test --release --jobs "$JOBS"
+  echo "--- the main job (README quick start): cargo run --release --example mesh_report"
+  cargo run --release --jobs "$JOBS" --example mesh_report
 }
 
 # ---- 3. header ---------------------------------------------------------------------------
@@ -142,7 +148,7 @@ step_cmake() {
   done
   [ "$(readlink "$PREFIX/lib/libldf.so")" = "libldf.so.$ABI" ] ||
     { echo "error: lib/libldf.so is not a symlink to libldf.so.$ABI" >&2; exit 1; }
-  readelf -d "$PREFIX/lib/libldf.so.$ABI" | grep -qF "Library soname: [libldf.so.$ABI]" ||
+  grep -qF "Library soname: [libldf.so.$ABI]" <<<"$(readelf -d "$PREFIX/lib/libldf.so.$ABI")" ||
     { echo "error: libldf.so.$ABI does not have the SONAME libldf.so.$ABI" >&2; exit 1; }
   echo "installed into $PREFIX: libldf.so.$ABI (SONAME ok), libldf.so -> libldf.so.$ABI, libldf.a,"
   echo "  include/ldf.h, lib/cmake/ldf/ldfConfig{,Version}.cmake, lib/pkgconfig/ldf.pc"

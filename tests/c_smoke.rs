@@ -5,10 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// target/<profile>, where cargo put libldf.so and libldf.a for this test run.
+/// target/<profile>/deps, where this `cargo test` run put the libldf.so and libldf.a it
+/// built (only `cargo build` also copies them up to target/<profile>).
 fn artifact_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
-    exe.parent().unwrap().parent().unwrap().to_path_buf() // .../deps/<test> -> .../<profile>
+    exe.parent().unwrap().to_path_buf() // .../<profile>/deps/<test binary>
 }
 
 fn compiler(cpp: bool) -> cc::Build {

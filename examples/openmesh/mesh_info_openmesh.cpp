@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     std::vector<size_t> row_ptr(n + 1);
     std::vector<uint32_t> col(nnz);
     std::vector<double> val(nnz), mass(n);
-    LDF_CHECK(ldf_mesh_stiffness_csr(mesh.get(), row_ptr.data(), col.data(), val.data(), nnz));
+    LDF_CHECK(ldf_mesh_stiffness_csr(mesh.get(), row_ptr.data(), row_ptr.size(), col.data(), val.data(), nnz));
     LDF_CHECK(ldf_mesh_mass(mesh.get(), mass.data(), mass.size()));
     double area = 0;
     LDF_CHECK(ldf_mesh_area(mesh.get(), &area));

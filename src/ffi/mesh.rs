@@ -197,8 +197,8 @@ pub unsafe extern "C" fn ldf_mesh_new_f32(
 /// `path` is a NUL-terminated UTF-8 path; the format follows the extension (`.off`,
 /// `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
 /// corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
-/// (truncated, wrong counts, bad syntax, faces with fewer than three corners):
-/// `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
+/// (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
+/// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
 /// the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
 /// with `ldf_mesh_free`. Thread-safe.
 #[no_mangle]
@@ -412,14 +412,17 @@ pub unsafe extern "C" fn ldf_mesh_stiffness_nnz(mesh: *const LdfMesh, nnz: *mut 
 /// L is symmetric positive semi-definite (diagonal >= 0, off-diagonal
 /// `-(cot a + cot b) / 2`, rows summing to 0; the negative of libigl's `cotmatrix`),
 /// `n x n` with `n = ldf_mesh_vertex_count(mesh)`; rows of left-out vertices are empty.
-/// `row_ptr` receives `n + 1` offsets; `col_idx` and `values` receive
-/// `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within each row.
-/// `capacity_entries` is the length of `col_idx` and `values`: less than nnz gives
-/// `LDF_ERR_BUFFER_TOO_SMALL` and writes nothing. Thread-safe.
+/// `row_ptr` receives `n + 1` offsets (`row_ptr_capacity` is its length); `col_idx` and
+/// `values` receive `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within
+/// each row (`capacity_entries` is their length). Either capacity too small:
+/// `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
+/// `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
+/// convert while copying. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_stiffness_csr(
     mesh: *const LdfMesh,
     row_ptr: *mut usize,
+    row_ptr_capacity: usize,
     col_idx: *mut u32,
     values: *mut f64,
     capacity_entries: usize,
@@ -427,11 +430,13 @@ pub unsafe extern "C" fn ldf_mesh_stiffness_csr(
     guard(|| {
         let m = mesh_ref(mesh, "mesh")?;
         let nnz = m.operators().stiffness_nnz();
+        let rows = m.input_vertex_count() + 1;
+        capacity(rows, row_ptr_capacity, "row_ptr")?;
         capacity(nnz, capacity_entries, "col_idx/values")?;
-        // SAFETY: the caller promises n + 1 offsets and `capacity_entries >= nnz` entries.
+        // SAFETY: the caller promises the capacities, which cover `rows` and `nnz`.
         let (rp, ci, v) = unsafe {
             (
-                slice_mut(row_ptr, m.input_vertex_count() + 1, "row_ptr")?,
+                slice_mut(row_ptr, rows, "row_ptr")?,
                 slice_mut(col_idx, nnz, "col_idx")?,
                 slice_mut(values, nnz, "values")?,
             )

@@ -87,8 +87,9 @@ static void check_operators(const LdfMesh *m, double area) {
     CHECK(ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz > n);
     col = calloc(nnz, sizeof *col);
     val = calloc(nnz, sizeof *val);
-    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, col, val, nnz - 1), LDF_ERR_BUFFER_TOO_SMALL, "needed");
-    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, val, nnz) == LDF_OK);
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, n + 1, col, val, nnz - 1), LDF_ERR_BUFFER_TOO_SMALL, "needed");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, n, col, val, nnz), LDF_ERR_BUFFER_TOO_SMALL, "row_ptr");
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, n + 1, col, val, nnz) == LDF_OK);
     CHECK(row_ptr[0] == 0 && row_ptr[n] == nnz);
     for (i = 0; i < n; ++i) {
         double row_sum = 0, diag = -1;
@@ -110,9 +111,9 @@ static void check_operators(const LdfMesh *m, double area) {
     for (i = 0; i < n; ++i) mass_sum += mass[i];
     CHECK(fabs(mass_sum - area) < 1e-12 * area);
     EXPECT_ERR(ldf_mesh_stiffness_nnz(m, NULL), LDF_ERR_NULL, "nnz");
-    EXPECT_ERR(ldf_mesh_stiffness_csr(m, NULL, col, val, nnz), LDF_ERR_NULL, "row_ptr");
-    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, NULL, val, nnz), LDF_ERR_NULL, "col_idx");
-    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, col, NULL, nnz), LDF_ERR_NULL, "values");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, NULL, n + 1, col, val, nnz), LDF_ERR_NULL, "row_ptr");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, n + 1, NULL, val, nnz), LDF_ERR_NULL, "col_idx");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(m, row_ptr, n + 1, col, NULL, nnz), LDF_ERR_NULL, "values");
     EXPECT_ERR(ldf_mesh_mass(m, NULL, n), LDF_ERR_NULL, "out");
     free(row_ptr);
     free(col);
@@ -181,7 +182,7 @@ static void test_octahedron(void) {
     EXPECT_ERR(ldf_mesh_bounding_box(m, NULL, hi), LDF_ERR_NULL, "min");
     EXPECT_ERR(ldf_mesh_bounding_box(m, lo, NULL), LDF_ERR_NULL, "max");
     EXPECT_ERR(ldf_mesh_stiffness_nnz(NULL, NULL), LDF_ERR_NULL, "mesh");
-    EXPECT_ERR(ldf_mesh_stiffness_csr(NULL, NULL, NULL, NULL, 0), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_stiffness_csr(NULL, NULL, 0, NULL, NULL, 0), LDF_ERR_NULL, "mesh");
     EXPECT_ERR(ldf_mesh_mass(NULL, NULL, 0), LDF_ERR_NULL, "mesh");
     CHECK(ldf_mesh_vertex_count(NULL) == 0 && ldf_mesh_triangle_count(NULL) == 0);
     {
@@ -288,7 +289,7 @@ static void test_cleaning(void) {
         uint32_t col[64];
         double val[64];
         CHECK(ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz == 6 + 2 * 12);
-        CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, val, 64) == LDF_OK);
+        CHECK(ldf_mesh_stiffness_csr(m, row_ptr, 11, col, val, 64) == LDF_OK);
         for (i = 6; i < 10; ++i) CHECK(row_ptr[i] == row_ptr[i + 1]); /* left-out rows empty */
     }
     ldf_mesh_free(m);
@@ -387,12 +388,12 @@ static void test_threads(void) {
     CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK);
     n = ldf_mesh_vertex_count(m);
     CHECK(n == 6 && ldf_mesh_stiffness_nnz(m, &nnz) == LDF_OK && nnz <= 64);
-    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, one, 64) == LDF_OK);
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, 7, col, one, 64) == LDF_OK);
     CHECK(ldf_mesh_mass(m, mass1, 6) == LDF_OK);
     ldf_mesh_free(m);
     CHECK(ldf_set_num_threads(2) == LDF_OK && ldf_num_threads() == 2);
     CHECK(ldf_mesh_new(OCTA_XYZ, 6, OCTA_TRI, 8, &m) == LDF_OK);
-    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, col, two, 64) == LDF_OK);
+    CHECK(ldf_mesh_stiffness_csr(m, row_ptr, 7, col, two, 64) == LDF_OK);
     CHECK(ldf_mesh_mass(m, mass2, 6) == LDF_OK);
     CHECK(memcmp(one, two, nnz * sizeof one[0]) == 0 && memcmp(mass1, mass2, sizeof mass1) == 0);
     ldf_mesh_free(m);
