@@ -218,31 +218,35 @@ LdfStatus ldf_mesh_report(const struct LdfMesh *mesh,
 
 // Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity_bytes`
 // bytes (at least `ldf_mesh_vertex_count(mesh)`, else `LDF_ERR_BUFFER_TOO_SMALL`).
-// Thread-safe.
+// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_vertex_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
 // Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
 // `capacity_bytes` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
-// `LDF_ERR_BUFFER_TOO_SMALL`). Thread-safe.
+// `LDF_ERR_BUFFER_TOO_SMALL`). NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_triangle_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
-// Writes the total area of the working (kept) mesh into `*out`. Thread-safe.
-LdfStatus ldf_mesh_area(const struct LdfMesh *mesh, double *out);
+// Writes the total area of the working (kept) mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_area(const struct LdfMesh *mesh,
+                        double *out);
 
-// Writes the mean edge length of the working mesh into `*out`. Thread-safe.
-LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh, double *out);
+// Writes the mean edge length of the working mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh,
+                                    double *out);
 
 // Writes the bounding box of the working mesh's vertices: `min[3]` and `max[3]`
-// (x, y, z). Thread-safe.
+// (x, y, z). NULL `mesh`, `min` or `max`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_bounding_box(const struct LdfMesh *mesh, double *min, double *max);
 
 // Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
-// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. Thread-safe.
-LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
+// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh,
+                                  double *out,
+                                  size_t capacity_doubles);
 
 // Writes the number of stored entries of the stiffness matrix L into `*nnz`: the size
 // of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches
-// the operators on first use. Thread-safe.
+// the operators on first use. NULL `mesh` or `nnz`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_stiffness_nnz(const struct LdfMesh *mesh, size_t *nnz);
 
 // Copies the cotangent stiffness matrix L in CSR form, in the caller's vertex numbering.
@@ -255,7 +259,7 @@ LdfStatus ldf_mesh_stiffness_nnz(const struct LdfMesh *mesh, size_t *nnz);
 // each row (`capacity_entries` is their length). Either capacity too small:
 // `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
 // `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
-// convert while copying. Thread-safe.
+// convert while copying. NULL for any pointer: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
                                  size_t *row_ptr,
                                  size_t row_ptr_capacity,
@@ -266,7 +270,7 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 // Copies the diagonal of the lumped (barycentric) mass matrix M, in the caller's
 // numbering: a third of the area of each incident triangle; NaN for left-out vertices.
 // `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
-// entries sum to the mesh's area. Thread-safe.
+// entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
 // Copies this thread's last failure message into `buf` as a NUL-terminated string,

@@ -305,7 +305,7 @@ pub unsafe extern "C" fn ldf_mesh_report(
 
 /// Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity_bytes`
 /// bytes (at least `ldf_mesh_vertex_count(mesh)`, else `LDF_ERR_BUFFER_TOO_SMALL`).
-/// Thread-safe.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_vertex_status(
     mesh: *const LdfMesh,
@@ -318,7 +318,7 @@ pub unsafe extern "C" fn ldf_mesh_vertex_status(
 
 /// Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
 /// `capacity_bytes` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
-/// `LDF_ERR_BUFFER_TOO_SMALL`). Thread-safe.
+/// `LDF_ERR_BUFFER_TOO_SMALL`). NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_triangle_status(
     mesh: *const LdfMesh,
@@ -336,7 +336,7 @@ unsafe fn write_scalar(out: *mut f64, value: f64) -> Result<()> {
     Ok(())
 }
 
-/// Writes the total area of the working (kept) mesh into `*out`. Thread-safe.
+/// Writes the total area of the working (kept) mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_area(mesh: *const LdfMesh, out: *mut f64) -> LdfStatus {
     guard(|| {
@@ -346,7 +346,7 @@ pub unsafe extern "C" fn ldf_mesh_area(mesh: *const LdfMesh, out: *mut f64) -> L
     })
 }
 
-/// Writes the mean edge length of the working mesh into `*out`. Thread-safe.
+/// Writes the mean edge length of the working mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_mean_edge_length(mesh: *const LdfMesh, out: *mut f64) -> LdfStatus {
     guard(|| {
@@ -357,7 +357,7 @@ pub unsafe extern "C" fn ldf_mesh_mean_edge_length(mesh: *const LdfMesh, out: *m
 }
 
 /// Writes the bounding box of the working mesh's vertices: `min[3]` and `max[3]`
-/// (x, y, z). Thread-safe.
+/// (x, y, z). NULL `mesh`, `min` or `max`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_bounding_box(
     mesh: *const LdfMesh,
@@ -376,7 +376,7 @@ pub unsafe extern "C" fn ldf_mesh_bounding_box(
 }
 
 /// Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
-/// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. Thread-safe.
+/// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_triangle_areas(
     mesh: *const LdfMesh,
@@ -395,7 +395,7 @@ pub unsafe extern "C" fn ldf_mesh_triangle_areas(
 
 /// Writes the number of stored entries of the stiffness matrix L into `*nnz`: the size
 /// of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches
-/// the operators on first use. Thread-safe.
+/// the operators on first use. NULL `mesh` or `nnz`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_stiffness_nnz(mesh: *const LdfMesh, nnz: *mut usize) -> LdfStatus {
     guard(|| {
@@ -417,7 +417,7 @@ pub unsafe extern "C" fn ldf_mesh_stiffness_nnz(mesh: *const LdfMesh, nnz: *mut 
 /// each row (`capacity_entries` is their length). Either capacity too small:
 /// `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
 /// `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
-/// convert while copying. Thread-safe.
+/// convert while copying. NULL for any pointer: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_stiffness_csr(
     mesh: *const LdfMesh,
@@ -449,7 +449,7 @@ pub unsafe extern "C" fn ldf_mesh_stiffness_csr(
 /// Copies the diagonal of the lumped (barycentric) mass matrix M, in the caller's
 /// numbering: a third of the area of each incident triangle; NaN for left-out vertices.
 /// `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
-/// entries sum to the mesh's area. Thread-safe.
+/// entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_mass(
     mesh: *const LdfMesh,
