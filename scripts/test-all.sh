@@ -7,6 +7,7 @@
 #                      stops and prints the command to run)
 #  2. cargo test       cargo build --release, the Rust unit/integration tests and the
 #                      C smoke test (cargo test --release), then the main job's example
+#  2b. memcheck        the C smoke test's programs under valgrind (skipped if not installed)
 #  3. header           scripts/gen-header.sh --check (include/ldf.h matches src/ffi)
 #  4. cmake install    top-level CMakeLists.txt: cargo build, install into build/test-prefix
 #  5. cpp_tests        C++ tests (OpenMesh, CGAL) against the installed package, via ctest
@@ -17,8 +18,8 @@
 # build directories are reused). Everything goes under build/ (git-ignored), and the
 # Rust build under cargo's target/ (CARGO_TARGET_DIR, when set, is honoured by both
 # cargo test and the CMake build, so nothing is compiled twice). JOBS=N sets parallelism.
-# TEST_ALL_SKIP="cargo header" skips steps by key (packages cargo header cmake cpp_tests
-# examples pkgconfig), reported as skipped: for local use while a step is known broken.
+# TEST_ALL_SKIP="cargo header" skips steps by key (packages cargo memcheck header cmake
+# cpp_tests examples pkgconfig), reported as skipped: for local use while a step is known broken.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -28,7 +29,7 @@ PREFIX="$BUILD/test-prefix"
 JOBS=${JOBS:-$(nproc 2>/dev/null || echo 2)}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 export CMAKE_BUILD_PARALLEL_LEVEL="$JOBS"
-PACKAGES=(cmake make gcc g++ binutils pkg-config libopenmesh-dev libcgal-dev)
+PACKAGES=(cmake make gcc g++ binutils pkg-config valgrind libopenmesh-dev libcgal-dev)
 
 # ---- step bookkeeping ------------------------------------------------------------------
 LINES=()     # summary lines, in order
@@ -129,6 +130,23 @@ step_cargo() {
   cargo run --release --jobs "$JOBS" --example mesh_report
 }
 
+# ---- 2b. memcheck -----------------------------------------------------------------------
+step_memcheck() {
+  # The C smoke test's programs (built by `cargo test` under target/tmp) under valgrind:
+  # no invalid read or write, no definitely lost block, whatever the linkage.
+  if ! command -v valgrind >/dev/null; then
+    echo "valgrind not installed: memcheck skipped (apt-get install -y valgrind to run it)"
+    return 0
+  fi
+  local exe scratch="$BUILD/memcheck"
+  mkdir -p "$scratch"
+  for exe in smoke-shared smoke-static; do
+    echo "--- valgrind $exe"
+    valgrind --quiet --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite \
+      "$CARGO_TARGET_DIR/tmp/$exe.exe" "$scratch"
+  done
+}
+
 # ---- 3. header ---------------------------------------------------------------------------
 step_header() {
   scripts/gen-header.sh --check
@@ -220,6 +238,7 @@ step_pkgconfig() {
 # ---- run -----------------------------------------------------------------------------------
 run_step packages  "system packages"
 run_step cargo     "cargo test"
+run_step memcheck  "memcheck"
 run_step header    "header check"
 run_step cmake     "cmake install"
 run_step cpp_tests "cpp_tests"
