@@ -13,7 +13,10 @@ use ldf::shapes::{concat, icosphere, torus, translate};
 use ldf::Mesh;
 
 fn default_mesh() -> (Vec<f64>, Vec<u32>) {
-    let (mut p, mut t) = concat(&[torus(2.0, 0.6, 96, 48), translate(icosphere(1), [0.0, 0.0, 5.0])]);
+    let (mut p, mut t) = concat(&[
+        torus(2.0, 0.6, 96, 48),
+        translate(icosphere(1), [0.0, 0.0, 5.0]),
+    ]);
     let first = [t[0], t[1], t[2]];
     t.extend([first[0], first[0], first[1]]); // repeated index
     t.extend([first[1], first[2], first[0]]); // duplicate
@@ -34,7 +37,10 @@ fn main() {
     let mesh = match built {
         Ok(m) => m,
         Err(e) => {
-            eprintln!("cannot use {}: {e}", arg.as_deref().unwrap_or("the default mesh"));
+            eprintln!(
+                "cannot use {}: {e}",
+                arg.as_deref().unwrap_or("the default mesh")
+            );
             std::process::exit(1);
         }
     };
@@ -44,21 +50,51 @@ fn main() {
     let t_ops = started.elapsed();
 
     let r = mesh.report();
-    println!("mesh: {}", arg.as_deref().unwrap_or("generated torus with defects"));
-    println!("  input           {} vertices, {} triangles", r.input_vertices, r.input_triangles);
-    println!("  kept            {} vertices, {} triangles, {} edges", r.vertices, r.triangles, r.edges);
-    println!("  dropped         {} repeated-index, {} zero-area, {} duplicate triangles",
-        r.repeated_index_triangles, r.zero_area_triangles, r.duplicate_triangles);
+    println!(
+        "mesh: {}",
+        arg.as_deref().unwrap_or("generated torus with defects")
+    );
+    println!(
+        "  input           {} vertices, {} triangles",
+        r.input_vertices, r.input_triangles
+    );
+    println!(
+        "  kept            {} vertices, {} triangles, {} edges",
+        r.vertices, r.triangles, r.edges
+    );
+    println!(
+        "  dropped         {} repeated-index, {} zero-area, {} duplicate triangles",
+        r.repeated_index_triangles, r.zero_area_triangles, r.duplicate_triangles
+    );
     println!("  left out        {} unreferenced vertices; {} other component(s): {} vertices, {} triangles",
         r.unreferenced_vertices, r.components.saturating_sub(1), r.dropped_component_vertices, r.dropped_component_triangles);
-    println!("  topology        euler {}, {} boundary edges in {} loop(s)", r.euler_characteristic, r.boundary_edges, r.boundary_loops);
-    println!("  non-manifold    {} edges, {} vertices; {} inconsistently oriented edges",
-        r.nonmanifold_edges, r.nonmanifold_vertices, r.inconsistently_oriented_edges);
+    println!(
+        "  topology        euler {}, {} boundary edges in {} loop(s)",
+        r.euler_characteristic, r.boundary_edges, r.boundary_loops
+    );
+    println!(
+        "  non-manifold    {} edges, {} vertices; {} inconsistently oriented edges",
+        r.nonmanifold_edges, r.nonmanifold_vertices, r.inconsistently_oriented_edges
+    );
     let b = mesh.bounding_box();
-    println!("  geometry        area {:.6}, mean edge {:.6}, bbox diagonal {:.6}", mesh.total_area(), mesh.mean_edge_length(), b.diagonal());
+    println!(
+        "  geometry        area {:.6}, mean edge {:.6}, bbox diagonal {:.6}",
+        mesh.total_area(),
+        mesh.mean_edge_length(),
+        b.diagonal()
+    );
     let mass_sum: f64 = ops.mass.iter().sum();
     println!("operators");
-    println!("  L               {} x {}, {} stored entries (PSD cotangent)", ops.stiffness.nrows(), ops.stiffness.ncols(), ops.stiffness_nnz());
+    println!(
+        "  L               {} x {}, {} stored entries (PSD cotangent)",
+        ops.stiffness.nrows(),
+        ops.stiffness.ncols(),
+        ops.stiffness_nnz()
+    );
     println!("  M               lumped, sum {:.6} (= area)", mass_sum);
-    println!("timing            mesh {:.1} ms, operators {:.1} ms", t_mesh.as_secs_f64() * 1e3, t_ops.as_secs_f64() * 1e3);
+    println!(
+        "timing            mesh {:.1} ms, operators {:.1} ms",
+        t_mesh.as_secs_f64() * 1e3,
+        t_ops.as_secs_f64() * 1e3
+    );
 }

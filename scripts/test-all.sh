@@ -123,6 +123,7 @@ step_packages() {
 
 # ---- 2. cargo test -----------------------------------------------------------------------
 step_cargo() {
+  cargo fmt --check || { echo "error: run cargo fmt" >&2; exit 1; }
   # --release: the same build the CMake step uses, so nothing is compiled twice.
   cargo build --release --lib --jobs "$JOBS"
   cargo test --release --jobs "$JOBS"

@@ -128,18 +128,32 @@ impl Mesh {
         let ops = self.operators();
         let n = self.input_vertex_count();
         let nnz = ops.stiffness_nnz();
-        let mut m = CsrMatrix { n, row_ptr: vec![0; n + 1], col_idx: vec![0; nnz], values: vec![0.0; nnz] };
+        let mut m = CsrMatrix {
+            n,
+            row_ptr: vec![0; n + 1],
+            col_idx: vec![0; nnz],
+            values: vec![0.0; nnz],
+        };
         self.write_stiffness_csr(&mut m.row_ptr, &mut m.col_idx, &mut m.values);
         m
     }
 
     /// Fills caller-provided CSR arrays of `L` in the caller's numbering.
     /// `row_ptr` has `input_vertex_count() + 1` entries; the others `stiffness_nnz()`.
-    pub fn write_stiffness_csr(&self, row_ptr: &mut [usize], col_idx: &mut [u32], values: &mut [f64]) {
+    pub fn write_stiffness_csr(
+        &self,
+        row_ptr: &mut [usize],
+        col_idx: &mut [u32],
+        values: &mut [f64],
+    ) {
         let ops = self.operators();
         let l = &ops.stiffness;
         let (cp, ri, val) = (l.symbolic().col_ptr(), l.symbolic().row_idx(), l.val());
-        assert_eq!(row_ptr.len(), self.input_vertex_count() + 1, "row_ptr length");
+        assert_eq!(
+            row_ptr.len(),
+            self.input_vertex_count() + 1,
+            "row_ptr length"
+        );
         assert_eq!(col_idx.len(), ops.stiffness_nnz(), "col_idx length");
         assert_eq!(values.len(), ops.stiffness_nnz(), "values length");
         let to_input = self.to_input();

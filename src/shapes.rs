@@ -15,7 +15,11 @@ pub fn grid(nx: usize, ny: usize, width: f64, height: f64) -> Arrays {
     let mut positions = Vec::with_capacity((nx + 1) * (ny + 1) * 3);
     for j in 0..=ny {
         for i in 0..=nx {
-            positions.extend([width * i as f64 / nx as f64, height * j as f64 / ny as f64, 0.0]);
+            positions.extend([
+                width * i as f64 / nx as f64,
+                height * j as f64 / ny as f64,
+                0.0,
+            ]);
         }
     }
     let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
@@ -34,6 +38,7 @@ pub fn grid(nx: usize, ny: usize, width: f64, height: f64) -> Arrays {
 /// (counter-clockwise) orientation.
 pub fn icosphere(subdivisions: usize) -> Arrays {
     let t = (1.0 + 5f64.sqrt()) / 2.0;
+    #[rustfmt::skip]
     let mut points: Vec<[f64; 3]> = [
         [-1.0, t, 0.0], [1.0, t, 0.0], [-1.0, -t, 0.0], [1.0, -t, 0.0],
         [0.0, -1.0, t], [0.0, 1.0, t], [0.0, -1.0, -t], [0.0, 1.0, -t],
@@ -42,6 +47,7 @@ pub fn icosphere(subdivisions: usize) -> Arrays {
     .iter()
     .map(|&p| unit(p))
     .collect();
+    #[rustfmt::skip]
     let mut faces: Vec<[u32; 3]> = vec![
         [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
         [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
@@ -59,12 +65,19 @@ pub fn icosphere(subdivisions: usize) -> Arrays {
         };
         let mut next = Vec::with_capacity(faces.len() * 4);
         for [a, b, c] in faces {
-            let (ab, bc, ca) = (mid(a, b, &mut points), mid(b, c, &mut points), mid(c, a, &mut points));
+            let (ab, bc, ca) = (
+                mid(a, b, &mut points),
+                mid(b, c, &mut points),
+                mid(c, a, &mut points),
+            );
             next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
         }
         faces = next;
     }
-    (points.into_iter().flatten().collect(), faces.into_iter().flatten().collect())
+    (
+        points.into_iter().flatten().collect(),
+        faces.into_iter().flatten().collect(),
+    )
 }
 
 /// A torus of tube radius `r` around a circle of radius `big_r` in the xy-plane, `nu`

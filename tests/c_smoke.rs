@@ -15,23 +15,42 @@ fn artifact_dir() -> PathBuf {
 fn compiler(cpp: bool) -> cc::Build {
     let target = env!("LDF_BUILD_TARGET");
     let mut b = cc::Build::new();
-    b.target(target).host(target).opt_level(1).debug(false).cargo_metadata(false).cpp(cpp);
+    b.target(target)
+        .host(target)
+        .opt_level(1)
+        .debug(false)
+        .cargo_metadata(false)
+        .cpp(cpp);
     b.warnings(true).extra_warnings(true).flag("-Werror");
-    b.flag(if cpp { "-std=c++11" } else { "-std=c99" }).flag("-pedantic");
+    b.flag(if cpp { "-std=c++11" } else { "-std=c99" })
+        .flag("-pedantic");
     b.include(Path::new(env!("CARGO_MANIFEST_DIR")).join("include"));
     b
 }
 
 /// Native libraries a static Rust library needs on Linux (`--print native-static-libs`).
-const NATIVE_STATIC_LIBS: &[&str] = &["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"];
+const NATIVE_STATIC_LIBS: &[&str] = &[
+    "-lgcc_s",
+    "-lutil",
+    "-lrt",
+    "-lpthread",
+    "-lm",
+    "-ldl",
+    "-lc",
+];
 
 fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> String {
     let libs = artifact_dir();
     let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
     let kind = if statically { "static" } else { "shared" };
-    let exe = out_dir.join(format!("{}-{kind}.exe", Path::new(source).file_stem().unwrap().to_str().unwrap()));
+    let exe = out_dir.join(format!(
+        "{}-{kind}.exe",
+        Path::new(source).file_stem().unwrap().to_str().unwrap()
+    ));
     let mut cmd = compiler(cpp).get_compiler().to_command();
-    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(source)).arg("-o").arg(&exe);
+    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(source))
+        .arg("-o")
+        .arg(&exe);
     if statically {
         cmd.arg(libs.join("libldf.a")).args(NATIVE_STATIC_LIBS);
     } else {
@@ -50,7 +69,11 @@ fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> S
         cmd.get_args().collect::<Vec<_>>(),
         String::from_utf8_lossy(&compiled.stderr)
     );
-    let run = Command::new(&exe).args(args).env_remove("LD_LIBRARY_PATH").output().expect("run the test program");
+    let run = Command::new(&exe)
+        .args(args)
+        .env_remove("LD_LIBRARY_PATH")
+        .output()
+        .expect("run the test program");
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         run.status.success(),
@@ -65,7 +88,10 @@ fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> S
 /// an installed one would: executables record the SONAME and look for that file.
 fn soname_dir(libs: &Path) -> PathBuf {
     let dir = scratch("lib-shared");
-    for name in ["libldf.so".to_string(), format!("libldf.so.{}", env!("LDF_ABI_MAJOR"))] {
+    for name in [
+        "libldf.so".to_string(),
+        format!("libldf.so.{}", env!("LDF_ABI_MAJOR")),
+    ] {
         let link = dir.join(name);
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(libs.join("libldf.so"), &link).unwrap();
@@ -108,5 +134,8 @@ fn shared_library_has_the_abi_soname() {
     };
     let dynamic = String::from_utf8_lossy(&out.stdout);
     let want = format!("[libldf.so.{}]", env!("LDF_ABI_MAJOR"));
-    assert!(dynamic.contains(&want), "SONAME {want} missing from:\n{dynamic}");
+    assert!(
+        dynamic.contains(&want),
+        "SONAME {want} missing from:\n{dynamic}"
+    );
 }

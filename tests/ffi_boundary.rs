@@ -23,7 +23,10 @@ fn exported_functions(source: &str) -> Vec<(String, String)> {
     let mut rest = source;
     while let Some(at) = rest.find("extern \"C\" fn ") {
         let after = &rest[at + "extern \"C\" fn ".len()..];
-        let name: String = after.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+        let name: String = after
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
         let open = after.find('{').unwrap();
         let mut depth = 0;
         let mut end = open;
@@ -49,7 +52,10 @@ fn exported_functions(source: &str) -> Vec<(String, String)> {
 #[test]
 fn every_export_runs_inside_the_guard() {
     let mut files = Vec::new();
-    rust_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ffi"), &mut files);
+    rust_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src/ffi"),
+        &mut files,
+    );
     let mut count = 0;
     for file in files {
         let source = fs::read_to_string(&file).unwrap();
@@ -63,13 +69,18 @@ fn every_export_runs_inside_the_guard() {
                 .find(|l| !l.is_empty() && !l.starts_with("//"))
                 .unwrap_or("");
             assert!(
-                ["guard(", "guard_here(", "guard_or_here("].iter().any(|g| first.starts_with(g)),
+                ["guard(", "guard_here(", "guard_or_here("]
+                    .iter()
+                    .any(|g| first.starts_with(g)),
                 "{name} in {} does not start with one of the guards",
                 file.display()
             );
         }
     }
-    assert!(count >= 20, "found only {count} exports: is the scanner still right?");
+    assert!(
+        count >= 20,
+        "found only {count} exports: is the scanner still right?"
+    );
 }
 
 #[test]
@@ -84,11 +95,15 @@ fn unsafe_and_extern_c_live_only_in_ffi() {
         let source = fs::read_to_string(&file).unwrap();
         for (i, line) in source.lines().enumerate() {
             let code = line.split("//").next().unwrap();
-            if code.trim_start().starts_with("#![deny(unsafe_op") || code.trim() == "#[deny(unsafe_code)]" {
+            if code.trim_start().starts_with("#![deny(unsafe_op")
+                || code.trim() == "#[deny(unsafe_code)]"
+            {
                 continue;
             }
             assert!(
-                !code.contains("unsafe") && !code.contains("extern \"C\"") && !code.contains("no_mangle"),
+                !code.contains("unsafe")
+                    && !code.contains("extern \"C\"")
+                    && !code.contains("no_mangle"),
                 "{}:{}: `unsafe`/`extern \"C\"` outside src/ffi: {line}",
                 file.display(),
                 i + 1

@@ -16,7 +16,9 @@ fn files() -> Vec<(&'static str, Vec<u8>, Reader)> {
     let mut ply = Vec::new();
     write_ply(&mut ply, &p, &t, None).unwrap();
     let ascii_ply = {
-        let mut s = String::from("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n");
+        let mut s = String::from(
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n",
+        );
         s += "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
         s += "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n";
         s.into_bytes()

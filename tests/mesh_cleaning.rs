@@ -19,8 +19,14 @@ fn a_clean_sphere_is_untouched_closed_and_has_euler_characteristic_two() {
     let r = mesh.report();
     assert!(r.is_untouched() && r.is_closed_manifold(), "{r:?}");
     assert_eq!((r.vertices, r.triangles, r.edges), (162, 320, 480));
-    assert_eq!((r.components, r.boundary_loops, r.euler_characteristic), (1, 0, 2));
-    assert!(mesh.vertex_status().iter().all(|&s| s == VertexStatus::Kept));
+    assert_eq!(
+        (r.components, r.boundary_loops, r.euler_characteristic),
+        (1, 0, 2)
+    );
+    assert!(mesh
+        .vertex_status()
+        .iter()
+        .all(|&s| s == VertexStatus::Kept));
 }
 
 #[test]
@@ -31,8 +37,18 @@ fn torus_and_grid_topology() {
     assert_eq!(r.euler_characteristic, 0);
     let (p, t) = grid(5, 4, 1.0, 1.0);
     let r = *Mesh::new(&p, &t).unwrap().report();
-    assert_eq!((r.boundary_edges, r.boundary_loops, r.euler_characteristic), (18, 1, 1));
-    assert_eq!((r.nonmanifold_edges, r.nonmanifold_vertices, r.inconsistently_oriented_edges), (0, 0, 0));
+    assert_eq!(
+        (r.boundary_edges, r.boundary_loops, r.euler_characteristic),
+        (18, 1, 1)
+    );
+    assert_eq!(
+        (
+            r.nonmanifold_edges,
+            r.nonmanifold_vertices,
+            r.inconsistently_oriented_edges
+        ),
+        (0, 0, 0)
+    );
 }
 
 #[test]
@@ -40,8 +56,14 @@ fn empty_inputs_are_refused() {
     let (p, t) = icosphere(0);
     assert!(invalid_mesh(Mesh::new(&[], &t)).contains("no vertices"));
     assert!(invalid_mesh(Mesh::new(&p, &[])).contains("no triangles"));
-    assert!(matches!(Mesh::new(&p[..7], &t), Err(Error::InvalidArgument(_))));
-    assert!(matches!(Mesh::new(&p, &t[..4]), Err(Error::InvalidArgument(_))));
+    assert!(matches!(
+        Mesh::new(&p[..7], &t),
+        Err(Error::InvalidArgument(_))
+    ));
+    assert!(matches!(
+        Mesh::new(&p, &t[..4]),
+        Err(Error::InvalidArgument(_))
+    ));
 }
 
 #[test]
@@ -63,7 +85,10 @@ fn an_index_out_of_range_is_refused_with_the_triangle_named() {
     let (p, mut t) = icosphere(0);
     t[3 * 7 + 2] = 12;
     let msg = invalid_mesh(Mesh::new(&p, &t));
-    assert!(msg.contains("triangle 7") && msg.contains("below 12"), "{msg}");
+    assert!(
+        msg.contains("triangle 7") && msg.contains("below 12"),
+        "{msg}"
+    );
     t[3 * 7 + 2] = u32::MAX;
     invalid_mesh(Mesh::new(&p, &t));
 }
@@ -79,15 +104,28 @@ fn repeated_index_zero_area_and_duplicate_triangles_are_dropped_and_reported() {
     p.extend([9.0, 9.0, 9.0]); // an extra vertex nothing uses
     let mesh = Mesh::new(&p, &t).unwrap();
     let r = mesh.report();
-    assert_eq!((r.repeated_index_triangles, r.zero_area_triangles, r.duplicate_triangles), (1, 1, 2));
-    assert_eq!((r.unreferenced_vertices, r.triangles, r.vertices), (1, 18, n as usize));
+    assert_eq!(
+        (
+            r.repeated_index_triangles,
+            r.zero_area_triangles,
+            r.duplicate_triangles
+        ),
+        (1, 1, 2)
+    );
+    assert_eq!(
+        (r.unreferenced_vertices, r.triangles, r.vertices),
+        (1, 18, n as usize)
+    );
     let s = mesh.triangle_status();
-    assert_eq!(&s[18..], &[
-        TriangleStatus::RepeatedIndex,
-        TriangleStatus::ZeroArea,
-        TriangleStatus::Duplicate,
-        TriangleStatus::Duplicate,
-    ]);
+    assert_eq!(
+        &s[18..],
+        &[
+            TriangleStatus::RepeatedIndex,
+            TriangleStatus::ZeroArea,
+            TriangleStatus::Duplicate,
+            TriangleStatus::Duplicate,
+        ]
+    );
     assert_eq!(mesh.vertex_status()[n as usize], VertexStatus::Unreferenced);
     assert_eq!(mesh.working_index(n as usize), None);
     let mass = mesh.mass_diagonal();
@@ -102,7 +140,10 @@ fn repeated_index_zero_area_and_duplicate_triangles_are_dropped_and_reported() {
 fn an_all_degenerate_mesh_is_refused_with_counts() {
     let p = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0];
     let msg = invalid_mesh(Mesh::new(&p, &[0, 1, 2, 0, 0, 1, 2, 2, 2]));
-    assert!(msg.contains("1 repeat") || msg.contains("2 repeat"), "{msg}");
+    assert!(
+        msg.contains("1 repeat") || msg.contains("2 repeat"),
+        "{msg}"
+    );
     assert!(msg.contains("1 have zero area"), "{msg}");
     // Coincident corners are zero area too.
     invalid_mesh(Mesh::new(&[1.0; 9], &[0, 1, 2]));
@@ -112,7 +153,10 @@ fn an_all_degenerate_mesh_is_refused_with_counts() {
 fn a_single_triangle_is_a_valid_mesh_with_one_boundary_loop() {
     let mesh = Mesh::new(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], &[0, 1, 2]).unwrap();
     let r = mesh.report();
-    assert_eq!((r.boundary_edges, r.boundary_loops, r.euler_characteristic), (3, 1, 1));
+    assert_eq!(
+        (r.boundary_edges, r.boundary_loops, r.euler_characteristic),
+        (3, 1, 1)
+    );
     assert!((mesh.total_area() - 0.5).abs() < 1e-15);
     assert_eq!(mesh.face_normals()[0], [0.0, 0.0, 1.0]);
 }
@@ -129,10 +173,17 @@ fn two_pieces_keep_the_larger_and_report_the_other() {
     let (p, t) = concat(&[small, big]);
     let mesh = Mesh::new(&p, &t).unwrap();
     let r = mesh.report();
-    assert_eq!((r.components, r.vertices, r.dropped_component_vertices), (2, 42, 42));
+    assert_eq!(
+        (r.components, r.vertices, r.dropped_component_vertices),
+        (2, 42, 42)
+    );
     assert_eq!(r.dropped_component_triangles, 80);
-    assert!(mesh.vertex_status()[..42].iter().all(|&s| s == VertexStatus::OtherComponent));
-    assert!(mesh.triangle_status()[..80].iter().all(|&s| s == TriangleStatus::OtherComponent));
+    assert!(mesh.vertex_status()[..42]
+        .iter()
+        .all(|&s| s == VertexStatus::OtherComponent));
+    assert!(mesh.triangle_status()[..80]
+        .iter()
+        .all(|&s| s == TriangleStatus::OtherComponent));
     assert_eq!(mesh.to_input()[0], 42);
     // Per-vertex output in the caller's numbering: NaN on the dropped piece.
     let x: Vec<f64> = mesh.positions().iter().map(|q| q[0]).collect();
@@ -146,14 +197,21 @@ fn two_pieces_keep_the_larger_and_report_the_other() {
 #[test]
 fn non_manifold_fans_and_bow_ties_are_kept_and_reported() {
     // Three triangles on the edge (0, 1).
-    let p = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.5, -1.0, 0.0, 0.5, 0.0, 1.0];
+    let p = [
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.5, -1.0, 0.0, 0.5, 0.0, 1.0,
+    ];
     let mesh = Mesh::new(&p, &[0, 1, 2, 1, 0, 3, 0, 1, 4]).unwrap();
     assert_eq!(mesh.report().nonmanifold_edges, 1);
     assert_eq!(mesh.report().triangles, 3);
     // Two triangles touching at vertex 0 only.
-    let p = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, -1.0, 0.0, 0.0, -1.0, -1.0, 0.0];
+    let p = [
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, -1.0, 0.0, 0.0, -1.0, -1.0, 0.0,
+    ];
     let mesh = Mesh::new(&p, &[0, 1, 2, 0, 3, 4]).unwrap();
-    assert_eq!((mesh.report().nonmanifold_vertices, mesh.report().components), (1, 1));
+    assert_eq!(
+        (mesh.report().nonmanifold_vertices, mesh.report().components),
+        (1, 1)
+    );
 }
 
 #[test]
@@ -192,7 +250,10 @@ fn cached_geometry_is_right_on_a_grid_and_a_sphere() {
 fn single_and_double_precision_inputs_agree() {
     let (p, t) = torus(1.0, 0.3, 16, 8);
     let p32: Vec<f32> = p.iter().map(|&x| x as f32).collect();
-    let (a, b) = (Mesh::new(&p, &t).unwrap(), Mesh::from_f32(&p32, &t).unwrap());
+    let (a, b) = (
+        Mesh::new(&p, &t).unwrap(),
+        Mesh::from_f32(&p32, &t).unwrap(),
+    );
     assert_eq!(a.report(), b.report());
     assert!((a.total_area() - b.total_area()).abs() < 1e-6 * a.total_area());
 }
@@ -221,16 +282,31 @@ fn random_soups_are_cleaned_consistently() {
         // Coordinates on a coarse lattice, so coincident and collinear points happen.
         let p: Vec<f64> = (0..3 * n).map(|_| next(4) as f64).collect();
         let t: Vec<u32> = (0..3 * m).map(|_| next(n as u64) as u32).collect();
-        let Ok(mesh) = Mesh::new(&p, &t) else { continue };
+        let Ok(mesh) = Mesh::new(&p, &t) else {
+            continue;
+        };
         built += 1;
         // A naive reference for the per-triangle verdicts (lattice coordinates make the
         // zero-area test exact).
         let mut seen = std::collections::HashSet::new();
         for (k, c) in t.chunks(3).enumerate() {
-            let q = |i: u32| [p[3 * i as usize], p[3 * i as usize + 1], p[3 * i as usize + 2]];
+            let q = |i: u32| {
+                [
+                    p[3 * i as usize],
+                    p[3 * i as usize + 1],
+                    p[3 * i as usize + 2],
+                ]
+            };
             let (a, b, d) = (q(c[0]), q(c[1]), q(c[2]));
-            let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [d[0] - a[0], d[1] - a[1], d[2] - a[2]]);
-            let cross = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+            let (u, v) = (
+                [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+                [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
+            );
+            let cross = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
             let mut key = [c[0], c[1], c[2]];
             key.sort_unstable();
             let want = if c[0] == c[1] || c[1] == c[2] || c[0] == c[2] {
@@ -243,16 +319,31 @@ fn random_soups_are_cleaned_consistently() {
                 TriangleStatus::Kept
             };
             let got = mesh.triangle_status()[k];
-            let agrees = got == want || (want == TriangleStatus::Kept && got == TriangleStatus::OtherComponent);
+            let agrees = got == want
+                || (want == TriangleStatus::Kept && got == TriangleStatus::OtherComponent);
             assert!(agrees, "triangle {k} {c:?}: got {got:?}, want {want:?}");
         }
         let r = mesh.report();
-        let dropped = r.repeated_index_triangles + r.zero_area_triangles + r.duplicate_triangles
+        let dropped = r.repeated_index_triangles
+            + r.zero_area_triangles
+            + r.duplicate_triangles
             + r.dropped_component_triangles;
         assert_eq!(r.triangles + dropped, m);
-        assert_eq!(r.vertices + r.unreferenced_vertices + r.dropped_component_vertices, n);
-        assert_eq!(mesh.vertex_status().iter().filter(|&&s| s == VertexStatus::Kept).count(), r.vertices);
-        assert_eq!(r.euler_characteristic, r.vertices as i64 - r.edges as i64 + r.triangles as i64);
+        assert_eq!(
+            r.vertices + r.unreferenced_vertices + r.dropped_component_vertices,
+            n
+        );
+        assert_eq!(
+            mesh.vertex_status()
+                .iter()
+                .filter(|&&s| s == VertexStatus::Kept)
+                .count(),
+            r.vertices
+        );
+        assert_eq!(
+            r.euler_characteristic,
+            r.vertices as i64 - r.edges as i64 + r.triangles as i64
+        );
         let mass: f64 = mesh.mass_diagonal().iter().filter(|x| !x.is_nan()).sum();
         assert!((mass - mesh.total_area()).abs() <= 1e-12 * mesh.total_area().max(1.0));
         let l = mesh.stiffness_csr();
@@ -262,5 +353,8 @@ fn random_soups_are_cleaned_consistently() {
             assert!(row.abs() < 1e-9, "row {i} sums to {row}");
         }
     }
-    assert!(built > 150, "only {built} of 300 soups gave a mesh: the generator is too harsh");
+    assert!(
+        built > 150,
+        "only {built} of 300 soups gave a mesh: the generator is too harsh"
+    );
 }

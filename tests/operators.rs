@@ -20,12 +20,19 @@ impl Rng {
 
 fn entry(l: &CsrMatrix, i: usize, j: u32) -> f64 {
     let (s, e) = (l.row_ptr[i], l.row_ptr[i + 1]);
-    l.col_idx[s..e].binary_search(&j).map(|k| l.values[s + k]).unwrap_or(0.0)
+    l.col_idx[s..e]
+        .binary_search(&j)
+        .map(|k| l.values[s + k])
+        .unwrap_or(0.0)
 }
 
 fn apply(l: &CsrMatrix, x: &[f64]) -> Vec<f64> {
     (0..l.n)
-        .map(|i| (l.row_ptr[i]..l.row_ptr[i + 1]).map(|k| l.values[k] * x[l.col_idx[k] as usize]).sum())
+        .map(|i| {
+            (l.row_ptr[i]..l.row_ptr[i + 1])
+                .map(|k| l.values[k] * x[l.col_idx[k] as usize])
+                .sum()
+        })
         .collect()
 }
 
@@ -60,7 +67,11 @@ fn l_annihilates_constants_and_is_symmetric_with_nonnegative_diagonal() {
             assert!(entry(&l, i, i as u32) >= 0.0);
             for k in l.row_ptr[i]..l.row_ptr[i + 1] {
                 let j = l.col_idx[k];
-                assert_eq!(l.values[k], entry(&l, j as usize, i as u32), "L[{i},{j}] vs L[{j},{i}]");
+                assert_eq!(
+                    l.values[k],
+                    entry(&l, j as usize, i as u32),
+                    "L[{i},{j}] vs L[{j},{i}]"
+                );
             }
         }
     }
@@ -75,7 +86,11 @@ fn l_is_positive_semidefinite() {
     let dense = faer::Mat::<f64>::from_fn(l.n, l.n, |i, j| entry(&l, i, j as u32));
     let eig = dense.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
     let scale = max_abs(&l.values);
-    assert!(eig[0].abs() < 1e-10 * scale, "smallest eigenvalue {}", eig[0]);
+    assert!(
+        eig[0].abs() < 1e-10 * scale,
+        "smallest eigenvalue {}",
+        eig[0]
+    );
     assert!(eig[1] > 1e-3 * scale, "second eigenvalue {}", eig[1]);
     // Random quadratic forms on a larger mesh with obtuse triangles.
     let (p, t) = jittered_grid(20, 7);
@@ -159,7 +174,10 @@ fn results_do_not_depend_on_vertex_order() {
     for i in 0..n {
         q[3 * perm[i]..3 * perm[i] + 3].copy_from_slice(&p[3 * i..3 * i + 3]);
     }
-    let mut tris: Vec<[u32; 3]> = t.chunks(3).map(|c| [c[0], c[1], c[2]].map(|v| perm[v as usize] as u32)).collect();
+    let mut tris: Vec<[u32; 3]> = t
+        .chunks(3)
+        .map(|c| [c[0], c[1], c[2]].map(|v| perm[v as usize] as u32))
+        .collect();
     tris.reverse();
     let u: Vec<u32> = tris.into_iter().flatten().collect();
     let (a, b) = (Mesh::new(&p, &t).unwrap(), Mesh::new(&q, &u).unwrap());
@@ -182,16 +200,36 @@ fn l_is_scale_invariant_and_m_scales_with_area() {
     let scaled: Vec<f64> = p.iter().map(|x| 10.0 * x).collect();
     let (a, b) = (Mesh::new(&p, &t).unwrap(), Mesh::new(&scaled, &t).unwrap());
     let (la, lb) = (a.stiffness_csr(), b.stiffness_csr());
-    assert!(la.values.iter().zip(&lb.values).all(|(x, y)| (x - y).abs() < 1e-11));
+    assert!(la
+        .values
+        .iter()
+        .zip(&lb.values)
+        .all(|(x, y)| (x - y).abs() < 1e-11));
     let (ma, mb) = (a.mass_diagonal(), b.mass_diagonal());
-    assert!(ma.iter().zip(&mb).all(|(x, y)| (100.0 * x - y).abs() < 1e-11 * y));
+    assert!(ma
+        .iter()
+        .zip(&mb)
+        .all(|(x, y)| (100.0 * x - y).abs() < 1e-11 * y));
 }
 
 #[test]
 fn sliver_triangles_give_finite_clamped_weights() {
     // A cap: the angle at vertex 2 is pi - 2e-9 rad and those at 0 and 1 are 1e-9 rad,
     // so unclamped cotangents would be about -5e8 and 1e9.
-    let p = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.5, 1e-9 / 2.0, 0.0, 0.5, -1.0, 0.0];
+    let p = [
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        0.5,
+        1e-9 / 2.0,
+        0.0,
+        0.5,
+        -1.0,
+        0.0,
+    ];
     let mesh = Mesh::new(&p, &[0, 1, 2, 1, 0, 3]).unwrap();
     assert_eq!(mesh.report().zero_area_triangles, 0);
     let l = mesh.stiffness_csr();
@@ -215,14 +253,24 @@ fn left_out_vertices_have_empty_rows_and_nan_mass() {
 fn operators_are_bitwise_identical_across_thread_counts() {
     let (p, t) = torus(1.0, 0.3, 40, 20);
     let build = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mesh = Mesh::new(&p, &t).unwrap();
-            (mesh.stiffness_csr(), mesh.mass_diagonal(), mesh.total_area())
+            (
+                mesh.stiffness_csr(),
+                mesh.mass_diagonal(),
+                mesh.total_area(),
+            )
         })
     };
     let (a, b) = (build(1), build(2));
     assert_eq!(a.0, b.0);
-    assert_eq!(a.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), b.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    assert_eq!(
+        a.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        b.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
     assert_eq!(a.2.to_bits(), b.2.to_bits());
 }

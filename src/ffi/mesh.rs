@@ -111,10 +111,16 @@ fn hand_out(mesh: Mesh, out: *mut *mut LdfMesh) {
 
 fn counts(n_vertices: usize, n_triangles: usize) -> Result<(usize, usize)> {
     let too_large = |what: &str, n: usize| {
-        Error::TooLarge(format!("{n} {what}: the array size overflows the address space"))
+        Error::TooLarge(format!(
+            "{n} {what}: the array size overflows the address space"
+        ))
     };
-    let n3 = n_vertices.checked_mul(3).ok_or_else(|| too_large("vertices", n_vertices))?;
-    let m3 = n_triangles.checked_mul(3).ok_or_else(|| too_large("triangles", n_triangles))?;
+    let n3 = n_vertices
+        .checked_mul(3)
+        .ok_or_else(|| too_large("vertices", n_vertices))?;
+    let m3 = n_triangles
+        .checked_mul(3)
+        .ok_or_else(|| too_large("triangles", n_triangles))?;
     Ok((n3, m3))
 }
 
@@ -142,7 +148,11 @@ unsafe fn new_from_arrays<T>(
 ///
 /// # Safety
 /// `out`, if non-NULL, holds `capacity_bytes` writable bytes.
-unsafe fn copy_status<S: Copy + Into<u8>>(status: &[S], out: *mut u8, capacity_bytes: usize) -> Result<()> {
+unsafe fn copy_status<S: Copy + Into<u8>>(
+    status: &[S],
+    out: *mut u8,
+    capacity_bytes: usize,
+) -> Result<()> {
     capacity(status.len(), capacity_bytes, "out")?;
     // SAFETY: the caller promises `capacity_bytes >= status.len()` writable bytes.
     let out = unsafe { slice_mut(out, status.len(), "out")? };
@@ -189,7 +199,9 @@ pub unsafe extern "C" fn ldf_mesh_new_f32(
     out: *mut *mut LdfMesh,
 ) -> LdfStatus {
     // SAFETY: forwarded from this function's contract.
-    guard(|| unsafe { new_from_arrays(xyz, n_vertices, triangles, n_triangles, out, Mesh::from_f32) })
+    guard(|| unsafe {
+        new_from_arrays(xyz, n_vertices, triangles, n_triangles, out, Mesh::from_f32)
+    })
 }
 
 /// Reads a mesh file and builds a mesh from it, in the file's vertex numbering.
@@ -241,14 +253,22 @@ pub unsafe extern "C" fn ldf_mesh_free(mesh: *mut LdfMesh) {
 /// per-vertex output. 0 for NULL. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_vertex_count(mesh: *const LdfMesh) -> usize {
-    guard_or_here(0, || mesh_ref(mesh, "mesh").map(|m| m.input_vertex_count()).unwrap_or(0))
+    guard_or_here(0, || {
+        mesh_ref(mesh, "mesh")
+            .map(|m| m.input_vertex_count())
+            .unwrap_or(0)
+    })
 }
 
 /// Triangles the caller passed when building the mesh: the length of per-triangle
 /// outputs. 0 for NULL. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_triangle_count(mesh: *const LdfMesh) -> usize {
-    guard_or_here(0, || mesh_ref(mesh, "mesh").map(|m| m.input_triangle_count()).unwrap_or(0))
+    guard_or_here(0, || {
+        mesh_ref(mesh, "mesh")
+            .map(|m| m.input_triangle_count())
+            .unwrap_or(0)
+    })
 }
 
 /// Copies the cleaning report into `*out`.
@@ -297,7 +317,11 @@ pub unsafe extern "C" fn ldf_mesh_report(
         // SAFETY: `out` is non-NULL and aligned and, by the caller's promise, holds
         // `report_size >= n` writable bytes; the source is a local of at least n bytes.
         unsafe {
-            std::ptr::copy_nonoverlapping((&c as *const LdfMeshReport).cast::<u8>(), out.cast::<u8>(), n)
+            std::ptr::copy_nonoverlapping(
+                (&c as *const LdfMeshReport).cast::<u8>(),
+                out.cast::<u8>(),
+                n,
+            )
         };
         Ok(())
     })
@@ -326,7 +350,13 @@ pub unsafe extern "C" fn ldf_mesh_triangle_status(
     capacity_bytes: usize,
 ) -> LdfStatus {
     // SAFETY: forwarded from this function's contract.
-    guard(|| unsafe { copy_status(mesh_ref(mesh, "mesh")?.triangle_status(), out, capacity_bytes) })
+    guard(|| unsafe {
+        copy_status(
+            mesh_ref(mesh, "mesh")?.triangle_status(),
+            out,
+            capacity_bytes,
+        )
+    })
 }
 
 unsafe fn write_scalar(out: *mut f64, value: f64) -> Result<()> {
@@ -348,7 +378,10 @@ pub unsafe extern "C" fn ldf_mesh_area(mesh: *const LdfMesh, out: *mut f64) -> L
 
 /// Writes the mean edge length of the working mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
-pub unsafe extern "C" fn ldf_mesh_mean_edge_length(mesh: *const LdfMesh, out: *mut f64) -> LdfStatus {
+pub unsafe extern "C" fn ldf_mesh_mean_edge_length(
+    mesh: *const LdfMesh,
+    out: *mut f64,
+) -> LdfStatus {
     guard(|| {
         let m = mesh_ref(mesh, "mesh")?;
         // SAFETY: write_scalar checks the pointer.
@@ -397,7 +430,10 @@ pub unsafe extern "C" fn ldf_mesh_triangle_areas(
 /// of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches
 /// the operators on first use. NULL `mesh` or `nnz`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
-pub unsafe extern "C" fn ldf_mesh_stiffness_nnz(mesh: *const LdfMesh, nnz: *mut usize) -> LdfStatus {
+pub unsafe extern "C" fn ldf_mesh_stiffness_nnz(
+    mesh: *const LdfMesh,
+    nnz: *mut usize,
+) -> LdfStatus {
     guard(|| {
         let m = mesh_ref(mesh, "mesh")?;
         out_ptr(nnz, "nnz")?;
@@ -475,11 +511,20 @@ mod tests {
     fn status_constants_match_the_rust_enums() {
         assert_eq!(LDF_VERTEX_KEPT, VertexStatus::Kept as u8);
         assert_eq!(LDF_VERTEX_UNREFERENCED, VertexStatus::Unreferenced as u8);
-        assert_eq!(LDF_VERTEX_OTHER_COMPONENT, VertexStatus::OtherComponent as u8);
+        assert_eq!(
+            LDF_VERTEX_OTHER_COMPONENT,
+            VertexStatus::OtherComponent as u8
+        );
         assert_eq!(LDF_TRIANGLE_KEPT, TriangleStatus::Kept as u8);
-        assert_eq!(LDF_TRIANGLE_REPEATED_INDEX, TriangleStatus::RepeatedIndex as u8);
+        assert_eq!(
+            LDF_TRIANGLE_REPEATED_INDEX,
+            TriangleStatus::RepeatedIndex as u8
+        );
         assert_eq!(LDF_TRIANGLE_ZERO_AREA, TriangleStatus::ZeroArea as u8);
         assert_eq!(LDF_TRIANGLE_DUPLICATE, TriangleStatus::Duplicate as u8);
-        assert_eq!(LDF_TRIANGLE_OTHER_COMPONENT, TriangleStatus::OtherComponent as u8);
+        assert_eq!(
+            LDF_TRIANGLE_OTHER_COMPONENT,
+            TriangleStatus::OtherComponent as u8
+        );
     }
 }

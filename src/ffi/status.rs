@@ -87,7 +87,10 @@ fn install_panic_hook() {
         let previous = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
             if IN_GUARD.with(|g| g.get()) || threads::is_worker() {
-                let place = info.location().map(|l| format!("{}:{}", l.file(), l.line())).unwrap_or_default();
+                let place = info
+                    .location()
+                    .map(|l| format!("{}:{}", l.file(), l.line()))
+                    .unwrap_or_default();
                 let mut kept = PANIC_LOCATIONS.lock().unwrap_or_else(|e| e.into_inner());
                 if kept.len() == PANIC_LOCATIONS_KEPT {
                     kept.remove(0);
@@ -109,7 +112,10 @@ fn caught<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
     result.map_err(|payload| {
         let text = payload_text(payload.as_ref());
         let mut kept = PANIC_LOCATIONS.lock().unwrap_or_else(|e| e.into_inner());
-        let place = kept.iter().rposition(|(p, _)| *p == text).map(|i| kept.remove(i).1);
+        let place = kept
+            .iter()
+            .rposition(|(p, _)| *p == text)
+            .map(|i| kept.remove(i).1);
         match place {
             Some(place) => format!("internal error in libldf (please report): {text} at {place}"),
             None => format!("internal error in libldf (please report): {text}"),
@@ -229,7 +235,9 @@ mod tests {
     fn a_panic_in_a_parallel_loop_is_caught_too() {
         use rayon::prelude::*;
         let status = guard(|| {
-            (0..10_000).into_par_iter().for_each(|i| assert!(i != 5_000, "deep {i}"));
+            (0..10_000)
+                .into_par_iter()
+                .for_each(|i| assert!(i != 5_000, "deep {i}"));
             Ok(())
         });
         assert_eq!(status, LDF_ERR_PANIC);

@@ -16,7 +16,9 @@ pub extern "C" fn ldf_version() -> u32 {
 /// Never NULL, never to be freed. Thread-safe.
 #[no_mangle]
 pub extern "C" fn ldf_version_string() -> *const c_char {
-    guard_or_here(std::ptr::null(), || concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast())
+    guard_or_here(std::ptr::null(), || {
+        concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+    })
 }
 
 /// The C ABI major version: the `N` of the shared library's SONAME `libldf.so.N`

@@ -39,7 +39,10 @@ pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()>
             u32::MAX
         )));
     }
-    let mut bad = positions.iter().enumerate().filter(|(_, p)| !p.iter().all(|x| x.is_finite()));
+    let mut bad = positions
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !p.iter().all(|x| x.is_finite()));
     if let Some((first, p)) = bad.next() {
         let count = 1 + bad.count();
         return Err(Error::InvalidMesh(format!(
@@ -47,7 +50,10 @@ pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()>
             p[0], p[1], p[2]
         )));
     }
-    let mut out_of_range = triangles.iter().enumerate().filter(|(_, t)| t.iter().any(|&i| i as usize >= n));
+    let mut out_of_range = triangles
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.iter().any(|&i| i as usize >= n));
     if let Some((first, t)) = out_of_range.next() {
         let count = 1 + out_of_range.count();
         return Err(Error::InvalidMesh(format!(
@@ -69,17 +75,27 @@ pub(crate) fn clean(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Cleane
             if a == b || b == c || a == c {
                 return (TriangleStatus::RepeatedIndex, 0.0);
             }
-            let (pa, pb, pc) = (positions[a as usize], positions[b as usize], positions[c as usize]);
+            let (pa, pb, pc) = (
+                positions[a as usize],
+                positions[b as usize],
+                positions[c as usize],
+            );
             if is_zero_area(pa, pb, pc) {
                 return (TriangleStatus::ZeroArea, 0.0);
             }
-            (TriangleStatus::Kept, 0.5 * norm(cross(sub(pb, pa), sub(pc, pa))))
+            (
+                TriangleStatus::Kept,
+                0.5 * norm(cross(sub(pb, pa), sub(pc, pa))),
+            )
         })
         .unzip();
     mark_duplicates(n, triangles, &mut triangle_status);
 
     // Triangles that passed the per-triangle checks; components are decided below.
-    let valid_mask: Vec<bool> = triangle_status.iter().map(|&s| s == TriangleStatus::Kept).collect();
+    let valid_mask: Vec<bool> = triangle_status
+        .iter()
+        .map(|&s| s == TriangleStatus::Kept)
+        .collect();
     let valid = |t: usize| valid_mask[t];
     if !valid_mask.iter().any(|&v| v) {
         let count = |s| triangle_status.iter().filter(|&&x| x == s).count();
@@ -179,7 +195,9 @@ fn mark_duplicates(n: usize, triangles: &[[u32; 3]], status: &mut [TriangleStatu
     // adjacent, in increasing triangle index.
     let (_, order) = group_by_key(triangles.len(), n, |t| keys[t][0]);
     let mut sorted: Vec<([u32; 3], u32)> = order.iter().map(|&t| (keys[t as usize], t)).collect();
-    sorted.par_chunk_by_mut(|a, b| a.0[0] == b.0[0]).for_each(|group| group.sort_unstable());
+    sorted
+        .par_chunk_by_mut(|a, b| a.0[0] == b.0[0])
+        .for_each(|group| group.sort_unstable());
     // Within each run of equal keys the first triangle still kept stays; the later kept
     // ones are duplicates of it.
     let mut run_key = None;

@@ -16,7 +16,11 @@ pub(crate) fn dot(a: Vec3, b: Vec3) -> f64 {
 
 #[inline]
 pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 #[inline]
@@ -72,7 +76,11 @@ impl Geometry {
                 let len = norm(n);
                 // Degenerate triangles were removed, so len > 0; the guard keeps a NaN
                 // out of the cache if rounding disagrees.
-                let unit = if len > 0.0 { [n[0] / len, n[1] / len, n[2] / len] } else { [0.0; 3] };
+                let unit = if len > 0.0 {
+                    [n[0] / len, n[1] / len, n[2] / len]
+                } else {
+                    [0.0; 3]
+                };
                 (0.5 * len, unit)
             })
             .unzip();
@@ -82,14 +90,24 @@ impl Geometry {
             .collect();
         let mean_edge_length = edge_lengths.iter().sum::<f64>() / edge_lengths.len().max(1) as f64;
         let total_area = face_areas.iter().sum();
-        let mut bbox = BoundingBox { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] };
+        let mut bbox = BoundingBox {
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+        };
         for p in positions {
             for (k, &x) in p.iter().enumerate() {
                 bbox.min[k] = bbox.min[k].min(x);
                 bbox.max[k] = bbox.max[k].max(x);
             }
         }
-        Geometry { face_areas, face_normals, edge_lengths, mean_edge_length, total_area, bbox }
+        Geometry {
+            face_areas,
+            face_normals,
+            edge_lengths,
+            mean_edge_length,
+            total_area,
+            bbox,
+        }
     }
 }
 
@@ -102,6 +120,10 @@ mod tests {
         assert!(is_zero_area([0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]));
         assert!(is_zero_area([1.0; 3], [1.0; 3], [1.0; 3]));
         assert!(!is_zero_area([0.0; 3], [1e-9, 0.0, 0.0], [0.0, 1e-9, 0.0]));
-        assert!(is_zero_area([0.0; 3], [1.0, 0.0, 0.0], [f64::NAN, 0.0, 0.0]));
+        assert!(is_zero_area(
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+            [f64::NAN, 0.0, 0.0]
+        ));
     }
 }

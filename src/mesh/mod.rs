@@ -92,8 +92,10 @@ impl Mesh {
                 triangles.len()
             )));
         }
-        let tris: Vec<[u32; 3]> =
-            triangles.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let tris: Vec<[u32; 3]> = triangles
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
         clean::validate(&points, &tris)?;
         let cleaned = clean::clean(&points, &tris)?;
         let n = cleaned.positions.len();
@@ -190,7 +192,10 @@ impl Mesh {
     }
     /// Caller's vertex -> working vertex, `None` if it was left out.
     pub fn working_index(&self, input_vertex: usize) -> Option<u32> {
-        self.from_input.get(input_vertex).copied().filter(|&w| w != LEFT_OUT)
+        self.from_input
+            .get(input_vertex)
+            .copied()
+            .filter(|&w| w != LEFT_OUT)
     }
     pub fn face_areas(&self) -> &[f64] {
         &self.geometry.face_areas
@@ -224,8 +229,16 @@ impl Mesh {
     /// an `input_vertex_count() x columns` array in the caller's numbering; rows of
     /// left-out vertices become NaN.
     pub fn scatter_to_input_into(&self, working: &[f64], columns: usize, out: &mut [f64]) {
-        assert_eq!(working.len(), self.vertex_count() * columns, "working array size");
-        assert_eq!(out.len(), self.input_vertex_count() * columns, "output array size");
+        assert_eq!(
+            working.len(),
+            self.vertex_count() * columns,
+            "working array size"
+        );
+        assert_eq!(
+            out.len(),
+            self.input_vertex_count() * columns,
+            "output array size"
+        );
         for (input, &w) in self.from_input.iter().enumerate() {
             let dst = &mut out[input * columns..(input + 1) * columns];
             if w == LEFT_OUT {
@@ -251,7 +264,9 @@ fn to_points(len: usize, coord: impl Fn(usize) -> f64) -> Result<Vec<[f64; 3]>> 
             "the position array holds {len} numbers, not a multiple of 3"
         )));
     }
-    Ok((0..len / 3).map(|i| [coord(3 * i), coord(3 * i + 1), coord(3 * i + 2)]).collect())
+    Ok((0..len / 3)
+        .map(|i| [coord(3 * i), coord(3 * i + 1), coord(3 * i + 2)])
+        .collect())
 }
 
 impl Mesh {

@@ -11,7 +11,10 @@ pub(crate) struct UnionFind {
 
 impl UnionFind {
     pub(crate) fn new(n: usize) -> Self {
-        UnionFind { parent: (0..n as u32).collect(), size: vec![1; n] }
+        UnionFind {
+            parent: (0..n as u32).collect(),
+            size: vec![1; n],
+        }
     }
 
     pub(crate) fn find(&mut self, mut x: u32) -> u32 {
@@ -40,7 +43,11 @@ impl UnionFind {
 /// returns `(start, order)` where `order[start[k]..start[k + 1]]` holds the items of key `k`
 /// in increasing order. Mesh keys are vertex indices, so groups are small and a sort
 /// inside each group finishes the job far faster than sorting everything.
-pub(crate) fn group_by_key(len: usize, n_keys: usize, key: impl Fn(usize) -> u32) -> (Vec<u32>, Vec<u32>) {
+pub(crate) fn group_by_key(
+    len: usize,
+    n_keys: usize,
+    key: impl Fn(usize) -> u32,
+) -> (Vec<u32>, Vec<u32>) {
     let mut start = vec![0u32; n_keys + 1];
     for i in 0..len {
         start[key(i) as usize + 1] += 1;
@@ -90,7 +97,8 @@ impl Edges {
             })
             .collect();
         drop(start);
-        half.par_chunk_by_mut(|a, b| a.0 == b.0).for_each(|group| group.sort_unstable());
+        half.par_chunk_by_mut(|a, b| a.0 == b.0)
+            .for_each(|group| group.sort_unstable());
         let mut pairs = Vec::with_capacity(half.len() / 2 + 1);
         let mut face_count = Vec::with_capacity(half.len() / 2 + 1);
         let mut opposite = vec![[0u32; 3]; triangles.len()];
@@ -120,7 +128,12 @@ impl Edges {
             }
             start = end;
         }
-        Edges { pairs, opposite, face_count, inconsistent }
+        Edges {
+            pairs,
+            opposite,
+            face_count,
+            inconsistent,
+        }
     }
 
     pub(crate) fn boundary_count(&self) -> usize {
@@ -246,6 +259,9 @@ mod tests {
         // Two triangles touching only at vertex 0.
         assert_eq!(nonmanifold_vertex_count(5, &[[0, 1, 2], [0, 3, 4]]), 1);
         // A closed fan around vertex 0 is manifold.
-        assert_eq!(nonmanifold_vertex_count(4, &[[0, 1, 2], [0, 2, 3], [0, 3, 1]]), 0);
+        assert_eq!(
+            nonmanifold_vertex_count(4, &[[0, 1, 2], [0, 2, 3], [0, 3, 1]]),
+            0
+        );
     }
 }
