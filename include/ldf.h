@@ -226,13 +226,13 @@ LdfStatus ldf_mesh_vertex_status(const struct LdfMesh *mesh, uint8_t *out, size_
 // `LDF_ERR_BUFFER_TOO_SMALL`). NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_triangle_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
-// Writes the total area of the working (kept) mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
-LdfStatus ldf_mesh_area(const struct LdfMesh *mesh,
-                        double *out);
+// Writes the total area of the working (kept) mesh into `*out`.
+// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_area(const struct LdfMesh *mesh, double *out);
 
-// Writes the mean edge length of the working mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
-LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh,
-                                    double *out);
+// Writes the mean edge length of the working mesh into `*out`.
+// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh, double *out);
 
 // Writes the bounding box of the working mesh's vertices: `min[3]` and `max[3]`
 // (x, y, z). NULL `mesh`, `min` or `max`: `LDF_ERR_NULL`. Thread-safe.

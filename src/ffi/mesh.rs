@@ -366,7 +366,8 @@ unsafe fn write_scalar(out: *mut f64, value: f64) -> Result<()> {
     Ok(())
 }
 
-/// Writes the total area of the working (kept) mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/// Writes the total area of the working (kept) mesh into `*out`.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_area(mesh: *const LdfMesh, out: *mut f64) -> LdfStatus {
     guard(|| {
@@ -376,7 +377,8 @@ pub unsafe extern "C" fn ldf_mesh_area(mesh: *const LdfMesh, out: *mut f64) -> L
     })
 }
 
-/// Writes the mean edge length of the working mesh into `*out`. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/// Writes the mean edge length of the working mesh into `*out`.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_mean_edge_length(
     mesh: *const LdfMesh,
