@@ -187,11 +187,11 @@ LdfStatus ldf_mesh_new_f32(const float *xyz,
 // `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
 // corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
 // (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
-// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
+// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or
+// non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
 // the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
 // with `ldf_mesh_free`. Thread-safe.
-LdfStatus ldf_mesh_read(const char *path,
-                        struct LdfMesh **out);
+LdfStatus ldf_mesh_read(const char *path, struct LdfMesh **out);
 
 // Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
 // caller error (often, not always, caught as `LDF_ERR_INVALID_ARG`).
@@ -239,10 +239,9 @@ LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh, double *out);
 LdfStatus ldf_mesh_bounding_box(const struct LdfMesh *mesh, double *min, double *max);
 
 // Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
-// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
-LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh,
-                                  double *out,
-                                  size_t capacity_doubles);
+// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles.
+// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
 // Writes the number of stored entries of the stiffness matrix L into `*nnz`: the size
 // of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches

@@ -210,7 +210,8 @@ pub unsafe extern "C" fn ldf_mesh_new_f32(
 /// `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
 /// corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
 /// (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
-/// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
+/// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or
+/// non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
 /// the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
 /// with `ldf_mesh_free`. Thread-safe.
 #[no_mangle]
@@ -411,7 +412,8 @@ pub unsafe extern "C" fn ldf_mesh_bounding_box(
 }
 
 /// Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
-/// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_triangle_areas(
     mesh: *const LdfMesh,
