@@ -22,6 +22,8 @@ pub mod mesh;
 pub mod operators;
 #[deny(unsafe_code)]
 pub mod shapes;
+#[deny(unsafe_code)]
+pub mod spectrum;
 
 pub use error::{Error, Result};
 pub use mesh::{Mesh, MeshReport, TriangleStatus, VertexStatus};

@@ -63,6 +63,7 @@ pub struct Mesh {
     geometry: Geometry,
     report: MeshReport,
     operators: OnceLock<Operators>,
+    spectrum: crate::spectrum::SpectrumCache,
 }
 
 impl Mesh {
@@ -139,6 +140,7 @@ impl Mesh {
             geometry,
             report,
             operators: OnceLock::new(),
+            spectrum: Default::default(),
         })
     }
 
@@ -218,6 +220,10 @@ impl Mesh {
     /// Bounding box of the working mesh's vertices.
     pub fn bounding_box(&self) -> BoundingBox {
         self.geometry.bbox
+    }
+
+    pub(crate) fn spectrum_cache(&self) -> &crate::spectrum::SpectrumCache {
+        &self.spectrum
     }
 
     /// The cotangent stiffness matrix and lumped mass, built on first use and cached.

@@ -1,0 +1,55 @@
+//! Computes the k smallest Laplace–Beltrami eigenpairs of a mesh and reports the time,
+//! the largest relative residual and the low end of the spectrum.
+//!
+//!     cargo run --release --example spectrum_report [-- FILE [K]]   # default: icosphere, k = 100
+
+use std::time::Instant;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let file = args.next();
+    let k: usize = args
+        .next()
+        .map(|s| s.parse().expect("K must be a number"))
+        .unwrap_or(100);
+    let mesh = match &file {
+        Some(f) => ldf::Mesh::read(f),
+        None => {
+            let (p, t) = ldf::shapes::icosphere(5);
+            ldf::Mesh::new(&p, &t)
+        }
+    };
+    let mesh = mesh.unwrap_or_else(|e| {
+        eprintln!("cannot read the mesh: {e}");
+        std::process::exit(1)
+    });
+    let started = Instant::now();
+    match mesh.spectrum(k) {
+        Ok(e) => {
+            println!(
+                "{}: {} vertices, k = {k}: {:.2} s, max relative residual {:.1e}, {} pair(s) recovered by the completeness check",
+                file.as_deref().unwrap_or("icosphere(5)"),
+                mesh.vertex_count(),
+                started.elapsed().as_secs_f64(),
+                e.max_residual,
+                e.recovered
+            );
+            let show: Vec<String> = e
+                .eigenvalues
+                .iter()
+                .take(8)
+                .map(|l| format!("{l:.4}"))
+                .collect();
+            println!(
+                "lambda_0..7 = {}   lambda_{} = {:.4}",
+                show.join(" "),
+                k - 1,
+                e.eigenvalues[k - 1]
+            );
+        }
+        Err(e) => {
+            eprintln!("eigensolver failed: {e}");
+            std::process::exit(1)
+        }
+    }
+}
