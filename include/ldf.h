@@ -272,6 +272,26 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 // entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
+// Computes (once per mesh, then cached) the `k` smallest eigenpairs of
+// `L phi = lambda M phi` on the kept part of the mesh, and copies them out.
+//
+// `eigenvalues` receives `k` values, ascending, the first 0 (the constant mode).
+// `eigenvectors`, if not NULL, receives `ldf_mesh_vertex_count(mesh) x k` values,
+// row-major in the caller's vertex numbering (row `i` holds `phi_0(i) .. phi_{k-1}(i)`),
+// M-orthonormal, NaN on rows of left-out vertices; each vector's largest-magnitude
+// entry is positive. Method: shift-invert Lanczos on a sparse Cholesky factorization,
+// with `k + max(20, k/5)` pairs computed, a search for skipped members of degenerate
+// clusters, and every returned pair's relative residual checked (<= 1e-8).
+// `k` 0 or above the kept vertex count: `LDF_ERR_INVALID_ARG`; no convergence:
+// `LDF_ERR_NUMERICAL`, nothing written. NULL `mesh` or `eigenvalues`: `LDF_ERR_NULL`.
+// Memory: about `(k + margin) * 2 * n` doubles for the Lanczos basis plus the
+// Cholesky factor (1.4 M entries at 52k vertices). Thread-safe; concurrent calls on
+// one mesh compute it once.
+LdfStatus ldf_mesh_spectrum(const struct LdfMesh *mesh,
+                            size_t k,
+                            double *eigenvalues,
+                            double *eigenvectors);
+
 // Copies this thread's last failure message into `buf` as a NUL-terminated string,
 // truncated to fit `len` bytes, and returns the length it needs, NUL included (so a
 // return value larger than `len` means it was truncated).

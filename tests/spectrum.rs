@@ -172,3 +172,21 @@ fn mesh_cache_serves_fewer_pairs_and_bad_k_is_refused() {
         Err(ldf::Error::InvalidArgument(_))
     ));
 }
+
+#[test]
+fn tiny_meshes_where_k_plus_margin_exceeds_n() {
+    let xyz = [
+        1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0,
+    ];
+    let tri = [
+        0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5,
+    ];
+    for k in 1..=6 {
+        let e = solve(&xyz, &tri, k);
+        assert!(
+            e.eigenvalues[0].abs() < 1e-10,
+            "k = {k}: {:?}",
+            e.eigenvalues
+        );
+    }
+}

@@ -11,11 +11,13 @@
 
 mod args;
 pub mod mesh;
+pub mod spectrum;
 pub mod status;
 pub mod threads;
 pub mod version;
 
 pub use mesh::*;
+pub use spectrum::*;
 pub use status::*;
 pub use threads::{ldf_num_threads, ldf_set_num_threads};
 pub use version::*;

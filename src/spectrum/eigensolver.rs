@@ -235,6 +235,12 @@ pub fn smallest_eigenpairs(
             "the mass matrix has a zero or non-finite entry".into(),
         ));
     }
+    let wanted = (k + options.margin.max(k / 5)).min(n);
+    // Lanczos needs a basis of up to max(64, 2 * wanted) vectors, smaller than n; on a
+    // mesh that small a dense solve is exact and cheap.
+    if n <= 2 * wanted.max(32) + 1 {
+        return dense_eigenpairs(l, mass, k, options);
+    }
     let area: f64 = mass.iter().sum();
     // Below 0 at the spectrum's own scale: lambda_1 * area lies between about 2.5 (long
     // thin shapes) and 25 (a sphere), so sigma sits a few to 25 times below lambda_1:
@@ -255,7 +261,6 @@ pub fn smallest_eigenpairs(
         deflate: None,
     };
 
-    let wanted = (k + options.margin.max(k / 5)).min(n);
     // Lanczos's tolerance is absolute; the wanted theta are about 1 / (4 pi k) of the top
     // (Weyl's law, lambda_k ~ 4 pi k / area), so ask that much tighter, with a factor 2;
     // but never below what the operator can resolve: applying it is accurate to about
@@ -305,11 +310,61 @@ pub fn smallest_eigenpairs(
         }
     }
 
-    // Back to the pencil: theta = |sigma| / (lambda - sigma), phi = M^-1/2 y; ascending.
-    let mut eigenvalues: Vec<f64> = theta[..k]
-        .iter()
-        .map(|&t| (sigma - sigma / t).max(0.0))
-        .collect();
+    finish(
+        l,
+        mass,
+        k,
+        options,
+        &theta,
+        &y,
+        |t| sigma - sigma / t,
+        recovered,
+    )
+}
+
+/// Small meshes: the dense symmetric eigenproblem of `M^-1/2 L M^-1/2`.
+fn dense_eigenpairs(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    options: &EigenOptions,
+) -> Result<Eigenpairs> {
+    let n = mass.len();
+    let sym = l.symbolic();
+    let (cp, ri, v) = (sym.col_ptr(), sym.row_idx(), l.val());
+    let mut dense = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        for p in cp[j]..cp[j + 1] {
+            dense[(ri[p], j)] = v[p] / (mass[ri[p]] * mass[j]).sqrt();
+        }
+    }
+    let evd = dense
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| Error::Numerical(format!("dense eigendecomposition failed: {e:?}")))?;
+    // Ascending lambda; `finish` expects descending theta with lambda = f(theta), so pass
+    // theta = -lambda.
+    let theta: Vec<f64> = (0..k).map(|i| -evd.S()[i]).collect();
+    let y = evd.U().subcols(0, k).to_owned();
+    finish(l, mass, k, options, &theta, &y, |t| -t, 0)
+}
+
+/// Turns `k` transformed pairs (theta descending, columns of `y` in `M^1/2` form) into
+/// checked eigenpairs of the pencil.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    options: &EigenOptions,
+    theta: &[f64],
+    y: &Mat<f64>,
+    lambda_of: impl Fn(f64) -> f64,
+    recovered: usize,
+) -> Result<Eigenpairs> {
+    let n = mass.len();
+    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    // Back to the pencil: lambda = lambda_of(theta), phi = M^-1/2 y; ascending.
+    let mut eigenvalues: Vec<f64> = theta[..k].iter().map(|&t| lambda_of(t).max(0.0)).collect();
     let mut eigenvectors = vec![0.0; n * k];
     for c in 0..k {
         // Sign convention: the largest-magnitude entry of each eigenvector is positive,

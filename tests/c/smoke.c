@@ -400,6 +400,36 @@ static void test_threads(void) {
     CHECK(ldf_set_num_threads(0) == LDF_OK && ldf_num_threads() >= 1);
 }
 
+/* The spectrum: the octahedron's, checked for order, the zero mode and M-orthonormality;
+ * a left-out vertex's row is NaN. */
+static void test_spectrum(void) {
+    LdfMesh *m = NULL;
+    double xyz[21], lambda[5], phi[7 * 5], mass[7];
+    int a, b, i;
+    memcpy(xyz, OCTA_XYZ, sizeof OCTA_XYZ);
+    xyz[18] = 9; xyz[19] = 9; xyz[20] = 9; /* vertex 6: unreferenced */
+    CHECK(ldf_mesh_new(xyz, 7, OCTA_TRI, 8, &m) == LDF_OK);
+    CHECK(ldf_mesh_spectrum(m, 5, lambda, phi) == LDF_OK);
+    CHECK(fabs(lambda[0]) < 1e-10);
+    for (i = 1; i < 5; ++i) CHECK(lambda[i] >= lambda[i - 1] && lambda[i] > 0.1);
+    CHECK(ldf_mesh_mass(m, mass, 7) == LDF_OK);
+    for (a = 0; a < 5; ++a) {
+        CHECK(isnan(phi[6 * 5 + a]));
+        for (b = 0; b < 5; ++b) {
+            double dot = 0;
+            for (i = 0; i < 6; ++i) dot += phi[i * 5 + a] * mass[i] * phi[i * 5 + b];
+            CHECK(fabs(dot - (a == b ? 1.0 : 0.0)) < 1e-8);
+        }
+    }
+    CHECK(ldf_mesh_spectrum(m, 3, lambda, NULL) == LDF_OK); /* eigenvectors optional */
+    EXPECT_ERR(ldf_mesh_spectrum(m, 0, lambda, phi), LDF_ERR_INVALID_ARG, "k = 0");
+    EXPECT_ERR(ldf_mesh_spectrum(m, 7, lambda, phi), LDF_ERR_INVALID_ARG, "k = 7");
+    EXPECT_ERR(ldf_mesh_spectrum(m, 5, NULL, phi), LDF_ERR_NULL, "eigenvalues");
+    EXPECT_ERR(ldf_mesh_spectrum(NULL, 5, lambda, phi), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_spectrum(m, SIZE_MAX / 2, lambda, phi), LDF_ERR_TOO_LARGE, "overflow");
+    ldf_mesh_free(m);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -409,6 +439,7 @@ int main(int argc, char **argv) {
     test_cleaning();
     test_files(dir);
     test_threads();
+    test_spectrum();
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }
