@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""libldf's eigensolver vs scipy's eigsh (shift-invert, SuperLU) on the same L and M.
+
+Run by hand (never part of the tests):
+
+    benches/run_spectrum_vs_scipy.sh [--k 100] [--meshes faust_r/tr_reg_000 scape/mesh000 ...]
+
+In one process: libldf (ctypes, target/release/libldf.so) builds each mesh, its L and M
+are copied out (ldf_mesh_stiffness_csr, ldf_mesh_mass) and handed to
+scipy.sparse.linalg.eigsh(L, k, M, sigma=-1/area, which='LM') — the same shift libldf
+uses — while libldf's own ldf_mesh_spectrum is timed on a fresh mesh. Both get one
+thread (RAYON_NUM_THREADS=1, OPENBLAS_NUM_THREADS=1; with OpenBLAS threading eigsh is
+several times slower, method.md §8). Reported: times, their ratio, the largest relative
+eigenvalue difference, and each side's largest relative residual
+||L phi - lambda M phi|| / ((||L||_inf + |lambda| max M) ||phi||).
+CHOLMOD (scikit-sparse) is not tried: it needs libsuitesparse-dev and a compile.
+"""
+import argparse
+import ctypes
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("RAYON_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+from scipy.sparse.linalg import eigsh  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def read_binary_ply(path):
+    data = Path(path).read_bytes()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode("ascii").split()
+    nv = int(header[header.index("vertex") + 1])
+    nf = int(header[header.index("face") + 1])
+    V = np.frombuffer(data, dtype="<f4", count=nv * 3, offset=end).reshape(nv, 3).astype(np.float64)
+    fdt = np.dtype([("n", "u1"), ("i", "<i4", (3,))])
+    F = np.frombuffer(data, dtype=fdt, count=nf, offset=end + nv * 12)["i"].astype(np.uint32)
+    return np.ascontiguousarray(V), np.ascontiguousarray(F)
+
+
+class Ldf:
+    def __init__(self, path):
+        self.lib = lib = ctypes.CDLL(str(path))
+        vp, sz = ctypes.c_void_p, ctypes.c_size_t
+        lib.ldf_mesh_new.argtypes = [vp, sz, vp, sz, ctypes.POINTER(vp)]
+        lib.ldf_mesh_free.argtypes = [vp]
+        lib.ldf_mesh_free.restype = None
+        lib.ldf_mesh_vertex_count.argtypes = [vp]
+        lib.ldf_mesh_vertex_count.restype = sz
+        lib.ldf_mesh_stiffness_nnz.argtypes = [vp, ctypes.POINTER(sz)]
+        lib.ldf_mesh_stiffness_csr.argtypes = [vp, vp, sz, vp, vp, sz]
+        lib.ldf_mesh_mass.argtypes = [vp, vp, sz]
+        lib.ldf_mesh_spectrum.argtypes = [vp, sz, vp, vp]
+        lib.ldf_last_error.argtypes = [ctypes.c_char_p, sz]
+        lib.ldf_last_error.restype = sz
+
+    def check(self, status, what):
+        if status != 0:
+            buf = ctypes.create_string_buffer(4096)
+            self.lib.ldf_last_error(buf, len(buf))
+            raise RuntimeError(f"{what}: status {status}: {buf.value.decode()}")
+
+    def mesh(self, V, F):
+        out = ctypes.c_void_p()
+        self.check(self.lib.ldf_mesh_new(V.ctypes.data, V.shape[0], F.ctypes.data, F.shape[0], ctypes.byref(out)),
+                   "ldf_mesh_new")
+        return out
+
+    def operators(self, m):
+        n = self.lib.ldf_mesh_vertex_count(m)
+        nnz = ctypes.c_size_t()
+        self.check(self.lib.ldf_mesh_stiffness_nnz(m, ctypes.byref(nnz)), "nnz")
+        rp = np.empty(n + 1, dtype=np.uintp)
+        ci = np.empty(nnz.value, dtype=np.uint32)
+        va = np.empty(nnz.value)
+        mass = np.empty(n)
+        self.check(self.lib.ldf_mesh_stiffness_csr(m, rp.ctypes.data, n + 1, ci.ctypes.data, va.ctypes.data,
+                                                   nnz.value), "csr")
+        self.check(self.lib.ldf_mesh_mass(m, mass.ctypes.data, n), "mass")
+        return sp.csr_matrix((va, ci, rp), shape=(n, n)), mass
+
+    def spectrum(self, m, k):
+        n = self.lib.ldf_mesh_vertex_count(m)
+        lam = np.empty(k)
+        phi = np.empty((n, k))
+        self.check(self.lib.ldf_mesh_spectrum(m, k, lam.ctypes.data, phi.ctypes.data), "ldf_mesh_spectrum")
+        return lam, phi
+
+
+def residual(L, mass, lam, phi):
+    linf = abs(L).sum(axis=1).max()
+    r = L @ phi - (mass[:, None] * phi) * lam[None, :]
+    return float(np.max(np.linalg.norm(r, axis=0) / ((linf + np.abs(lam) * mass.max()) * np.linalg.norm(phi, axis=0))))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default=str(REPO.parent / "shared" / "data"))
+    ap.add_argument("--lib", default=str(REPO / "target" / "release" / "libldf.so"))
+    ap.add_argument("--k", type=int, default=100)
+    ap.add_argument("--meshes", nargs="+",
+                    default=["faust_r/tr_reg_000", "scape/mesh000", "tosca/cat0", "tosca/david0"])
+    args = ap.parse_args()
+    ldf = Ldf(args.lib)
+    print(f"scipy {scipy.__version__}, numpy {np.__version__}; RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']} "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; k = {args.k}; load {os.getloadavg()}")
+    print(f"{'mesh':<20} {'n':>6} {'scipy s':>8} {'libldf s':>9} {'ratio':>6} {'max rel dlambda':>16} "
+          f"{'res scipy':>10} {'res ldf':>9}")
+    for name in args.meshes:
+        ds, shape = name.split("/")
+        V, F = read_binary_ply(Path(args.data) / ds / "meshes" / f"{shape}.ply")
+        m = ldf.mesh(V, F)
+        L, mass = ldf.operators(m)
+        ldf.lib.ldf_mesh_free(m)
+        area = mass.sum()
+        M = sp.diags(mass).tocsc()
+        t0 = time.perf_counter()
+        lam_s, phi_s = eigsh(L.tocsc(), k=args.k, M=M, sigma=-1.0 / area, which="LM")
+        t_scipy = time.perf_counter() - t0
+        order = np.argsort(lam_s)
+        lam_s, phi_s = lam_s[order], phi_s[:, order]
+        m = ldf.mesh(V, F)  # fresh: the spectrum is cached per mesh
+        t0 = time.perf_counter()
+        lam_l, phi_l = ldf.spectrum(m, args.k)
+        t_ldf = time.perf_counter() - t0
+        ldf.lib.ldf_mesh_free(m)
+        dl = float(np.max(np.abs(lam_l[1:] - lam_s[1:]) / lam_s[1:]))
+        print(f"{name:<20} {V.shape[0]:>6} {t_scipy:>8.2f} {t_ldf:>9.2f} {t_scipy / t_ldf:>6.2f} {dl:>16.1e} "
+              f"{residual(L, mass, lam_s, phi_s):>10.1e} {residual(L, mass, lam_l, phi_l):>9.1e}")
+
+
+if __name__ == "__main__":
+    main()
