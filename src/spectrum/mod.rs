@@ -1,6 +1,7 @@
 //! The Laplace–Beltrami spectrum of a mesh and the signatures built from it.
 
 pub mod eigensolver;
+pub mod signatures;
 
 pub use eigensolver::{smallest_eigenpairs, EigenOptions, Eigenpairs};
 
