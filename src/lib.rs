@@ -17,6 +17,8 @@
 pub mod error;
 pub mod ffi;
 #[deny(unsafe_code)]
+pub mod geodesic;
+#[deny(unsafe_code)]
 pub mod mesh;
 #[deny(unsafe_code)]
 pub mod operators;
