@@ -13,7 +13,11 @@ thread (RAYON_NUM_THREADS=1, OPENBLAS_NUM_THREADS=1; with OpenBLAS threading eig
 several times slower, method.md §8). Reported: times, their ratio, the largest relative
 eigenvalue difference, and each side's largest relative residual
 ||L phi - lambda M phi|| / ((||L||_inf + |lambda| max M) ||phi||).
-CHOLMOD (scikit-sparse) is not tried: it needs libsuitesparse-dev and a compile.
+With scikit-sparse importable (run_spectrum_vs_scipy.sh builds it against Debian's
+libsuitesparse-dev), eigsh is also run with CHOLMOD's factorization of L - sigma M as its
+OPinv: the strongest scipy setup. libldf's peak memory is measured in a forked child
+(VmHWM after a reset, minus the RSS before the call). SI-HKS for all vertices (default
+parameters) is timed on the cached spectrum.
 """
 import argparse
 import ctypes
@@ -29,7 +33,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
-from scipy.sparse.linalg import eigsh  # noqa: E402
+from scipy.sparse.linalg import LinearOperator, eigsh  # noqa: E402
+
+try:
+    from sksparse.cholmod import cholesky  # noqa: E402
+except ImportError:
+    cholesky = None
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -60,6 +69,7 @@ class Ldf:
         lib.ldf_mesh_stiffness_csr.argtypes = [vp, vp, sz, vp, vp, sz]
         lib.ldf_mesh_mass.argtypes = [vp, vp, sz]
         lib.ldf_mesh_spectrum.argtypes = [vp, sz, vp, vp]
+        lib.ldf_mesh_sihks.argtypes = [vp, vp, vp]
         lib.ldf_last_error.argtypes = [ctypes.c_char_p, sz]
         lib.ldf_last_error.restype = sz
 
@@ -95,6 +105,45 @@ class Ldf:
         self.check(self.lib.ldf_mesh_spectrum(m, k, lam.ctypes.data, phi.ctypes.data), "ldf_mesh_spectrum")
         return lam, phi
 
+    def sihks(self, m):
+        out = np.empty((self.lib.ldf_mesh_vertex_count(m), 6))
+        self.check(self.lib.ldf_mesh_sihks(m, None, out.ctypes.data), "ldf_mesh_sihks")
+        return out
+
+
+def rss_kib(field):
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    return 0
+
+
+def ldf_peak_mib(ldf, V, F, k):
+    """libldf's extra peak memory for one spectrum, in a forked child (MiB)."""
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        try:
+            m = ldf.mesh(V, F)
+            Path("/proc/self/clear_refs").write_text("5")  # resets VmHWM to the current RSS
+            base = rss_kib("VmRSS")
+            ldf.spectrum(m, k)
+            os.write(w, str((rss_kib("VmHWM") - base) / 1024).encode())
+        finally:
+            os._exit(0)
+    os.close(w)
+    text = os.read(r, 64).decode()
+    os.waitpid(pid, 0)
+    return float(text) if text else float("nan")
+
+
+def eigsh_cholmod(L, M, k, sigma):
+    factor = cholesky((L - sigma * M).tocsc())
+    n = L.shape[0]
+    opinv = LinearOperator((n, n), matvec=factor, dtype=np.float64)
+    return eigsh(L, k=k, M=M, sigma=sigma, which="LM", OPinv=opinv)
+
 
 def residual(L, mass, lam, phi):
     linf = abs(L).sum(axis=1).max()
@@ -113,8 +162,10 @@ def main():
     ldf = Ldf(args.lib)
     print(f"scipy {scipy.__version__}, numpy {np.__version__}; RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']} "
           f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; k = {args.k}; load {os.getloadavg()}")
-    print(f"{'mesh':<20} {'n':>6} {'scipy s':>8} {'libldf s':>9} {'ratio':>6} {'max rel dlambda':>16} "
-          f"{'res scipy':>10} {'res ldf':>9}")
+    print(f"CHOLMOD (scikit-sparse): {'yes' if cholesky else 'not importable, column left empty'}")
+    print(f"{'mesh':<20} {'n':>6} {'SuperLU s':>9} {'CHOLMOD s':>9} {'libldf s':>9} {'SLU/ldf':>7} "
+          f"{'CHM/ldf':>7} {'max rel dlambda':>15} {'res scipy':>9} {'res ldf':>8} {'ldf MiB':>7} "
+          f"{'SI-HKS s':>8}")
     for name in args.meshes:
         ds, shape = name.split("/")
         V, F = read_binary_ply(Path(args.data) / ds / "meshes" / f"{shape}.ply")
@@ -128,14 +179,24 @@ def main():
         t_scipy = time.perf_counter() - t0
         order = np.argsort(lam_s)
         lam_s, phi_s = lam_s[order], phi_s[:, order]
+        t_chol = float("nan")
+        if cholesky is not None:
+            t0 = time.perf_counter()
+            lam_c, _ = eigsh_cholmod(L.tocsc(), M, args.k, -1.0 / area)
+            t_chol = time.perf_counter() - t0
         m = ldf.mesh(V, F)  # fresh: the spectrum is cached per mesh
         t0 = time.perf_counter()
         lam_l, phi_l = ldf.spectrum(m, args.k)
         t_ldf = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ldf.sihks(m)
+        t_sihks = time.perf_counter() - t0
         ldf.lib.ldf_mesh_free(m)
+        peak = ldf_peak_mib(ldf, V, F, args.k)
         dl = float(np.max(np.abs(lam_l[1:] - lam_s[1:]) / lam_s[1:]))
-        print(f"{name:<20} {V.shape[0]:>6} {t_scipy:>8.2f} {t_ldf:>9.2f} {t_scipy / t_ldf:>6.2f} {dl:>16.1e} "
-              f"{residual(L, mass, lam_s, phi_s):>10.1e} {residual(L, mass, lam_l, phi_l):>9.1e}")
+        print(f"{name:<20} {V.shape[0]:>6} {t_scipy:>9.2f} {t_chol:>9.2f} {t_ldf:>9.2f} {t_scipy / t_ldf:>7.2f} "
+              f"{t_chol / t_ldf:>7.2f} {dl:>15.1e} {residual(L, mass, lam_s, phi_s):>9.1e} "
+              f"{residual(L, mass, lam_l, phi_l):>8.1e} {peak:>7.0f} {t_sihks:>8.3f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -78,6 +78,12 @@ endforeach()
 add_test(NAME openmesh_torus_ply_static COMMAND test_openmesh_files_static torus.ply 512 1024 0 0 1)
 add_test(NAME openmesh_grid_hole_obj_static COMMAND test_openmesh_files_static grid_hole.obj 170 284 0 2 1)
 
+# ---- spectrum and signatures of OpenMesh-loaded files ---------------------------------
+ldf_add_test_exe(test_openmesh_spectrum ldf::ldf test_openmesh_spectrum.cpp)
+target_link_libraries(test_openmesh_spectrum PRIVATE OpenMeshCore)
+target_compile_options(test_openmesh_spectrum PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_spectrum COMMAND test_openmesh_spectrum)
+
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)
 target_link_libraries(test_degenerate PRIVATE OpenMeshCore)

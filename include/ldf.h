@@ -58,6 +58,77 @@
 // The triangle was dropped: it lies on a connected component other than the largest.
 #define LDF_TRIANGLE_OTHER_COMPONENT 4
 
+// The `SI-HKS` signal: the analytic derivative of `log h` in `tau` (Bronstein's).
+#define LDF_SIHKS_ANALYTIC 0
+
+// The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
+#define LDF_SIHKS_FORWARD_DIFFERENCE 1
+
+// Right-hand sides per blocked solve. 32 columns make the supernodal triangular solves
+// compute-bound (dense block kernels) while a block's working set (`n x 32` doubles, a
+// few of them) stays modest: 13 MB at 50k vertices. Fixed, not a parameter, so a field
+// does not change with a tuning knob.
+#define BLOCK_COLUMNS 32
+
+// Reports closer together than this are dropped (1000 calls at most per run).
+#define Tracker_MIN_STEP 1e-3
+
+// Eigenvalues with `|lambda| <= ZERO_EIGENVALUE_RTOL * max_k |lambda_k|` are set to exactly 0
+// (the constant mode, which a solver returns as `+-1e-13` or so); eigenvalues below
+// `-ZERO_EIGENVALUE_RTOL * max_k |lambda_k|` are rejected. (With `k = 1` the scale is
+// `|lambda_0|` itself, so a negative `lambda_0` is rejected: pass it as 0.)
+#define ZERO_EIGENVALUE_RTOL 1e-8
+
+// The most `tau` samples [`sihks`] accepts (the default grid has 96).
+#define MAX_TAU_SAMPLES (1 << 16)
+
+// The reference area of [`SihksParams::default`]: eigenvalues are rescaled to a mesh of
+// this area before the window `t = 2^1 .. 2^20` is sampled.
+//
+// **Why the window needs it.** `method.md` §1: the `|DFT|` cancels a scale only while
+// the whole decay of `h`, from `~1/lambda_max` to `~1/lambda_1`, stays inside the window.
+// After rescaling to area `A`, where the decay falls depends on the shape alone, through
+// the scale-free `c_j = lambda_j * area`: it spans `t = A / c_99 .. A / c_1` (`k = 100`,
+// index 99 the last pair, `lambda_0 = 0` included). Measured (libldf operators, `k = 100`):
+//
+// | shape | area | `c_1` | `c_99` |
+// |---|---|---|---|
+// | sphere (icosphere, 642 vertices; exact `8 pi = 25.1`, `360 pi = 1131`) | any | 25.0 | 1000 |
+// | SCAPE `mesh000`, `mesh030` | 2.0 | 4.7, 4.9 | 1221, 1233 |
+// | FAUST `tr_reg_000` | 1.0 | 4.3 | 1140 |
+// | TOSCA cat, centaur, david, dog, gorilla, horse, michael, victoria, wolf (pose 0/1) | 1.6e4 - 6.9e4 | 4.0 - 6.7 | 1153 - 1267 |
+//
+// In raw units the unit-area sphere's decay lies wholly below `t = 2` (`1/lambda_1 =
+// 2^-4.6`), SCAPE's too (`2^-9.2 .. 2^-1.2`), TOSCA's inside (`2^3.8 .. 2^13.4`): the
+// paper's window fits TOSCA only. With `A = 2e4` every shape above has `1/lambda_99` at
+// `2^4.0 .. 2^4.3` and `1/lambda_1` at `2^9.6` (sphere) or `2^11.5 .. 2^12.3` (bodies):
+// 3 octaves of margin below, where the signal `|d log h / d tau|` has fallen to at most
+// `0.093 ln(alpha)` (vertex mean `0.05 - 0.06 ln(alpha)`; it is `ln(alpha)` where
+// `h ~ 1/(4 pi t)`), and at least 7.7 octaves above, where it falls like
+// `exp(-lambda_1 t)` and is below `1e-87` at `t = 2^20`. That headroom also takes a
+// larger `k` (Weyl: `c_299 ~ 3800`, `1/lambda_299 ~ 2^2.4`) and shapes far more
+// elongated than these (`c_1 = 0.1` still puts `1/lambda_1` at `2^17.6`).
+//
+// **Measured.** Raw nearest-neighbour matching on the 6 SI-HKS values (min-max scaled
+// over the two shapes; 300 random vertices per pair; Dijkstra geodesics / diameter),
+// strict fraction within 0.08 D on 10 SCAPE pairs and within 0.125 D on 12 TOSCA pairs
+// (cat, centaur, dog, gorilla, horse, wolf), analytic derivative, no DC:
+//
+// | `A` | raw units | 2e3 | **2e4** | 2e5 | 2e6 |
+// |---|---|---|---|---|---|
+// | SCAPE | 20.1% | 54.5% | 53.3% | 53.2% | 54.7% |
+// | TOSCA | 66.1% | 66.8% | 66.0% | 66.0% | 66.0% |
+//
+// Rescaling is what matters (SCAPE: 20% in raw units, near the paper's 20.1% SI-HKS
+// baseline; `method.md` §8 saw the same, and no difference within 2e4 - 2e6); within
+// 2e3 - 2e6 the spread is 1.5 points. `2e4` is chosen because it covers the decay with margins on both sides and is
+// TOSCA's own scale (areas 1.6e4 - 6.9e4; 66.0% against 66.1% raw), so on TOSCA the
+// default reproduces the paper's setting. `2e3` scored 0.8 - 1.2 points higher on both
+// sets but puts `1/lambda_99` at `2^0.7`, below the window's start, so the window opens
+// inside the resolved decay (the signal at `t = 2` is already `0.5 - 0.8 ln(alpha)`)
+// and the descriptor would shift with `k`.
+#define DEFAULT_REFERENCE_AREA 2e4
+
 // An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
 //
 // Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
@@ -114,6 +185,49 @@ typedef struct LdfMeshReport {
   // V - E + F of the working mesh.
   int64_t euler_characteristic;
 } LdfMeshReport;
+
+// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
+// go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
+// nothing. It is called from a libldf worker thread (not necessarily the caller's),
+// never from two threads at once, at most about 1000 times per solve.
+typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
+
+// The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
+// what you need.
+typedef struct LdfSpectrumParams {
+  // Eigenpairs used; 0 (the default) = 100, or the kept vertex count if smaller.
+  size_t k;
+  // Called during the eigen-solve (NULL = no reports). Not called when the mesh's
+  // cache already holds the spectrum.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfSpectrumParams;
+
+// SI-HKS parameters (`method.md` §1). Fill with `ldf_sihks_params_default`; the
+// defaults are the paper's grid with libldf's documented choices.
+typedef struct LdfSihksParams {
+  // The spectrum: `k` and the progress callback.
+  struct LdfSpectrumParams spectrum;
+  // Base of `t = alpha^tau`, > 1. Default 2.
+  double alpha;
+  // First `tau`. Default 1.
+  double tau_start;
+  // Last `tau` (included when on the grid). Default 20.
+  double tau_end;
+  // `tau` step. Default 0.2 (96 samples).
+  double tau_step;
+  // `|DFT|` bins returned: the row width of the output. Default 6.
+  size_t frequencies;
+  // `LDF_SIHKS_ANALYTIC` (default) or `LDF_SIHKS_FORWARD_DIFFERENCE`.
+  int32_t derivative;
+  // Nonzero: return bins `0 .. frequencies - 1` (DC kept); 0 (default): `1 .. frequencies`.
+  int32_t keep_dc;
+  // Eigenvalues are rescaled to a mesh of this area before sampling, which makes the
+  // descriptor scale-invariant and fits the `tau` window to any mesh's units. Default
+  // 2e4. 0 = raw units, as the paper (suits TOSCA's units only).
+  double reference_area;
+} LdfSihksParams;
 
 // Success.
 #define LDF_OK 0
@@ -271,6 +385,51 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 // `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
 // entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
+
+// Fills `*out` with the defaults (k automatic, no progress callback).
+// NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_spectrum_params_default(struct LdfSpectrumParams *out);
+
+// Fills `*out` with the SI-HKS defaults: alpha 2, tau 1..20 step 0.2, 6 frequencies,
+// analytic derivative, DC dropped, reference area 2e4, k automatic.
+// NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_sihks_params_default(struct LdfSihksParams *out);
+
+// As `ldf_mesh_spectrum`, with `k` and a progress/cancel callback from `params`
+// (NULL = defaults: k automatic, no callback). `eigenvalues` receives `k` values (`k`
+// as resolved: with `params->k == 0`, 100 or the kept vertex count if smaller).
+LdfStatus ldf_mesh_spectrum_with_params(const struct LdfMesh *mesh,
+                                        const struct LdfSpectrumParams *params,
+                                        double *eigenvalues,
+                                        double *eigenvectors);
+
+// The scale-invariant heat kernel signature of every vertex: `out` receives
+// `ldf_mesh_vertex_count(mesh) x params->frequencies` values (6 with NULL params),
+// row-major, caller numbering, NaN rows for left-out vertices. The spectrum is computed
+// once per mesh and cached. Bad parameters: `LDF_ERR_INVALID_ARG` with the reason;
+// cancelled: `LDF_ERR_CANCELLED`. Nothing is written on failure.
+LdfStatus ldf_mesh_sihks(const struct LdfMesh *mesh,
+                         const struct LdfSihksParams *params,
+                         double *out);
+
+// The heat kernel signature `h(x, t) = sum_k exp(-lambda_k t) phi_k(x)^2` at the
+// caller's `n_times` times (each finite and > 0, in the mesh's own units: `t` scales
+// as area): `out` receives `ldf_mesh_vertex_count(mesh) x n_times` values, row-major,
+// caller numbering, NaN rows for left-out vertices. `params`: the spectrum (NULL =
+// defaults). Evaluated in log space, so it never underflows to 0.
+LdfStatus ldf_mesh_hks(const struct LdfMesh *mesh,
+                       const double *times,
+                       size_t n_times,
+                       const struct LdfSpectrumParams *params,
+                       double *out);
+
+// The wave kernel signature at `n_energies` log-spaced energies (Aubry et al. 2011, as
+// pyFM's scaled `auto_WKS`): `out` receives `ldf_mesh_vertex_count(mesh) x n_energies`
+// values, row-major, caller numbering, NaN rows for left-out vertices.
+LdfStatus ldf_mesh_wks(const struct LdfMesh *mesh,
+                       size_t n_energies,
+                       const struct LdfSpectrumParams *params,
+                       double *out);
 
 // Computes (once per mesh, then cached) the `k` smallest eigenpairs of
 // `L phi = lambda M phi` on the kept part of the mesh, and copies them out.

@@ -23,6 +23,8 @@ pub enum Error {
     Format(String),
     /// A numerical method failed (factorization, convergence).
     Numerical(String),
+    /// A progress callback asked the computation to stop.
+    Cancelled(String),
 }
 
 impl Error {
@@ -36,7 +38,8 @@ impl Error {
             | Error::BufferTooSmall(m)
             | Error::Io(m)
             | Error::Format(m)
-            | Error::Numerical(m) => m,
+            | Error::Numerical(m)
+            | Error::Cancelled(m) => m,
         }
     }
 }

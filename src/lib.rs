@@ -23,6 +23,8 @@ pub mod mesh;
 #[deny(unsafe_code)]
 pub mod operators;
 #[deny(unsafe_code)]
+pub mod progress;
+#[deny(unsafe_code)]
 pub mod shapes;
 #[deny(unsafe_code)]
 pub mod spectrum;

@@ -11,12 +11,14 @@
 
 mod args;
 pub mod mesh;
+pub mod signatures;
 pub mod spectrum;
 pub mod status;
 pub mod threads;
 pub mod version;
 
 pub use mesh::*;
+pub use signatures::*;
 pub use spectrum::*;
 pub use status::*;
 pub use threads::{ldf_num_threads, ldf_set_num_threads};

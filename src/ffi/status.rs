@@ -47,6 +47,7 @@ pub(crate) fn status_of(e: &Error) -> LdfStatus {
         Error::Io(_) => LDF_ERR_IO,
         Error::Format(_) => LDF_ERR_FORMAT,
         Error::Numerical(_) => LDF_ERR_NUMERICAL,
+        Error::Cancelled(_) => LDF_ERR_CANCELLED,
     }
 }
 

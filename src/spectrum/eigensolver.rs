@@ -27,7 +27,10 @@ use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Col, Mat, MatMut, MatRef, Par, Side};
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use crate::error::{Error, Result};
+use crate::progress::{NoProgress, Progress, Tracker};
 
 /// How the solve is run. `Default` suits meshes of any size and scale.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +70,9 @@ pub struct Eigenpairs {
     pub max_residual: f64,
     /// Pairs the completeness search found that the first run had skipped.
     pub recovered: usize,
+    /// Shift-invert operator applications (one sparse triangular solve pair each), all
+    /// Lanczos runs together: the cost measure of the solve.
+    pub solves: usize,
 }
 
 /// `M^1/2 A^-1 M^1/2` as a faer linear operator, optionally deflated by an orthonormal
@@ -77,6 +83,28 @@ struct ShiftInvert<'a> {
     /// constant mode's) to 1, so Lanczos's absolute tolerance is a relative one.
     scaled_sqrt_mass: &'a [f64],
     deflate: Option<MatRef<'a, f64>>,
+    meter: &'a SolveMeter<'a>,
+}
+
+/// Counts operator applications and turns them into progress: the solve's share of the
+/// whole run is `[start, start + span)`, reached after about `expected` applications.
+struct SolveMeter<'a> {
+    tracker: &'a Tracker<'a>,
+    count: AtomicUsize,
+    start: f64,
+    span: f64,
+    expected: f64,
+}
+
+impl SolveMeter<'_> {
+    /// Counts one application; `false` once the caller asked to stop.
+    fn tick(&self) -> bool {
+        let done = self.count.fetch_add(1, Ordering::Relaxed) + 1;
+        // 1 - exp(-x) keeps rising past the estimate instead of stalling at the end.
+        let x = done as f64 / self.expected;
+        self.tracker
+            .report(self.start + self.span * (1.0 - (-x).exp()))
+    }
 }
 
 impl std::fmt::Debug for ShiftInvert<'_> {
@@ -113,6 +141,12 @@ impl LinOp<f64> for ShiftInvert<'_> {
         _par: Par,
         _stack: &mut MemStack,
     ) {
+        if !self.meter.tick() {
+            // Cancelled. faer's Lanczos has no stop hook (and a zero operator makes it
+            // spin), so unwind out of it; `resume_unwind` skips the panic hook, so
+            // nothing is printed, and `lanczos` catches exactly this payload.
+            std::panic::resume_unwind(Box::new(CancelSignal));
+        }
         let mut x = rhs.to_owned();
         self.project(x.as_mut());
         for j in 0..x.ncols() {
@@ -140,6 +174,13 @@ impl LinOp<f64> for ShiftInvert<'_> {
     }
 }
 
+/// The unwind payload that carries a cancel out of faer's Lanczos.
+struct CancelSignal;
+
+/// Lanczos applications per wanted pair, for the progress estimate only (measured
+/// 2 - 3 on TOSCA, SCAPE and FAUST meshes with `k = 100`).
+const EXPECTED_SOLVES_PER_PAIR: f64 = 2.5;
+
 /// A deterministic start vector (splitmix64 values in [-1, 1]).
 fn start_vector(n: usize, seed: u64) -> Col<f64> {
     let mut state = seed;
@@ -159,7 +200,7 @@ fn lanczos(
     tolerance: f64,
     options: &EigenOptions,
     seed: u64,
-) -> (Vec<f64>, Mat<f64>) {
+) -> Result<(Vec<f64>, Mat<f64>)> {
     let n = op.nrows();
     let count = count.min(n);
     let params = PartialEigenParams {
@@ -175,20 +216,30 @@ fn lanczos(
         params,
     ));
     let v0 = start_vector(n, seed);
-    let info = partial_self_adjoint_eigen(
-        vectors.as_mut(),
-        &mut values,
-        op,
-        v0.as_ref(),
-        tolerance,
-        Par::Seq,
-        MemStack::new(&mut mem),
-        params,
-    );
+    // Everything the closure touches is dropped or overwritten if it unwinds.
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        partial_self_adjoint_eigen(
+            vectors.as_mut(),
+            &mut values,
+            op,
+            v0.as_ref(),
+            tolerance,
+            Par::Seq,
+            MemStack::new(&mut mem),
+            params,
+        )
+    }));
+    let info = match run {
+        Ok(info) => info,
+        Err(payload) if payload.is::<CancelSignal>() => {
+            return Err(Error::Cancelled("the eigen-solve was cancelled".into()))
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
     let found = info.n_converged_eigen.min(count);
     values.truncate(found);
     let y = vectors.subcols(0, found).to_owned();
-    (values, y)
+    Ok((values, y))
 }
 
 /// An upper bound of the largest eigenvalue of the pencil (Gershgorin on `M^-1 L`).
@@ -224,6 +275,34 @@ pub fn smallest_eigenpairs(
     k: usize,
     options: &EigenOptions,
 ) -> Result<Eigenpairs> {
+    smallest_eigenpairs_with_progress(l, mass, k, options, &NoProgress)
+}
+
+/// As [`smallest_eigenpairs`], reporting progress to `progress` (the fraction is an
+/// estimate from the expected number of solves) and stopping with
+/// [`Error::Cancelled`] when it returns `false`.
+pub fn smallest_eigenpairs_with_progress(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    options: &EigenOptions,
+    progress: &dyn Progress,
+) -> Result<Eigenpairs> {
+    let tracker = Tracker::new(progress);
+    let result = solve(l, mass, k, options, &tracker);
+    tracker.check("the eigen-solve")?;
+    let pairs = result?;
+    tracker.report(1.0);
+    Ok(pairs)
+}
+
+fn solve(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    options: &EigenOptions,
+    tracker: &Tracker<'_>,
+) -> Result<Eigenpairs> {
     let n = mass.len();
     if k == 0 || k > n {
         return Err(Error::InvalidArgument(format!(
@@ -247,6 +326,9 @@ pub fn smallest_eigenpairs(
     // near enough to converge the low end first, far enough to keep L - sigma M well
     // conditioned (the operator's accuracy is eps times its condition number).
     let sigma = -1.0 / area;
+    if !tracker.report(0.0) {
+        return Err(Error::Cancelled("the eigen-solve was cancelled".into()));
+    }
     let a = shifted(l, mass, sigma);
     let llt = a.sp_cholesky(Side::Lower).map_err(|e| {
         Error::Numerical(format!(
@@ -255,10 +337,18 @@ pub fn smallest_eigenpairs(
     })?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
+    let main_meter = SolveMeter {
+        tracker,
+        count: AtomicUsize::new(0),
+        start: 0.05,
+        span: 0.8,
+        expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
+    };
     let op = ShiftInvert {
         llt: &llt,
         scaled_sqrt_mass: &scaled,
         deflate: None,
+        meter: &main_meter,
     };
 
     // Lanczos's tolerance is absolute; the wanted theta are about 1 / (4 pi k) of the top
@@ -268,7 +358,7 @@ pub fn smallest_eigenpairs(
     let floor = 2.0 * f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma;
     let main_tol =
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
-    let (mut theta, mut y) = lanczos(&op, wanted, main_tol, options, options.seed);
+    let (mut theta, mut y) = lanczos(&op, wanted, main_tol, options, options.seed)?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
             "the eigensolver converged {} of the {k} eigenpairs asked for within {} restarts",
@@ -280,17 +370,25 @@ pub fn smallest_eigenpairs(
 
     // Completeness: look for what the first run skipped, in the deflated operator.
     let mut recovered = 0;
+    let probe_meter = SolveMeter {
+        tracker,
+        count: AtomicUsize::new(0),
+        start: 0.85,
+        span: 0.1,
+        expected: 100.0,
+    };
     if theta.len() < n {
         for round in 1..=3u64 {
             let probe = ShiftInvert {
                 llt: &llt,
                 scaled_sqrt_mass: &scaled,
                 deflate: Some(y.as_ref()),
+                meter: &probe_meter,
             };
             let extra = 8.min(n - theta.len());
             // The deflated operator's top is about theta_k, not 1: scale the tolerance.
             let tol = (options.tolerance * theta[k - 1]).max(floor);
-            let (t2, y2) = lanczos(&probe, extra, tol, options, options.seed ^ (0x5eed * round));
+            let (t2, y2) = lanczos(&probe, extra, tol, options, options.seed ^ (0x5eed * round))?;
             let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
                 .filter(|&i| t2[i] > kth * (1.0 + 1e-9))
@@ -310,6 +408,8 @@ pub fn smallest_eigenpairs(
         }
     }
 
+    let solves =
+        main_meter.count.load(Ordering::Relaxed) + probe_meter.count.load(Ordering::Relaxed);
     finish(
         l,
         mass,
@@ -318,7 +418,7 @@ pub fn smallest_eigenpairs(
         &theta,
         &y,
         |t| sigma - sigma / t,
-        recovered,
+        (recovered, solves),
     )
 }
 
@@ -345,7 +445,7 @@ fn dense_eigenpairs(
     // theta = -lambda.
     let theta: Vec<f64> = (0..k).map(|i| -evd.S()[i]).collect();
     let y = evd.U().subcols(0, k).to_owned();
-    finish(l, mass, k, options, &theta, &y, |t| -t, 0)
+    finish(l, mass, k, options, &theta, &y, |t| -t, (0, 0))
 }
 
 /// Turns `k` transformed pairs (theta descending, columns of `y` in `M^1/2` form) into
@@ -359,7 +459,7 @@ fn finish(
     theta: &[f64],
     y: &Mat<f64>,
     lambda_of: impl Fn(f64) -> f64,
-    recovered: usize,
+    (recovered, solves): (usize, usize),
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
@@ -391,6 +491,7 @@ fn finish(
         n,
         max_residual,
         recovered,
+        solves,
     })
 }
 

@@ -3,12 +3,16 @@
 pub mod eigensolver;
 pub mod signatures;
 
-pub use eigensolver::{smallest_eigenpairs, EigenOptions, Eigenpairs};
+pub use eigensolver::{
+    smallest_eigenpairs, smallest_eigenpairs_with_progress, EigenOptions, Eigenpairs,
+};
+pub use signatures::{EigenpairsRef, SihksDerivative, SihksParams};
 
 use std::sync::{Arc, Mutex};
 
 use crate::error::Result;
 use crate::mesh::Mesh;
+use crate::progress::{NoProgress, Progress};
 
 /// The per-mesh cache of the spectrum: the largest `k` computed so far. A request for
 /// fewer pairs is served from it (its first pairs are the smallest ones); a request for
@@ -21,6 +25,18 @@ impl Mesh {
     /// (working numbering), computed once and cached; thread-safe. See
     /// [`eigensolver`] for the method and its checks.
     pub fn spectrum(&self, k: usize) -> Result<Arc<Eigenpairs>> {
+        self.spectrum_with_progress(k, &NoProgress)
+    }
+
+    /// As [`Mesh::spectrum`], reporting the eigen-solve's progress (nothing is
+    /// reported when the cache already holds `k` pairs) and stopping with
+    /// [`crate::Error::Cancelled`] when `progress` returns `false`; a cancelled solve
+    /// leaves the cache as it was.
+    pub fn spectrum_with_progress(
+        &self,
+        k: usize,
+        progress: &dyn Progress,
+    ) -> Result<Arc<Eigenpairs>> {
         let mut slot = self
             .spectrum_cache()
             .0
@@ -36,14 +52,52 @@ impl Mesh {
             }
         }
         let ops = self.operators();
-        let fresh = Arc::new(smallest_eigenpairs(
+        let fresh = Arc::new(smallest_eigenpairs_with_progress(
             &ops.stiffness,
             &ops.mass,
             k,
             &EigenOptions::default(),
+            progress,
         )?);
         *slot = Some(fresh.clone());
         Ok(fresh)
+    }
+}
+
+impl Eigenpairs {
+    /// A borrowed view, the form the signature functions take.
+    pub fn view(&self) -> EigenpairsRef<'_> {
+        EigenpairsRef {
+            eigenvalues: &self.eigenvalues,
+            eigenvectors: &self.eigenvectors,
+            n: self.n,
+        }
+    }
+}
+
+/// The spectral signatures of a mesh from its cached spectrum of `k` pairs; rows in the
+/// working numbering ([`Mesh::scatter_to_input`] maps them back).
+impl Mesh {
+    /// HKS at the caller's `times` (`n x times.len()`). See [`signatures::hks`].
+    pub fn hks(&self, k: usize, times: &[f64], progress: &dyn Progress) -> Result<Vec<f64>> {
+        signatures::hks(self.spectrum_with_progress(k, progress)?.view(), times)
+    }
+
+    /// SI-HKS (`n x params.frequencies`), with the mesh's own area for the
+    /// rescaling of [`SihksParams::reference_area`]. See [`signatures::sihks`].
+    pub fn sihks(
+        &self,
+        k: usize,
+        params: &SihksParams,
+        progress: &dyn Progress,
+    ) -> Result<Vec<f64>> {
+        let pairs = self.spectrum_with_progress(k, progress)?;
+        signatures::sihks(pairs.view(), self.total_area(), params)
+    }
+
+    /// WKS at `energies` log-spaced energies (`n x energies`). See [`signatures::wks`].
+    pub fn wks(&self, k: usize, energies: usize, progress: &dyn Progress) -> Result<Vec<f64>> {
+        signatures::wks(self.spectrum_with_progress(k, progress)?.view(), energies)
     }
 }
 
@@ -59,5 +113,6 @@ fn truncate(pairs: &Eigenpairs, k: usize) -> Eigenpairs {
         n: pairs.n,
         max_residual: pairs.max_residual,
         recovered: pairs.recovered,
+        solves: pairs.solves,
     }
 }

@@ -430,6 +430,122 @@ static void test_spectrum(void) {
     ldf_mesh_free(m);
 }
 
+/* A flat nx x ny grid on [0,1]^2: big enough that the eigen-solve runs Lanczos (and so
+ * reports progress) rather than the dense path of tiny meshes. */
+static LdfMesh *make_grid(int nx, int ny) {
+    int n = nx * ny, i, j, t = 0;
+    double *xyz = malloc(sizeof(double) * 3 * (size_t)n);
+    uint32_t *tri = malloc(sizeof(uint32_t) * 6 * (size_t)(nx - 1) * (size_t)(ny - 1));
+    LdfMesh *m = NULL;
+    for (j = 0; j < ny; ++j)
+        for (i = 0; i < nx; ++i) {
+            xyz[3 * (j * nx + i)] = (double)i / (nx - 1);
+            xyz[3 * (j * nx + i) + 1] = (double)j / (ny - 1);
+            xyz[3 * (j * nx + i) + 2] = 0;
+        }
+    for (j = 0; j + 1 < ny; ++j)
+        for (i = 0; i + 1 < nx; ++i) {
+            uint32_t a = (uint32_t)(j * nx + i), b = a + 1, c = a + (uint32_t)nx, d = c + 1;
+            tri[t++] = a; tri[t++] = b; tri[t++] = d;
+            tri[t++] = a; tri[t++] = d; tri[t++] = c;
+        }
+    if (ldf_mesh_new(xyz, (size_t)n, tri, (size_t)t / 3, &m) != LDF_OK) m = NULL;
+    free(xyz);
+    free(tri);
+    return m;
+}
+
+struct progress_log { int calls; double last; int monotone; int cancel_at_call; };
+
+static int32_t log_progress(double fraction, void *user_data) {
+    struct progress_log *log = user_data;
+    if (fraction < log->last || fraction < 0 || fraction > 1) log->monotone = 0;
+    log->last = fraction;
+    log->calls++;
+    return log->cancel_at_call > 0 && log->calls >= log->cancel_at_call;
+}
+
+static int all_finite(const double *v, size_t len) {
+    size_t i;
+    for (i = 0; i < len; ++i)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+static void test_signatures(void) {
+    enum { NX = 30, N = NX * NX, K = 20 };
+    LdfMesh *m = make_grid(NX, NX);
+    LdfSpectrumParams sp;
+    LdfSihksParams sh;
+    struct progress_log log = {0, 0.0, 1, 0};
+    double *out = malloc(sizeof(double) * N * 8), lambda[K], mass[N];
+    double times[3] = {1e-3, 1e-2, 1e-1};
+    int i, j;
+    CHECK(m != NULL);
+    if (!m) return;
+
+    /* Cancel first: nothing is cached, and the next call computes it afresh. */
+    CHECK(ldf_spectrum_params_default(&sp) == LDF_OK);
+    CHECK(sp.k == 0 && sp.progress == NULL);
+    sp.k = K;
+    sp.progress = log_progress;
+    sp.progress_user_data = &log;
+    log.cancel_at_call = 3;
+    EXPECT_ERR(ldf_mesh_spectrum_with_params(m, &sp, lambda, NULL), LDF_ERR_CANCELLED, "cancel");
+    CHECK(log.calls == 3);
+
+    log.calls = 0; log.last = 0; log.cancel_at_call = 0;
+    CHECK(ldf_mesh_spectrum_with_params(m, &sp, lambda, NULL) == LDF_OK);
+    CHECK(log.calls > 2 && log.monotone && log.last == 1.0);
+    CHECK(fabs(lambda[0]) < 1e-8 && fabs(lambda[1] - 9.8696044010893586) < 0.05 * 9.8696044010893586);
+
+    /* HKS: the heat trace identity sum_i M_i h(i, t) = sum_k exp(-lambda_k t). */
+    CHECK(ldf_mesh_hks(m, times, 3, &sp, out) == LDF_OK);
+    CHECK(ldf_mesh_mass(m, mass, N) == LDF_OK);
+    for (j = 0; j < 3; ++j) {
+        double lhs = 0, rhs = 0;
+        for (i = 0; i < N; ++i) lhs += mass[i] * out[i * 3 + j];
+        for (i = 0; i < K; ++i) rhs += exp(-lambda[i] * times[j]);
+        CHECK(fabs(lhs - rhs) < 1e-8 * rhs);
+    }
+    times[1] = 0;
+    EXPECT_ERR(ldf_mesh_hks(m, times, 3, &sp, out), LDF_ERR_INVALID_ARG, "time");
+    EXPECT_ERR(ldf_mesh_hks(m, times, 0, &sp, out), LDF_ERR_INVALID_ARG, "times");
+    EXPECT_ERR(ldf_mesh_hks(m, NULL, 3, &sp, out), LDF_ERR_NULL, "times");
+
+    /* SI-HKS: NULL params = defaults (k automatic = 100 here, 6 values per vertex). */
+    CHECK(ldf_mesh_sihks(m, NULL, out) == LDF_OK);
+    CHECK(all_finite(out, (size_t)N * 6));
+    CHECK(ldf_sihks_params_default(&sh) == LDF_OK);
+    CHECK(sh.alpha == 2 && sh.tau_start == 1 && sh.tau_end == 20 && sh.frequencies == 6);
+    CHECK(sh.derivative == LDF_SIHKS_ANALYTIC && sh.keep_dc == 0 && sh.reference_area == 2e4);
+    sh.spectrum.k = K;
+    sh.frequencies = 8;
+    sh.keep_dc = 1;
+    sh.derivative = LDF_SIHKS_FORWARD_DIFFERENCE;
+    CHECK(ldf_mesh_sihks(m, &sh, out) == LDF_OK);
+    CHECK(all_finite(out, (size_t)N * 8));
+    sh.derivative = 7;
+    EXPECT_ERR(ldf_mesh_sihks(m, &sh, out), LDF_ERR_INVALID_ARG, "derivative");
+    sh.derivative = LDF_SIHKS_ANALYTIC;
+    sh.frequencies = 0;
+    EXPECT_ERR(ldf_mesh_sihks(m, &sh, out), LDF_ERR_INVALID_ARG, "frequencies");
+    sh.frequencies = 6;
+    sh.alpha = 1;
+    EXPECT_ERR(ldf_mesh_sihks(m, &sh, out), LDF_ERR_INVALID_ARG, "alpha");
+    sh.alpha = 2;
+    sh.spectrum.k = N + 1;
+    EXPECT_ERR(ldf_mesh_sihks(m, &sh, out), LDF_ERR_INVALID_ARG, "k");
+    EXPECT_ERR(ldf_mesh_sihks(NULL, NULL, out), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_sihks(m, NULL, NULL), LDF_ERR_NULL, "out");
+
+    CHECK(ldf_mesh_wks(m, 5, &sp, out) == LDF_OK);
+    CHECK(all_finite(out, (size_t)N * 5));
+    EXPECT_ERR(ldf_mesh_wks(m, 0, &sp, out), LDF_ERR_INVALID_ARG, "energies");
+    free(out);
+    ldf_mesh_free(m);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -440,6 +556,7 @@ int main(int argc, char **argv) {
     test_files(dir);
     test_threads();
     test_spectrum();
+    test_signatures();
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }
