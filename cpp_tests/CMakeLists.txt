@@ -83,6 +83,10 @@ ldf_add_test_exe(test_openmesh_spectrum ldf::ldf test_openmesh_spectrum.cpp)
 target_link_libraries(test_openmesh_spectrum PRIVATE OpenMeshCore)
 target_compile_options(test_openmesh_spectrum PRIVATE ${ldf_openmesh_quiet})
 add_test(NAME openmesh_spectrum COMMAND test_openmesh_spectrum)
+ldf_add_test_exe(test_openmesh_geodesic ldf::ldf test_openmesh_geodesic.cpp)
+target_link_libraries(test_openmesh_geodesic PRIVATE OpenMeshCore)
+target_compile_options(test_openmesh_geodesic PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_geodesic COMMAND test_openmesh_geodesic)
 
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)

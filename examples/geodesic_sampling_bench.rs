@@ -12,6 +12,7 @@ use std::time::Instant;
 use ldf::geodesic::agd::modified_agd;
 use ldf::geodesic::local::LocalGeodesics;
 use ldf::geodesic::sampling::{farthest_point_sampling, geodesic_diameter, FpsOptions};
+use ldf::progress::NoProgress;
 use ldf::shapes::icosphere;
 use ldf::Mesh;
 
@@ -103,7 +104,51 @@ fn main() {
         "  AGD from fields       {:8.1} ms  range [{lo:.3}, {hi:.3}], mean distance {:.5}",
         t_agd, agd.mean_distance
     );
-    println!("  FPS + D + AGD total   {:8.1} ms", t_fps + t_agd);
+    println!(
+        "  FPS + D + AGD total   {:8.1} ms  (fast-marching fields)",
+        t_fps + t_agd
+    );
+
+    // What the C API runs (ldf_mesh_fps_fields, ldf_mesh_geodesic_diameter,
+    // ldf_mesh_agd): fast-marching selection, heat-method fields (factorization
+    // included), on a fresh copy of the mesh so that nothing is cached.
+    let fresh = Mesh::new(
+        &mesh
+            .positions()
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Vec<_>>(),
+        &mesh
+            .triangles()
+            .iter()
+            .flatten()
+            .copied()
+            .collect::<Vec<_>>(),
+    )
+    .expect("copy");
+    let _ = fresh.operators();
+    let t = Instant::now();
+    let sampled = fresh
+        .sampling(samples, seed, &NoProgress)
+        .expect("sampling");
+    let t_sampling = ms(t);
+    let t = Instant::now();
+    let agd_heat = fresh.agd(samples, seed, &NoProgress).expect("agd");
+    let t_agd_heat = ms(t);
+    let worst = agd_heat
+        .values
+        .iter()
+        .zip(&agd.values)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "  C API path: FPS + heat fields {:8.1} ms, AGD {:6.1} ms, total {:8.1} ms  D >= {:.5}; |AGD heat - AGD FMM| <= {worst:.4}",
+        t_sampling,
+        t_agd_heat,
+        t_sampling + t_agd_heat,
+        sampled.diameter
+    );
 
     let radius = 0.08 * fps.diameter;
     for max_nodes in [None, Some(150), Some(64)] {

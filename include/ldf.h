@@ -64,11 +64,19 @@
 // The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
 
-// Right-hand sides per blocked solve. 32 columns make the supernodal triangular solves
-// compute-bound (dense block kernels) while a block's working set (`n x 32` doubles, a
-// few of them) stays modest: 13 MB at 50k vertices. Fixed, not a parameter, so a field
-// does not change with a tuning knob.
-#define BLOCK_COLUMNS 32
+// The default number of samples: the paper's 400, or every vertex of a smaller mesh.
+#define DEFAULT_SAMPLES 400
+
+// Fields per block. CPU time per field, 400 sources, one thread (SCAPE 12.5k / TOSCA
+// david0 52k vertices): 4 lanes 0.45 / 4.6 ms, 8 lanes 0.33 / 2.9 ms, 16 lanes
+// 0.29 / 2.0 ms, 32 lanes 0.30 / 2.6 ms. Wider blocks also mean fewer blocks to share
+// among threads, so 16.
+#define LANES 16
+
+// How many triangles the obtuse-corner unfolding may cross before it gives up (and the
+// corner keeps its real, guarded, triangle update). Kimmel & Sethian show a short strip
+// suffices for meshes without extreme angles; SCAPE and TOSCA need at most a few.
+#define MAX_UNFOLD 8
 
 // Reports closer together than this are dropped (1000 calls at most per run).
 #define Tracker_MIN_STEP 1e-3
@@ -142,6 +150,25 @@ typedef struct LdfMesh LdfMesh;
 // (all positive). Codes are never renumbered or reused.
 typedef int32_t LdfStatus;
 
+// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
+// go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
+// nothing. It is called from a libldf worker thread (not necessarily the caller's),
+// never from two threads at once, at most about 1000 times per solve.
+typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
+
+// Sampling-based geodesic queries: how many farthest point samples, from which seed,
+// and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
+typedef struct LdfGeodesicParams {
+  // Farthest point samples; 0 (the default) = 400, or the kept vertex count if smaller.
+  size_t n_samples;
+  // Fixes the first sample (the vertex farthest from a seeded random vertex). Default 0.
+  uint64_t seed;
+  // Called while the samples and their fields are computed (NULL = no reports).
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfGeodesicParams;
+
 // What cleaning did, and the topology of the kept ("working") mesh.
 //
 // Filled by `ldf_mesh_report`. Fields may be added at the end in later versions; a
@@ -185,12 +212,6 @@ typedef struct LdfMeshReport {
   // V - E + F of the working mesh.
   int64_t euler_characteristic;
 } LdfMeshReport;
-
-// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
-// go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
-// nothing. It is called from a libldf worker thread (not necessarily the caller's),
-// never from two threads at once, at most about 1000 times per solve.
-typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
 
 // The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
 // what you need.
@@ -266,6 +287,86 @@ typedef struct LdfSihksParams {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
+// NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_geodesic_params_default(struct LdfGeodesicParams *out);
+
+// Geodesic distance from every vertex to the nearest of `sources` (caller ids) by the
+// heat method (Crane et al. 2013; time step = mean edge length squared; averaged
+// Neumann and Dirichlet solutions on meshes with boundary): `out` receives
+// `ldf_mesh_vertex_count(mesh)` values, 0 at the sources, NaN at left-out vertices
+// (a dropped component has no path to the kept one). The factorization is done once
+// per mesh and cached. Mean error against exact polyhedral geodesics: about 1.3% on
+// SCAPE, 3% on TOSCA david. Empty, out-of-range or left-out source:
+// `LDF_ERR_INVALID_ARG`.
+LdfStatus ldf_mesh_geodesic(const struct LdfMesh *mesh,
+                            const uint32_t *sources,
+                            size_t n_sources,
+                            double *out);
+
+// Geodesic distance to the nearest of `sources` by fast marching (first order, obtuse
+// corners unfolded), stopped at `radius` (`INFINITY` = the whole mesh): `out` receives
+// `ldf_mesh_vertex_count(mesh)` values, `INFINITY` where the front did not reach
+// within `radius`, NaN at left-out vertices. The accurate local distance behind the
+// geodesic balls; cheap when `radius` is small. `radius` NaN or negative:
+// `LDF_ERR_INVALID_ARG`.
+LdfStatus ldf_mesh_geodesic_local(const struct LdfMesh *mesh,
+                                  const uint32_t *sources,
+                                  size_t n_sources,
+                                  double radius,
+                                  double *out);
+
+// Farthest point sampling with the default options but `n_samples` and `seed`: the first
+// sample is the vertex farthest from vertex `splitmix64(seed) mod n` (working order),
+// each next one the vertex farthest from those chosen (fast marching; ties to the
+// lowest id). `out` receives `n_samples` caller vertex ids, in the order chosen, none
+// repeated. Deterministic for a seed, whatever the thread count. `n_samples` 0 or above
+// the kept vertex count: `LDF_ERR_INVALID_ARG`.
+LdfStatus ldf_mesh_fps(const struct LdfMesh *mesh, size_t n_samples, uint64_t seed, uint32_t *out);
+
+// Farthest point sampling as `ldf_mesh_fps`, with `params` (NULL = defaults; with
+// `n_samples == 0` the count is 400 or the kept vertex count if smaller) and optional
+// outputs: `samples` (`n_samples` caller ids), `fields` (NULL or `n_samples x
+// ldf_mesh_vertex_count(mesh)`, row `i` the heat-method distance from sample `i`, NaN at
+// left-out vertices) and `cell_areas` (NULL or `n_samples`: each sample's geodesic
+// Voronoi cell area; they sum to the kept area). The result is cached per mesh for the
+// latest `(n_samples, seed)`. Memory: `n_samples x n` floats (84 MB at 400 x 52k).
+LdfStatus ldf_mesh_fps_fields(const struct LdfMesh *mesh,
+                              const struct LdfGeodesicParams *params,
+                              uint32_t *samples,
+                              double *fields,
+                              double *cell_areas);
+
+// The `n_samples x n_samples` geodesic distances between the farthest point samples of
+// `params` (NULL = defaults), row-major in sample order: `(d_ij + d_ji) / 2` from the
+// samples' heat-method fields, 0 on the diagonal, exactly symmetric.
+LdfStatus ldf_mesh_sample_distances(const struct LdfMesh *mesh,
+                                    const struct LdfGeodesicParams *params,
+                                    double *out);
+
+// The geodesic diameter `D` (the unit of every radius and error in LDF): the largest
+// distance in the heat-method fields of the farthest point samples of `params` (NULL =
+// defaults: 400 samples, seed 0). The second sample is the end of a double sweep, so
+// this is at least the double-sweep value; it estimates the true diameter from below,
+// up to the heat method's error (about 1-3%).
+LdfStatus ldf_mesh_geodesic_diameter(const struct LdfMesh *mesh,
+                                     const struct LdfGeodesicParams *params,
+                                     double *out);
+
+// The modified average geodesic distance of every vertex (Bu et al. 2014, §3.1): the
+// area-weighted mean geodesic distance to the rest of the shape divided by its
+// area-weighted mean over the shape, so its area-weighted mean is 1; invariant to
+// isometries and scaling. Estimated from the 400 (or fewer) farthest point samples,
+// weighted by their Voronoi areas (about 1% from the all-pairs value). `out` receives
+// `ldf_mesh_vertex_count(mesh)` values, NaN at left-out vertices.
+LdfStatus ldf_mesh_agd(const struct LdfMesh *mesh, double *out);
+
+// As `ldf_mesh_agd`, with the sampling of `params` (NULL = defaults) and its progress
+// callback.
+LdfStatus ldf_mesh_agd_with_params(const struct LdfMesh *mesh,
+                                   const struct LdfGeodesicParams *params,
+                                   double *out);
 
 // Builds a mesh from double-precision positions.
 //

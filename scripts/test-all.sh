@@ -177,7 +177,7 @@ step_cmake() {
 step_cpp_tests() {
   cmake -S cpp_tests -B "$BUILD/cpp_tests" -DCMAKE_PREFIX_PATH="$PREFIX"
   cmake --build "$BUILD/cpp_tests"
-  ctest --test-dir "$BUILD/cpp_tests" --output-on-failure -j "$JOBS"
+  ctest --test-dir "$BUILD/cpp_tests" --output-on-failure --timeout 300 -j "$JOBS"
 }
 
 # ---- 6. examples (CMake) -----------------------------------------------------------------

@@ -65,3 +65,12 @@ pub(crate) fn capacity(needed: usize, capacity: usize, name: &str) -> Result<()>
     }
     Ok(())
 }
+
+/// Reads an optional params pointer (NULL = `default`).
+pub(crate) unsafe fn read_params<T: Copy>(params: *const T, default: T) -> Result<T> {
+    if params.is_null() {
+        return Ok(default);
+    }
+    // SAFETY: non-NULL; the caller promises one initialised struct.
+    Ok(unsafe { slice(params, 1, "params")?[0] })
+}

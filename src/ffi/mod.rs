@@ -10,14 +10,18 @@
 #![allow(clippy::missing_safety_doc)]
 
 mod args;
+pub mod geodesic;
 pub mod mesh;
+pub mod progress;
 pub mod signatures;
 pub mod spectrum;
 pub mod status;
 pub mod threads;
 pub mod version;
 
+pub use geodesic::*;
 pub use mesh::*;
+pub use progress::LdfProgressFn;
 pub use signatures::*;
 pub use spectrum::*;
 pub use status::*;

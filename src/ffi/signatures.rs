@@ -3,20 +3,15 @@
 
 use std::ffi::c_void;
 
-use super::args::{slice, slice_mut};
-use super::mesh::{mesh_ref, LdfMesh};
+use super::args::{read_params, slice, slice_mut};
+use super::mesh::{mesh_ref, write_rows, LdfMesh};
+use super::progress::{progress_sink, LdfProgressFn};
 use super::status::{guard, guard_here, LdfStatus};
 use crate::error::{Error, Result};
-use crate::progress::{NoProgress, Progress};
+use crate::progress::Progress;
 use crate::spectrum::signatures::DEFAULT_REFERENCE_AREA;
 use crate::spectrum::{SihksDerivative, SihksParams};
 use crate::Mesh;
-
-/// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
-/// go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
-/// nothing. It is called from a libldf worker thread (not necessarily the caller's),
-/// never from two threads at once, at most about 1000 times per solve.
-pub type LdfProgressFn = Option<unsafe extern "C" fn(fraction: f64, user_data: *mut c_void) -> i32>;
 
 /// The `SI-HKS` signal: the analytic derivative of `log h` in `tau` (Bronstein's).
 pub const LDF_SIHKS_ANALYTIC: i32 = 0;
@@ -110,33 +105,6 @@ pub unsafe extern "C" fn ldf_sihks_params_default(out: *mut LdfSihksParams) -> L
     })
 }
 
-/// A C callback as a [`Progress`] sink.
-struct CallbackProgress {
-    callback: unsafe extern "C" fn(f64, *mut c_void) -> i32,
-    user_data: *mut c_void,
-}
-
-// SAFETY: the header documents that the callback runs on a libldf worker thread; the
-// caller promises that it and its user_data may be used from there. `Tracker` never
-// calls it from two threads at once.
-unsafe impl Sync for CallbackProgress {}
-
-impl Progress for CallbackProgress {
-    fn report(&self, fraction: f64) -> bool {
-        // SAFETY: the caller's function pointer with the caller's own user_data.
-        unsafe { (self.callback)(fraction, self.user_data) == 0 }
-    }
-}
-
-/// Reads an optional params pointer (NULL = `default`).
-unsafe fn read_params<T: Copy>(params: *const T, default: T) -> Result<T> {
-    if params.is_null() {
-        return Ok(default);
-    }
-    // SAFETY: non-NULL; the caller promises one initialised struct.
-    Ok(unsafe { slice(params, 1, "params")?[0] })
-}
-
 /// The effective `k` and progress sink of a spectrum request on `mesh`.
 fn spectrum_request(mesh: &Mesh, p: &LdfSpectrumParams) -> (usize, Box<dyn Progress>) {
     let k = if p.k == 0 {
@@ -144,14 +112,7 @@ fn spectrum_request(mesh: &Mesh, p: &LdfSpectrumParams) -> (usize, Box<dyn Progr
     } else {
         p.k
     };
-    let sink: Box<dyn Progress> = match p.progress {
-        Some(callback) => Box::new(CallbackProgress {
-            callback,
-            user_data: p.progress_user_data,
-        }),
-        None => Box::new(NoProgress),
-    };
-    (k, sink)
+    (k, progress_sink(p.progress, p.progress_user_data))
 }
 
 fn sihks_params(p: &LdfSihksParams) -> Result<SihksParams> {
@@ -180,19 +141,6 @@ fn sihks_params(p: &LdfSihksParams) -> Result<SihksParams> {
         keep_dc: p.keep_dc != 0,
         reference_area,
     })
-}
-
-/// Copies `working` rows of `columns` values to the caller's `out`
-/// (`ldf_mesh_vertex_count(mesh) x columns`, NaN rows for left-out vertices).
-unsafe fn write_rows(mesh: &Mesh, working: &[f64], columns: usize, out: *mut f64) -> Result<()> {
-    let rows = mesh.input_vertex_count();
-    let total = rows
-        .checked_mul(columns)
-        .ok_or_else(|| Error::TooLarge(format!("{rows} x {columns} outputs overflow")))?;
-    // SAFETY: the caller promises `rows x columns` writable doubles at `out`.
-    let out = unsafe { slice_mut(out, total, "out")? };
-    mesh.scatter_to_input_into(working, columns, out);
-    Ok(())
 }
 
 /// As `ldf_mesh_spectrum`, with `k` and a progress/cancel callback from `params`

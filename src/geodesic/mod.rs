@@ -8,6 +8,10 @@
 //! (its cleaning policy), so every distance here is finite.
 
 pub mod agd;
+mod cache;
 pub mod heat;
 pub mod local;
 pub mod sampling;
+
+pub use cache::DEFAULT_SAMPLES;
+pub(crate) use cache::GeodesicCache;

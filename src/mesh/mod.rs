@@ -64,6 +64,7 @@ pub struct Mesh {
     report: MeshReport,
     operators: OnceLock<Operators>,
     spectrum: crate::spectrum::SpectrumCache,
+    geodesic: crate::geodesic::GeodesicCache,
 }
 
 impl Mesh {
@@ -141,6 +142,7 @@ impl Mesh {
             report,
             operators: OnceLock::new(),
             spectrum: Default::default(),
+            geodesic: Default::default(),
         })
     }
 
@@ -224,6 +226,10 @@ impl Mesh {
 
     pub(crate) fn spectrum_cache(&self) -> &crate::spectrum::SpectrumCache {
         &self.spectrum
+    }
+
+    pub(crate) fn geodesic_cache(&self) -> &crate::geodesic::GeodesicCache {
+        &self.geodesic
     }
 
     /// The cotangent stiffness matrix and lumped mass, built on first use and cached.

@@ -546,6 +546,102 @@ static void test_signatures(void) {
     ldf_mesh_free(m);
 }
 
+static void test_geodesics(void) {
+    enum { NX = 21, N = NX * NX, S = 30 };
+    LdfMesh *m = make_grid(NX, NX);
+    LdfGeodesicParams gp;
+    struct progress_log log = {0, 0.0, 1, 0};
+    double *d = malloc(sizeof(double) * N), *fields = malloc(sizeof(double) * S * N);
+    double areas[S], dist[S * S], diameter = 0, mass[N], mean = 0, total = 0;
+    uint32_t samples[S], samples2[S], src[2] = {0, N - 1};
+    int i, j;
+    CHECK(m != NULL);
+    if (!m) return;
+
+    /* Heat distance from the corner (0,0) on the unit square: close to Euclidean. */
+    CHECK(ldf_mesh_geodesic(m, src, 1, d) == LDF_OK);
+    CHECK(d[0] == 0.0);
+    CHECK(fabs(d[N - 1] - sqrt(2.0)) < 0.05 * sqrt(2.0));
+    CHECK(fabs(d[NX - 1] - 1.0) < 0.05);
+    for (i = 0; i < N; ++i) CHECK(d[i] >= 0 && isfinite(d[i]));
+    CHECK(ldf_mesh_geodesic(m, src, 2, d) == LDF_OK); /* nearest of two corners */
+    CHECK(d[0] == 0.0 && d[N - 1] == 0.0);
+    EXPECT_ERR(ldf_mesh_geodesic(m, src, 0, d), LDF_ERR_INVALID_ARG, "no sources");
+    src[1] = N;
+    EXPECT_ERR(ldf_mesh_geodesic(m, src, 2, d), LDF_ERR_INVALID_ARG, "out of range");
+    EXPECT_ERR(ldf_mesh_geodesic(m, NULL, 1, d), LDF_ERR_NULL, "sources");
+    EXPECT_ERR(ldf_mesh_geodesic(m, src, 1, NULL), LDF_ERR_NULL, "out");
+
+    /* Fast marching, truncated at 0.3: INFINITY beyond. */
+    CHECK(ldf_mesh_geodesic_local(m, src, 1, 0.3, d) == LDF_OK);
+    CHECK(d[0] == 0.0 && fabs(d[3] - 0.15) < 1e-9 && isinf(d[N - 1]));
+    CHECK(ldf_mesh_geodesic_local(m, src, 1, INFINITY, d) == LDF_OK);
+    CHECK(fabs(d[N - 1] - sqrt(2.0)) < 0.05 * sqrt(2.0));
+    EXPECT_ERR(ldf_mesh_geodesic_local(m, src, 1, -1.0, d), LDF_ERR_INVALID_ARG, "radius");
+    EXPECT_ERR(ldf_mesh_geodesic_local(m, src, 1, NAN, d), LDF_ERR_INVALID_ARG, "radius");
+
+    /* FPS: deterministic, no repeats; the first two samples are opposite corners. */
+    CHECK(ldf_mesh_fps(m, S, 7, samples) == LDF_OK);
+    CHECK(ldf_mesh_fps(m, S, 7, samples2) == LDF_OK);
+    CHECK(memcmp(samples, samples2, sizeof samples) == 0);
+    for (i = 0; i < S; ++i)
+        for (j = 0; j < i; ++j) CHECK(samples[i] != samples[j]);
+    CHECK((samples[0] == 0 && samples[1] == N - 1) || (samples[0] == N - 1 && samples[1] == 0) ||
+          (samples[0] == NX - 1 && samples[1] == N - NX) || (samples[0] == N - NX && samples[1] == NX - 1));
+    EXPECT_ERR(ldf_mesh_fps(m, 0, 7, samples), LDF_ERR_INVALID_ARG, "samples");
+    EXPECT_ERR(ldf_mesh_fps(m, N + 1, 7, samples), LDF_ERR_INVALID_ARG, "samples");
+
+    CHECK(ldf_geodesic_params_default(&gp) == LDF_OK);
+    CHECK(gp.n_samples == 0 && gp.seed == 0 && gp.progress == NULL);
+    gp.n_samples = S;
+    gp.seed = 7;
+    gp.progress = log_progress;
+    gp.progress_user_data = &log;
+    log.cancel_at_call = 0;
+    /* Cached from ldf_mesh_fps above: the same samples, no progress reports. */
+    CHECK(ldf_mesh_fps_fields(m, &gp, samples2, fields, areas) == LDF_OK);
+    CHECK(memcmp(samples, samples2, sizeof samples) == 0);
+    CHECK(ldf_mesh_mass(m, mass, N) == LDF_OK);
+    for (i = 0; i < N; ++i) total += mass[i];
+    for (i = 0; i < S; ++i) {
+        mean += areas[i];
+        CHECK(fields[(size_t)i * N + samples[i]] == 0.0);
+    }
+    CHECK(fabs(mean - total) < 1e-12 * total);
+    gp.seed = 8; /* a new sampling: reports progress */
+    CHECK(ldf_mesh_fps_fields(m, &gp, samples2, NULL, NULL) == LDF_OK);
+    CHECK(log.calls >= 2 && log.monotone && log.last == 1.0);
+    if (!(log.calls >= 2 && log.monotone && log.last == 1.0))
+        fprintf(stderr, "  progress: %d calls, monotone %d, last %g\n", log.calls, log.monotone, log.last);
+    log.calls = 0; log.last = 0; log.cancel_at_call = 1;
+    gp.seed = 9;
+    EXPECT_ERR(ldf_mesh_fps_fields(m, &gp, samples2, NULL, NULL), LDF_ERR_CANCELLED, "cancelled");
+    gp.progress = NULL;
+    gp.seed = 7;
+
+    CHECK(ldf_mesh_sample_distances(m, &gp, dist) == LDF_OK);
+    for (i = 0; i < S; ++i)
+        for (j = 0; j < S; ++j) {
+            CHECK(dist[i * S + j] == dist[j * S + i]);
+            CHECK(i == j ? dist[i * S + j] == 0.0 : dist[i * S + j] > 0.0);
+        }
+
+    CHECK(ldf_mesh_geodesic_diameter(m, NULL, &diameter) == LDF_OK);
+    CHECK(fabs(diameter - sqrt(2.0)) < 0.05 * sqrt(2.0));
+    EXPECT_ERR(ldf_mesh_geodesic_diameter(m, NULL, NULL), LDF_ERR_NULL, "out");
+
+    /* AGD: area-weighted mean 1, largest at the corners, smallest at the centre. */
+    CHECK(ldf_mesh_agd(m, d) == LDF_OK);
+    mean = 0;
+    for (i = 0; i < N; ++i) mean += mass[i] * d[i];
+    CHECK(fabs(mean / total - 1.0) < 1e-9);
+    CHECK(d[0] > d[N / 2] && d[N - 1] > d[N / 2]);
+    EXPECT_ERR(ldf_mesh_agd(NULL, d), LDF_ERR_NULL, "mesh");
+    free(d);
+    free(fields);
+    ldf_mesh_free(m);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -557,6 +653,7 @@ int main(int argc, char **argv) {
     test_threads();
     test_spectrum();
     test_signatures();
+    test_geodesics();
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }

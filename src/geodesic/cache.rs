@@ -1,0 +1,165 @@
+//! The geodesic products of a mesh, computed once and cached on it (thread safe): the
+//! prefactored heat solver, the fast-marching structure, and the farthest point
+//! sampling with its distance fields, from which the diameter and the AGD come.
+//!
+//! # Which distance where
+//!
+//! - [`Mesh::geodesic_distance`] and the sampling's fields: the heat method
+//!   ([`super::heat`]), blocked over many sources (6x faster than potpourri3d at 400
+//!   sources on SCAPE, mean error about 1.3% against exact polyhedral geodesics).
+//! - The farthest point *selection*, geodesic balls and in-ball distances: fast marching
+//!   ([`super::local`]), which is exact along edges, cheap when truncated, and never
+//!   needs a factorization.
+//!
+//! The mesh keeps one connected component (its cleaning policy), so every distance is
+//! finite on it; vertices of dropped components have no distance (NaN at the C
+//! boundary).
+
+use std::sync::{Arc, Mutex, OnceLock};
+
+use super::agd::{modified_agd, Agd};
+use super::heat::{HeatParams, HeatSolver};
+use super::local::LocalGeodesics;
+use super::sampling::{farthest_point_sampling, Fps, FpsOptions};
+use crate::error::{Error, Result};
+use crate::mesh::Mesh;
+use crate::progress::{Progress, Tracker};
+
+/// Samples per progress report and cancellation check while the fields are solved
+/// (four blocks of [`super::heat::LANES`]).
+const FIELD_CHUNK: usize = 4 * super::heat::LANES;
+
+/// The default number of samples: the paper's 400, or every vertex of a smaller mesh.
+pub const DEFAULT_SAMPLES: usize = 400;
+
+#[derive(Default)]
+pub(crate) struct GeodesicCache {
+    heat: Mutex<Option<Arc<HeatSolver>>>,
+    local: OnceLock<LocalGeodesics>,
+    /// The most recent sampling, keyed by `(samples, seed)`.
+    sampling: Mutex<Option<((usize, u64), Arc<Fps>)>>,
+    agd: Mutex<Option<((usize, u64), Arc<Agd>)>>,
+}
+
+impl Mesh {
+    /// The heat-method solver with the default time step, factored on first use.
+    pub fn heat_solver(&self) -> Result<Arc<HeatSolver>> {
+        let mut slot = lock(&self.geodesic_cache().heat);
+        if let Some(s) = slot.as_ref() {
+            return Ok(s.clone());
+        }
+        let solver = Arc::new(HeatSolver::new(self, &HeatParams::default())?);
+        *slot = Some(solver.clone());
+        Ok(solver)
+    }
+
+    /// The fast-marching structure (stencils, unfolded obtuse corners), built on first use.
+    pub fn local_geodesics(&self) -> &LocalGeodesics {
+        self.geodesic_cache()
+            .local
+            .get_or_init(|| LocalGeodesics::new(self))
+    }
+
+    /// Heat-method distance from every working vertex to the nearest of `sources`
+    /// (working indices).
+    pub fn geodesic_distance(&self, sources: &[u32]) -> Result<Vec<f64>> {
+        self.heat_solver()?.distance(sources)
+    }
+
+    /// `min(400, vertex count)`: the sample count the diameter and the AGD use.
+    pub fn default_sample_count(&self) -> usize {
+        DEFAULT_SAMPLES.min(self.vertex_count())
+    }
+
+    /// Farthest point sampling of `samples` points from `seed`, with every sample's
+    /// heat-method distance field (`samples x n`, `f32`) and Voronoi cell areas; the
+    /// latest `(samples, seed)` is cached. The diameter estimate in it is the largest
+    /// distance in any field (a lower bound up to the heat method's error).
+    pub fn sampling(&self, samples: usize, seed: u64, progress: &dyn Progress) -> Result<Arc<Fps>> {
+        let key = (samples, seed);
+        let mut slot = lock(&self.geodesic_cache().sampling);
+        if let Some((k, fps)) = slot.as_ref() {
+            if *k == key {
+                return Ok(fps.clone());
+            }
+        }
+        let tracker = Tracker::new(progress);
+        let fps = Arc::new(self.sample_with_fields(samples, seed, &tracker)?);
+        tracker.report(1.0);
+        *slot = Some((key, fps.clone()));
+        Ok(fps)
+    }
+
+    fn sample_with_fields(&self, samples: usize, seed: u64, tracker: &Tracker) -> Result<Fps> {
+        let cancelled = || Error::Cancelled("the farthest point sampling was cancelled".into());
+        if !tracker.report(0.0) {
+            return Err(cancelled());
+        }
+        let opts = FpsOptions {
+            samples,
+            seed,
+            fields: false,
+        };
+        let mut fps = farthest_point_sampling(self, self.local_geodesics(), &opts)?;
+        if !tracker.report(0.1) {
+            return Err(cancelled());
+        }
+        let heat = self.heat_solver()?;
+        let n = self.vertex_count();
+        let mut fields = try_zeroed::<f32>(samples * n, "the sample distance fields")?;
+        let mut buffer = try_zeroed::<f64>(FIELD_CHUNK.min(samples) * n, "a field buffer")?;
+        let mut diameter = fps.diameter;
+        for (c, chunk) in fps.samples.chunks(FIELD_CHUNK).enumerate() {
+            let buf = &mut buffer[..chunk.len() * n];
+            heat.distances_from_each_into(chunk, buf)?;
+            let rows = &mut fields[c * FIELD_CHUNK * n..][..chunk.len() * n];
+            for (r, &d) in rows.iter_mut().zip(buf.iter()) {
+                *r = d as f32;
+                diameter = diameter.max(d);
+            }
+            let done = (c * FIELD_CHUNK + chunk.len()) as f64 / samples as f64;
+            if !tracker.report(0.1 + 0.9 * done) {
+                return Err(cancelled());
+            }
+        }
+        fps.fields = Some(fields);
+        fps.diameter = diameter;
+        Ok(fps)
+    }
+
+    /// The geodesic diameter estimate of the default sampling (see [`Mesh::sampling`]).
+    pub fn geodesic_diameter(&self, progress: &dyn Progress) -> Result<f64> {
+        Ok(self
+            .sampling(self.default_sample_count(), 0, progress)?
+            .diameter)
+    }
+
+    /// The modified AGD (area-weighted mean 1) estimated from `samples` farthest point
+    /// samples of `seed`; see [`super::agd`]. Cached for the latest `(samples, seed)`.
+    pub fn agd(&self, samples: usize, seed: u64, progress: &dyn Progress) -> Result<Arc<Agd>> {
+        let key = (samples, seed);
+        let mut slot = lock(&self.geodesic_cache().agd);
+        if let Some((k, agd)) = slot.as_ref() {
+            if *k == key {
+                return Ok(agd.clone());
+            }
+        }
+        let fps = self.sampling(samples, seed, progress)?;
+        let agd = Arc::new(modified_agd(self, &fps)?);
+        *slot = Some((key, agd.clone()));
+        Ok(agd)
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A zeroed vector, or `Error::TooLarge` instead of an abort when memory runs out.
+fn try_zeroed<T: Clone + Default>(len: usize, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|_| Error::TooLarge(format!("{what}: {len} values do not fit in memory")))?;
+    v.resize(len, T::default());
+    Ok(v)
+}
