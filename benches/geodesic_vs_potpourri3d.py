@@ -40,6 +40,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plyio import read_binary_ply  # noqa: E402
 import potpourri3d as pp3d  # noqa: E402
 
 try:
@@ -48,18 +51,6 @@ except ImportError:  # accuracy then is reported as n/a
     pygeodesic = None
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def read_binary_ply(path):
-    data = Path(path).read_bytes()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii").split()
-    nv = int(header[header.index("vertex") + 1])
-    nf = int(header[header.index("face") + 1])
-    V = np.frombuffer(data, dtype="<f4", count=nv * 3, offset=end).reshape(nv, 3).astype(np.float64)
-    fdt = np.dtype([("n", "u1"), ("i", "<i4", (3,))])
-    F = np.frombuffer(data, dtype=fdt, count=nf, offset=end + nv * 12)["i"].astype(np.int64)
-    return np.ascontiguousarray(V), np.ascontiguousarray(F)
 
 
 def mean_edge_length(V, F):

@@ -58,48 +58,15 @@ for var in ("RAYON_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ[var] = str(ARGS.threads)
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plyio import read_binary_ply  # noqa: E402
 import scipy  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 import igl  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- PLY reading
-def read_binary_ply(path):
-    """Binary little-endian PLY with float32 x y z and faces as uchar count + int32 indices."""
-    with open(path, "rb") as f:
-        data = f.read()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii").splitlines()
-    if "format binary_little_endian 1.0" not in header:
-        raise ValueError(f"{path}: not binary little-endian PLY")
-    nv = nf = None
-    vprops, fprops, current = [], [], None
-    for line in header:
-        t = line.split()
-        if t[:2] == ["element", "vertex"]:
-            nv, current = int(t[2]), vprops
-        elif t[:2] == ["element", "face"]:
-            nf, current = int(t[2]), fprops
-        elif t and t[0] == "element":
-            raise ValueError(f"{path}: unexpected element {t[1]}")
-        elif t and t[0] == "property":
-            current.append(t[1:])
-    if vprops != [["float", "x"], ["float", "y"], ["float", "z"]]:
-        raise ValueError(f"{path}: unexpected vertex properties {vprops}")
-    if len(fprops) != 1 or fprops[0][:3] != ["list", "uchar", "int"]:
-        raise ValueError(f"{path}: unexpected face properties {fprops}")
-    V = np.frombuffer(data, dtype="<f4", count=nv * 3, offset=end).reshape(nv, 3)
-    fdt = np.dtype([("n", "u1"), ("i", "<i4", (3,))])
-    off = end + nv * 12
-    if len(data) - off != nf * fdt.itemsize:
-        raise ValueError(f"{path}: faces are not all triangles or the file is truncated")
-    faces = np.frombuffer(data, dtype=fdt, count=nf, offset=off)
-    if not np.all(faces["n"] == 3):
-        raise ValueError(f"{path}: non-triangle face")
-    F = faces["i"].astype(np.int64)
-    if F.min() < 0 or F.max() >= nv:
-        raise ValueError(f"{path}: index out of range")
-    return V.astype(np.float64), F
 
 
 def locate_mesh():

@@ -42,18 +42,7 @@ except ImportError:
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-
-def read_binary_ply(path):
-    data = Path(path).read_bytes()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii").split()
-    nv = int(header[header.index("vertex") + 1])
-    nf = int(header[header.index("face") + 1])
-    V = np.frombuffer(data, dtype="<f4", count=nv * 3, offset=end).reshape(nv, 3).astype(np.float64)
-    fdt = np.dtype([("n", "u1"), ("i", "<i4", (3,))])
-    F = np.frombuffer(data, dtype=fdt, count=nf, offset=end + nv * 12)["i"].astype(np.uint32)
-    return np.ascontiguousarray(V), np.ascontiguousarray(F)
+from plyio import read_binary_ply  # noqa: E402
 
 
 class Ldf:
@@ -169,6 +158,7 @@ def main():
     for name in args.meshes:
         ds, shape = name.split("/")
         V, F = read_binary_ply(Path(args.data) / ds / "meshes" / f"{shape}.ply")
+        F = np.ascontiguousarray(F, dtype=np.uint32)  # libldf's index type
         m = ldf.mesh(V, F)
         L, mass = ldf.operators(m)
         ldf.lib.ldf_mesh_free(m)

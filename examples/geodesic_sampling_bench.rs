@@ -150,6 +150,9 @@ fn main() {
         sampled.diameter
     );
 
+    if std::env::var_os("LDF_BENCH_NO_BALLS").is_some() {
+        return;
+    }
     let radius = 0.08 * fps.diameter;
     for max_nodes in [None, Some(150), Some(64)] {
         if max_nodes.is_none() && mesh.vertex_count() > 20_000 {

@@ -506,6 +506,24 @@ pub unsafe extern "C" fn ldf_mesh_mass(
     })
 }
 
+/// Copies `working` rows of `columns` values to the caller's `out`
+/// (`ldf_mesh_vertex_count(mesh) x columns`, NaN rows for left-out vertices).
+pub(crate) unsafe fn write_rows(
+    mesh: &Mesh,
+    working: &[f64],
+    columns: usize,
+    out: *mut f64,
+) -> Result<()> {
+    let rows = mesh.input_vertex_count();
+    let total = rows
+        .checked_mul(columns)
+        .ok_or_else(|| Error::TooLarge(format!("{rows} x {columns} outputs overflow")))?;
+    // SAFETY: the caller promises `rows x columns` writable doubles at `out`.
+    let out = unsafe { slice_mut(out, total, "out")? };
+    mesh.scatter_to_input_into(working, columns, out);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -531,22 +549,4 @@ mod tests {
             TriangleStatus::OtherComponent as u8
         );
     }
-}
-
-/// Copies `working` rows of `columns` values to the caller's `out`
-/// (`ldf_mesh_vertex_count(mesh) x columns`, NaN rows for left-out vertices).
-pub(crate) unsafe fn write_rows(
-    mesh: &Mesh,
-    working: &[f64],
-    columns: usize,
-    out: *mut f64,
-) -> Result<()> {
-    let rows = mesh.input_vertex_count();
-    let total = rows
-        .checked_mul(columns)
-        .ok_or_else(|| Error::TooLarge(format!("{rows} x {columns} outputs overflow")))?;
-    // SAFETY: the caller promises `rows x columns` writable doubles at `out`.
-    let out = unsafe { slice_mut(out, total, "out")? };
-    mesh.scatter_to_input_into(working, columns, out);
-    Ok(())
 }

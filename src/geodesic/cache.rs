@@ -32,13 +32,16 @@ const FIELD_CHUNK: usize = 4 * super::heat::LANES;
 /// The default number of samples: the paper's 400, or every vertex of a smaller mesh.
 pub const DEFAULT_SAMPLES: usize = 400;
 
+/// A cached product with the `(samples, seed)` it was made for.
+type Keyed<T> = Option<((usize, u64), Arc<T>)>;
+
 #[derive(Default)]
 pub(crate) struct GeodesicCache {
     heat: Mutex<Option<Arc<HeatSolver>>>,
     local: OnceLock<LocalGeodesics>,
     /// The most recent sampling, keyed by `(samples, seed)`.
-    sampling: Mutex<Option<((usize, u64), Arc<Fps>)>>,
-    agd: Mutex<Option<((usize, u64), Arc<Agd>)>>,
+    sampling: Mutex<Keyed<Fps>>,
+    agd: Mutex<Keyed<Agd>>,
 }
 
 impl Mesh {
