@@ -1,5 +1,7 @@
 //! The main job of this release: read (or make) a mesh, clean it, build its
-//! Laplace–Beltrami operators, and say what happened.
+//! Laplace–Beltrami operators, its spectrum, SI-HKS, farthest point samples, geodesic
+//! diameter and AGD, say what happened, and write the AGD as a coloured PLY
+//! (`mesh_report_agd.ply`, blue = central, red = extremal) to look at in MeshLab.
 //!
 //!     cargo run --release --example mesh_report                 # a generated default, no download
 //!     cargo run --release --example mesh_report -- shape.ply    # any OFF / PLY / OBJ file
@@ -9,7 +11,9 @@
 
 use std::time::Instant;
 
+use ldf::progress::NoProgress;
 use ldf::shapes::{concat, icosphere, torus, translate};
+use ldf::spectrum::SihksParams;
 use ldf::Mesh;
 
 fn default_mesh() -> (Vec<f64>, Vec<u32>) {
@@ -97,4 +101,74 @@ fn main() {
         t_mesh.as_secs_f64() * 1e3,
         t_ops.as_secs_f64() * 1e3
     );
+    if let Err(e) = describe(&mesh) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// The spectral and geodesic stages, each timed.
+fn describe(mesh: &Mesh) -> ldf::Result<()> {
+    let k = 100.min(mesh.vertex_count());
+    let t = Instant::now();
+    let pairs = mesh.spectrum(k)?;
+    let low: Vec<String> = pairs.eigenvalues[1..6.min(k)]
+        .iter()
+        .map(|l| format!("{l:.4}"))
+        .collect();
+    println!("spectrum");
+    println!(
+        "  k = {k}          {:.0} ms, lambda_1.. = {}, max relative residual {:.1e}",
+        t.elapsed().as_secs_f64() * 1e3,
+        low.join(" "),
+        pairs.max_residual
+    );
+    let t = Instant::now();
+    let sihks = mesh.sihks(k, &SihksParams::default(), &NoProgress)?;
+    println!(
+        "  SI-HKS          {:.0} ms, {} x 6 values",
+        t.elapsed().as_secs_f64() * 1e3,
+        sihks.len() / 6
+    );
+    let samples = mesh.default_sample_count();
+    let t = Instant::now();
+    let fps = mesh.sampling(samples, 0, &NoProgress)?;
+    let agd = mesh.agd(samples, 0, &NoProgress)?;
+    println!("geodesics");
+    println!(
+        "  FPS({samples}) + AGD  {:.0} ms, diameter D = {:.4}, covering radius {:.4} D",
+        t.elapsed().as_secs_f64() * 1e3,
+        fps.diameter,
+        fps.covering_radius / fps.diameter
+    );
+    let (lo, hi) = agd
+        .values
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+    println!("  AGD             range [{lo:.3}, {hi:.3}], area-weighted mean 1");
+
+    let colors: Vec<u8> = agd
+        .values
+        .iter()
+        .flat_map(|&v| {
+            let x = ((v - lo) / (hi - lo).max(1e-12)).clamp(0.0, 1.0);
+            [
+                (255.0 * x) as u8,
+                (64.0 + 96.0 * (1.0 - (2.0 * x - 1.0).abs())) as u8,
+                (255.0 * (1.0 - x)) as u8,
+            ]
+        })
+        .collect();
+    let positions: Vec<f64> = mesh.positions().iter().flatten().copied().collect();
+    let triangles: Vec<u32> = mesh.triangles().iter().flatten().copied().collect();
+    let path = "mesh_report_agd.ply";
+    let file = std::fs::File::create(path).map_err(|e| ldf::Error::Io(format!("{path}: {e}")))?;
+    ldf::mesh::io::write_ply(
+        std::io::BufWriter::new(file),
+        &positions,
+        &triangles,
+        Some(&colors),
+    )?;
+    println!("wrote             {path} (the kept mesh coloured by AGD)");
+    Ok(())
 }
