@@ -19,6 +19,8 @@ pub mod ffi;
 #[deny(unsafe_code)]
 pub mod geodesic;
 #[deny(unsafe_code)]
+pub mod linalg;
+#[deny(unsafe_code)]
 pub mod mesh;
 #[deny(unsafe_code)]
 pub mod operators;

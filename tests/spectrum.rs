@@ -190,3 +190,48 @@ fn tiny_meshes_where_k_plus_margin_exceeds_n() {
         );
     }
 }
+
+/// Former hang: faer's Lanczos spun forever in its reorthogonalization on this grid.
+#[test]
+fn grid_40_by_40_with_k_30_terminates_and_converges() {
+    let (p, t) = grid(40, 40, 1.0, 1.0);
+    let e = solve(&p, &t, 30);
+    assert_eq!(e.eigenvalues.len(), 30);
+    assert!(e.max_residual <= 1e-8, "residual {:e}", e.max_residual);
+    assert!(e.eigenvalues.windows(2).all(|w| w[0] <= w[1]));
+}
+
+/// Former hang: the bumpy ellipsoid fixture with k = 60.
+#[test]
+fn bumpy_ellipsoid_with_k_60_terminates_and_converges() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bumpy_ellipsoid.off");
+    let mesh = Mesh::read(&path).unwrap();
+    let e = mesh.spectrum(60).unwrap();
+    assert_eq!(e.eigenvalues.len(), 60);
+    assert!(e.max_residual <= 1e-8, "residual {:e}", e.max_residual);
+    assert!(e.eigenvalues.windows(2).all(|w| w[0] <= w[1]));
+}
+
+/// Neumann unit square: `pi^2 (m^2 + n^2)`, the pairs `m != n` twice. The first 22
+/// eigenvalues end with a whole cluster (`m^2 + n^2 = 20`), so a skipped member of any
+/// pair shifts the sequence and fails the comparison (neighbouring clusters are at
+/// least 5% apart, the discretization error at 60 x 60 under 1%).
+#[test]
+fn neumann_square_finds_every_member_of_its_double_eigenvalues() {
+    let (p, t) = grid(60, 60, 1.0, 1.0);
+    let e = solve(&p, &t, 22);
+    let mut exact: Vec<f64> = (0..8)
+        .flat_map(|m| (0..8).map(move |q| std::f64::consts::PI.powi(2) * (m * m + q * q) as f64))
+        .collect();
+    exact.sort_by(f64::total_cmp);
+    assert!(e.eigenvalues[0].abs() < 1e-8);
+    for (i, &want) in exact.iter().enumerate().take(22).skip(1) {
+        let rel = (e.eigenvalues[i] - want).abs() / want;
+        assert!(
+            rel < 0.01,
+            "lambda_{i} = {} vs {want} ({rel:.1e})",
+            e.eigenvalues[i]
+        );
+    }
+}

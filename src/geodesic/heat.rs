@@ -65,16 +65,10 @@
 //! and thread count, so a field's bits depend on the mesh and its sources only: the
 //! single-source call and the blocked one agree exactly.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
-};
-use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Par, Side};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::linalg::cholesky::{Analysis, Factor};
 use crate::mesh::Mesh;
 
 /// Fields per block. CPU time per field, 400 sources, one thread (SCAPE 12.5k / TOSCA
@@ -112,12 +106,6 @@ struct FaceFrame {
     h2y: f64,
 }
 
-/// A simplicial Cholesky factor `L` (CSC, diagonal first in each column), in the
-/// factor's vertex order.
-struct Factor {
-    values: Vec<f64>,
-}
-
 /// Dirichlet heat factor and what a boundary source needs.
 struct Dirichlet {
     factor: Factor,
@@ -139,9 +127,8 @@ pub struct HeatSolver {
     time_step: f64,
     /// Mesh vertex -> position in the factor's order.
     to_factor: Vec<u32>,
-    /// Structure of the factors (shared by all of them).
-    col_ptr: Vec<u32>,
-    row_idx: Vec<u32>,
+    /// Structure of the factors (shared by all of them) and the blocked solves.
+    analysis: Analysis,
     faces: Vec<FaceFrame>,
     heat: Factor,
     poisson: Factor,
@@ -174,22 +161,8 @@ impl HeatSolver {
         let n = mesh.vertex_count();
         let ops = mesh.operators();
         let l = ops.stiffness.as_ref();
-        let narrow = |x: &[usize]| -> Result<Vec<u32>> {
-            x.iter()
-                .map(|&i| u32::try_from(i))
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| Error::TooLarge("heat method: L has over 2^32 entries".into()))
-        };
-        // 32-bit indices: a third less memory traffic than `usize`.
-        let wide = l.symbolic();
-        let pattern = SymbolicSparseColMat::new_checked(
-            n,
-            n,
-            narrow(wide.col_ptr())?,
-            None,
-            narrow(wide.row_idx())?,
-        );
-        let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+        let analysis = Analysis::new(l, "heat method")?;
+        let (col_ptr, row_idx) = (analysis.input_col_ptr(), analysis.input_row_idx());
         let l_values = l.val();
 
         // M + t L.
@@ -208,43 +181,11 @@ impl HeatSolver {
         let is_boundary = boundary_vertices(mesh);
         let has_boundary = is_boundary.iter().any(|&b| b);
 
-        // Simplicial: the solves here need its plain CSC factor. The supernodal one
-        // would factor faster on very large meshes, but on meshes of 10k-50k vertices
-        // faer picks simplicial by itself.
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.as_ref(),
-            Side::Lower,
-            Default::default(),
-            CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-                ..Default::default()
-            },
-        )
-        .map_err(|e| Error::Numerical(format!("heat method: symbolic analysis failed: {e:?}")))?;
-        let SymbolicCholeskyRaw::Simplicial(simplicial) = symbolic.raw() else {
-            return Err(Error::Numerical(
-                "heat method: faer returned a supernodal factor structure".into(),
-            ));
-        };
-        let factor_col_ptr = simplicial.col_ptr().to_vec();
-        let factor_row_idx = simplicial.row_idx().to_vec();
-        // The solves rely on the diagonal leading each column.
-        if !(0..n).all(|j| {
-            let start = factor_col_ptr[j] as usize;
-            start < factor_col_ptr[j + 1] as usize && factor_row_idx[start] as usize == j
-        }) {
-            return Err(Error::Numerical(
-                "heat method: unexpected Cholesky factor layout".into(),
-            ));
-        }
-        let to_factor: Vec<u32> = match symbolic.perm() {
-            Some(perm) => perm.arrays().1.to_vec(),
-            None => (0..n as u32).collect(),
-        };
+        let to_factor = analysis.to_factor().to_vec();
 
         let factor = |values: &[f64], what: &str| -> Result<Factor> {
-            factor_llt(&symbolic, SparseColMatRef::new(pattern.as_ref(), values))
-                .map(|values| Factor { values })
+            analysis
+                .factor(values)
                 .map_err(|e| Error::Numerical(format!("heat method: Cholesky of {what}: {e}")))
         };
         let dirichlet_values = has_boundary.then(|| {
@@ -298,8 +239,7 @@ impl HeatSolver {
             time_step,
             pin: to_factor[PIN] as usize,
             to_factor,
-            col_ptr: factor_col_ptr,
-            row_idx: factor_row_idx,
+            analysis,
             faces,
             heat,
             poisson,
@@ -473,40 +413,9 @@ impl HeatSolver {
         Ok(())
     }
 
-    /// `x <- A^-1 x` for `W` right-hand sides at once, `A = L L^T`: a forward pass over
-    /// the columns of `L` and a backward pass over the same columns (as rows of `L^T`).
+    /// `x <- A^-1 x` for `W` right-hand sides at once (see [`crate::linalg::cholesky`]).
     fn solve<const W: usize>(&self, factor: &Factor, x: &mut [[f64; W]]) {
-        let (col_ptr, row_idx, values) = (&self.col_ptr, &self.row_idx, &factor.values);
-        for j in 0..x.len() {
-            let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
-            let inv_d = 1.0 / values[start];
-            let mut xj = x[j];
-            for v in &mut xj {
-                *v *= inv_d;
-            }
-            x[j] = xj;
-            for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
-                let xi = &mut x[i as usize];
-                for l in 0..W {
-                    xi[l] -= lij * xj[l];
-                }
-            }
-        }
-        for j in (0..x.len()).rev() {
-            let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
-            let mut s = x[j];
-            for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
-                let xi = &x[i as usize];
-                for l in 0..W {
-                    s[l] -= lij * xi[l];
-                }
-            }
-            let inv_d = 1.0 / values[start];
-            for v in &mut s {
-                *v *= inv_d;
-            }
-            x[j] = s;
-        }
+        self.analysis.solve_block(factor, x);
     }
 }
 
@@ -647,28 +556,6 @@ fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
         }
     }
     out
-}
-
-/// The numeric `L L^T` values of `a` in `symbolic`'s structure, on this thread.
-fn factor_llt(
-    symbolic: &SymbolicCholesky<u32>,
-    a: SparseColMatRef<'_, u32, f64>,
-) -> std::result::Result<Vec<f64>, String> {
-    let mut values = vec![0.0; symbolic.len_val()];
-    let mut mem =
-        MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
-    symbolic
-        .factorize_numeric_llt::<f64>(
-            &mut values,
-            a,
-            Side::Lower,
-            Default::default(),
-            Par::Seq,
-            MemStack::new(&mut mem),
-            Default::default(),
-        )
-        .map_err(|e| format!("{e:?}"))?;
-    Ok(values)
 }
 
 #[cfg(test)]

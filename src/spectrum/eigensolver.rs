@@ -2,10 +2,29 @@
 //! lumped (diagonal) mass, eigenvalues ascending, eigenvectors `M`-orthonormal.
 //!
 //! Method: shift-invert. `A = L - sigma M` with `sigma` just below 0 is symmetric positive
-//! definite; one sparse Cholesky factorization of it (faer, AMD ordering) serves every
-//! iteration. Thick-restart Lanczos (faer's `partial_self_adjoint_eigen`) finds the
-//! largest eigenvalues `theta` of the symmetric operator `M^1/2 A^-1 M^1/2`; then
+//! definite; one simplicial Cholesky factorization of it (faer, AMD ordering) serves every
+//! iteration, with our blocked triangular solves ([`crate::linalg::cholesky`]). Our own
+//! block thick-restart Lanczos (Krylov–Schur form, blocks of 16 right-hand sides) finds
+//! the largest eigenvalues `theta` of the symmetric operator `M^1/2 A^-1 M^1/2`; then
 //! `lambda = sigma + 1/theta` and `phi = M^-1/2 y`.
+//!
+//! Why our own Lanczos: faer 0.24's `partial_self_adjoint_eigen` loops forever in its
+//! reorthogonalization when the new Lanczos vector becomes tiny (a 40 x 40 grid with
+//! `k = 30`, the bumpy ellipsoid with `k = 60`). Here every loop is bounded: at most
+//! `max_restarts` restarts, each a fixed number of block steps; the block Gram–Schmidt
+//! (two classical passes, each followed by a Householder QR of the block, all
+//! matrix-matrix products) takes at most 4 passes; a column that breaks down (its norm
+//! falls to rounding level: an invariant subspace) is replaced by a seeded random
+//! vector orthogonalized against the basis. Running out of restarts is an
+//! `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
+//! so 16 right-hand sides cost about 4 single solves; a block also sees clusters of up
+//! to 16 equal eigenvalues at once. All products are sequential faer kernels, so the
+//! bits do not depend on the thread count.
+//!
+//! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 256-column basis):
+//! the basis 200k x 256 doubles (410 MB), the 120 returned vectors (190 MB, and as
+//! much again for the row-major result), the factor (about 12 bytes per entry, ~100 MB
+//! for a typical mesh) and one 16-lane block workspace (26 MB): about 0.9 GB.
 //!
 //! Trust, not hope:
 //! - it computes `k + margin` pairs and keeps `k`, because a single-vector Lanczos that
@@ -17,19 +36,15 @@
 //!   |lambda| max M) ||phi||)` is checked against the tolerance; a pair that fails is an
 //!   `Error::Numerical`, never a silent wrong answer.
 
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::solvers::Solve;
-use faer::matrix_free::eigen::{
-    partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch, PartialEigenParams,
-};
-use faer::matrix_free::LinOp;
-use faer::sparse::linalg::solvers::Llt;
+use faer::linalg::matmul::matmul;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Col, Mat, MatMut, MatRef, Par, Side};
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{Error, Result};
+use crate::linalg::cholesky::{Analysis, Factor};
 use crate::progress::{NoProgress, Progress, Tracker};
 
 /// How the solve is run. `Default` suits meshes of any size and scale.
@@ -70,15 +85,23 @@ pub struct Eigenpairs {
     pub max_residual: f64,
     /// Pairs the completeness search found that the first run had skipped.
     pub recovered: usize,
-    /// Shift-invert operator applications (one sparse triangular solve pair each), all
-    /// Lanczos runs together: the cost measure of the solve.
+    /// Shift-invert operator applications (one sparse triangular solve pair per
+    /// right-hand side; a block of `b` counts `b`), all Lanczos runs together: the cost
+    /// measure of the solve.
     pub solves: usize,
 }
 
-/// `M^1/2 A^-1 M^1/2` as a faer linear operator, optionally deflated by an orthonormal
-/// basis `Y` (`P OP P`, `P = I - Y Y^T`).
+/// Block size of the main run: one pass over the factor serves this many right-hand
+/// sides (see [`crate::linalg::cholesky`]: 16 lanes cost about 4 single solves).
+const BLOCK: usize = 16;
+/// Block size of the completeness search, which looks for a few pairs only.
+const PROBE_BLOCK: usize = 8;
+
+/// `M^1/2 A^-1 M^1/2`, optionally deflated by an orthonormal basis `Y` (`P OP P`,
+/// `P = I - Y Y^T`), applied to blocks of `W` columns.
 struct ShiftInvert<'a> {
-    llt: &'a Llt<usize, f64>,
+    analysis: &'a Analysis,
+    factor: &'a Factor,
     /// `|sigma|^1/2 M^1/2`: the `|sigma|` scales the operator's top eigenvalue (the
     /// constant mode's) to 1, so Lanczos's absolute tolerance is a relative one.
     scaled_sqrt_mass: &'a [f64],
@@ -97,9 +120,9 @@ struct SolveMeter<'a> {
 }
 
 impl SolveMeter<'_> {
-    /// Counts one application; `false` once the caller asked to stop.
-    fn tick(&self) -> bool {
-        let done = self.count.fetch_add(1, Ordering::Relaxed) + 1;
+    /// Counts `solves` applications; `false` once the caller asked to stop.
+    fn tick(&self, solves: usize) -> bool {
+        let done = self.count.fetch_add(solves, Ordering::Relaxed) + solves;
         // 1 - exp(-x) keeps rising past the estimate instead of stalling at the end.
         let x = done as f64 / self.expected;
         self.tracker
@@ -107,139 +130,319 @@ impl SolveMeter<'_> {
     }
 }
 
-impl std::fmt::Debug for ShiftInvert<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ShiftInvert")
-            .field("n", &self.scaled_sqrt_mass.len())
-            .finish()
-    }
+fn cancelled() -> Error {
+    Error::Cancelled("the eigen-solve was cancelled".into())
+}
+
+/// `dst (+)= lhs * rhs`, sequential: the bits must not depend on the thread count.
+fn gemm(
+    dst: MatMut<'_, f64>,
+    accum: Accum,
+    lhs: MatRef<'_, f64>,
+    rhs: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
 }
 
 impl ShiftInvert<'_> {
+    fn n(&self) -> usize {
+        self.scaled_sqrt_mass.len()
+    }
+
+    /// `x <- P x`.
     fn project(&self, mut x: MatMut<'_, f64>) {
         if let Some(y) = self.deflate {
-            let coeffs = y.transpose() * x.as_ref();
-            x -= y * coeffs;
+            let mut coeffs = Mat::<f64>::zeros(y.ncols(), x.ncols());
+            gemm(
+                coeffs.as_mut(),
+                Accum::Replace,
+                y.transpose(),
+                x.as_ref(),
+                1.0,
+            );
+            gemm(x.rb_mut(), Accum::Add, y, coeffs.as_ref(), -1.0);
         }
     }
-}
 
-impl LinOp<f64> for ShiftInvert<'_> {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.scaled_sqrt_mass.len()
-    }
-    fn ncols(&self) -> usize {
-        self.scaled_sqrt_mass.len()
-    }
-    fn apply(
+    /// `out <- OP x` for the `W` columns of `x`; `lanes` is the solve's workspace.
+    /// Fails only when the caller cancelled.
+    fn apply<const W: usize>(
         &self,
+        x: MatRef<'_, f64>,
         mut out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        if !self.meter.tick() {
-            // Cancelled. faer's Lanczos has no stop hook (and a zero operator makes it
-            // spin), so unwind out of it; `resume_unwind` skips the panic hook, so
-            // nothing is printed, and `lanczos` catches exactly this payload.
-            std::panic::resume_unwind(Box::new(CancelSignal));
+        lanes: &mut [[f64; W]],
+    ) -> Result<()> {
+        if !self.meter.tick(W) {
+            return Err(cancelled());
         }
-        let mut x = rhs.to_owned();
-        self.project(x.as_mut());
-        for j in 0..x.ncols() {
-            for i in 0..x.nrows() {
-                x[(i, j)] *= self.scaled_sqrt_mass[i];
+        let n = self.n();
+        let to_factor = self.analysis.to_factor();
+        let s = self.scaled_sqrt_mass;
+        out.copy_from(x);
+        self.project(out.rb_mut());
+        // Scale and permute into the factor's order, solve, and back.
+        for c in 0..W {
+            let col = out.rb().col(c);
+            for i in 0..n {
+                lanes[to_factor[i] as usize][c] = col[i] * s[i];
             }
         }
-        self.llt.solve_in_place(x.as_mut());
-        for j in 0..x.ncols() {
-            for i in 0..x.nrows() {
-                x[(i, j)] *= self.scaled_sqrt_mass[i];
+        self.analysis.solve_block(self.factor, lanes);
+        for c in 0..W {
+            let mut col = out.rb_mut().col_mut(c);
+            for i in 0..n {
+                col[i] = lanes[to_factor[i] as usize][c] * s[i];
             }
         }
-        self.project(x.as_mut());
-        out.copy_from(&x);
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        par: Par,
-        stack: &mut MemStack,
-    ) {
-        self.apply(out, rhs, par, stack)
+        self.project(out);
+        Ok(())
     }
 }
 
-/// The unwind payload that carries a cancel out of faer's Lanczos.
-struct CancelSignal;
+/// Lanczos applications per wanted pair, for the progress estimate only (block
+/// Lanczos with 16 lanes, measured on FAUST, SCAPE and TOSCA meshes with `k = 100`).
+const EXPECTED_SOLVES_PER_PAIR: f64 = 6.0;
 
-/// Lanczos applications per wanted pair, for the progress estimate only (measured
-/// 2 - 3 on TOSCA, SCAPE and FAUST meshes with `k = 100`).
-const EXPECTED_SOLVES_PER_PAIR: f64 = 2.5;
+/// Deterministic pseudo-random numbers (splitmix64) in [-1, 1].
+struct Rng(u64);
 
-/// A deterministic start vector (splitmix64 values in [-1, 1]).
-fn start_vector(n: usize, seed: u64) -> Col<f64> {
-    let mut state = seed;
-    Col::from_fn(n, |_| {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    })
+    }
 }
 
-/// Runs Lanczos for the `count` largest `theta` of `op`; returns `(theta, Y)` converged.
-fn lanczos(
+/// Block Gram–Schmidt against `basis` (orthonormal columns): `x <- x - basis (basis^T
+/// x)`, adding the coefficients to `coeffs`.
+fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMut<'_, f64>) {
+    let mut c = Mat::<f64>::zeros(basis.ncols(), x.ncols());
+    gemm(
+        c.as_mut(),
+        Accum::Replace,
+        basis.transpose(),
+        x.as_ref(),
+        1.0,
+    );
+    gemm(x.rb_mut(), Accum::Add, basis, c.as_ref(), -1.0);
+    coeffs += &c;
+}
+
+/// A column whose norm falls below this fraction of its norm before the projection
+/// carries nothing but rounding: the Krylov space is (numerically) invariant in that
+/// direction, and the column is replaced by a fresh random one.
+const BREAKDOWN: f64 = 64.0 * f64::EPSILON;
+
+/// Extends the orthonormal `basis` by the block `w`: on return `w` holds orthonormal
+/// columns orthogonal to `basis`, and `w_in = basis * coeffs + w * b`, up to the
+/// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt
+/// twice, each pass followed by a Householder QR of the block (BCGS2: "twice is
+/// enough"), all matrix-matrix products. Broken-down columns (the invariant-subspace
+/// case that makes plain Lanczos stall) are replaced by seeded random vectors. Bounded:
+/// at most 4 passes, then an error.
+fn extend_basis(
+    basis: MatRef<'_, f64>,
+    w: &mut Mat<f64>,
+    rng: &mut Rng,
+) -> Result<(Mat<f64>, Mat<f64>)> {
+    let (n, b) = (w.nrows(), w.ncols());
+    let mut coeffs = Mat::<f64>::zeros(basis.ncols(), b);
+    let before: Vec<f64> = (0..b).map(|c| w.col(c).norm_l2()).collect();
+    project_out(basis, w.as_mut(), coeffs.as_mut());
+    // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
+    let mut broken = vec![false; b];
+    for c in 0..b {
+        let after = w.col(c).norm_l2();
+        if !(after > BREAKDOWN * before[c]) || after == 0.0 {
+            broken[c] = true;
+        }
+    }
+    let remainder = w.clone();
+    if broken.iter().any(|&x| x) {
+        for c in 0..b {
+            if broken[c] {
+                for i in 0..n {
+                    w[(i, c)] = rng.next();
+                }
+            }
+        }
+        let mut junk = Mat::<f64>::zeros(basis.ncols(), b);
+        project_out(basis, w.as_mut(), junk.as_mut());
+        project_out(basis, w.as_mut(), junk.as_mut());
+    }
+    let qr = w.qr();
+    let mut q = qr.compute_thin_Q();
+    let mut r = qr.thin_R().to_owned();
+    // w_in = basis coeffs + remainder, remainder = q r except in the broken columns,
+    // whose coefficient on q is q^T remainder_c (rounding-level).
+    for c in 0..b {
+        if broken[c] {
+            let mut t = Mat::<f64>::zeros(b, 1);
+            gemm(
+                t.as_mut(),
+                Accum::Replace,
+                q.transpose(),
+                remainder.subcols(c, 1),
+                1.0,
+            );
+            for i in 0..b {
+                r[(i, c)] = t[(i, 0)];
+            }
+        }
+    }
+    // Further passes restore orthogonality to `basis` lost in the first.
+    for pass in 1.. {
+        let mut c2 = Mat::<f64>::zeros(basis.ncols(), b);
+        project_out(basis, q.as_mut(), c2.as_mut());
+        let qr2 = q.qr();
+        let r2 = qr2.thin_R().to_owned();
+        q = qr2.compute_thin_Q();
+        // q_old = basis c2 + q_new r2, so w_in = basis (coeffs + c2 r) + q_new (r2 r).
+        gemm(coeffs.as_mut(), Accum::Add, c2.as_ref(), r.as_ref(), 1.0);
+        r = &r2 * &r;
+        let worst = (0..b)
+            .map(|c| r2[(c, c)].abs())
+            .fold(f64::INFINITY, f64::min);
+        if worst > 0.5 {
+            break;
+        }
+        if pass >= 3 {
+            return Err(Error::Numerical(
+                "the Lanczos basis could not be kept orthogonal".into(),
+            ));
+        }
+    }
+    *w = q;
+    Ok((coeffs, r))
+}
+
+/// Block thick-restart Lanczos (Krylov–Schur form) for the `count` largest `theta` of
+/// `op` with Ritz residuals `||op y - theta y|| <= max(floor, min(tolerance, relative
+/// theta))`; returns `(theta, Y)`, theta descending. The relative part matters for the
+/// small theta (high lambda): the pencil's residual is the operator's divided by theta.
+fn lanczos<const W: usize>(
     op: &ShiftInvert<'_>,
     count: usize,
-    tolerance: f64,
+    (tolerance, relative, floor): (f64, f64, f64),
     options: &EigenOptions,
     seed: u64,
 ) -> Result<(Vec<f64>, Mat<f64>)> {
-    let n = op.nrows();
-    let count = count.min(n);
-    let params = PartialEigenParams {
-        max_restarts: options.max_restarts,
-        ..Default::default()
-    };
-    let mut vectors = Mat::<f64>::zeros(n, count);
-    let mut values = vec![0.0; count];
-    let mut mem = MemBuffer::new(partial_self_adjoint_eigen_scratch::<f64>(
-        op,
-        count,
-        Par::Seq,
-        params,
-    ));
-    let v0 = start_vector(n, seed);
-    // Everything the closure touches is dropped or overwritten if it unwinds.
-    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        partial_self_adjoint_eigen(
-            vectors.as_mut(),
-            &mut values,
-            op,
-            v0.as_ref(),
-            tolerance,
-            Par::Seq,
-            MemStack::new(&mut mem),
-            params,
-        )
-    }));
-    let info = match run {
-        Ok(info) => info,
-        Err(payload) if payload.is::<CancelSignal>() => {
-            return Err(Error::Cancelled("the eigen-solve was cancelled".into()))
+    let n = op.n();
+    // Basis size: room for the wanted pairs, the kept extra Ritz vectors and a few
+    // blocks of new directions, a multiple of the block size, smaller than n.
+    let mut max_dim = (2 * count).max(count + 4 * W).div_ceil(W) * W;
+    if max_dim + 2 * W > n {
+        max_dim = (n.saturating_sub(2 * W) / W) * W;
+    }
+    if max_dim < count + W {
+        return Err(Error::Numerical(format!(
+            "the eigensolver needs a basis of {} vectors on a mesh of {n} vertices",
+            count + 2 * W
+        )));
+    }
+    // Kept at a restart: the wanted pairs plus half of the rest (Wu & Simon's advice),
+    // leaving at least one block to expand.
+    let keep = (count + (max_dim - count) / 2).min(max_dim - W);
+    let cap = max_dim + W;
+    let mut v = Mat::<f64>::zeros(n, cap);
+    let mut h = Mat::<f64>::zeros(cap, cap);
+    let mut rng = Rng(seed);
+    let mut w = Mat::from_fn(n, W, |_, _| rng.next());
+    op.project(w.as_mut());
+    let (_, _) = extend_basis(v.subcols(0, 0), &mut w, &mut rng)?;
+    v.subcols_mut(0, W).copy_from(&w);
+    // Columns `active - W .. active` are the block whose image is not taken yet.
+    let mut active = W;
+    let mut lanes = vec![[0.0; W]; n];
+    let mut image = Mat::<f64>::zeros(n, W);
+    for _restart in 0..=options.max_restarts {
+        while active <= max_dim {
+            let p = active - W;
+            op.apply(v.subcols(p, W), image.as_mut(), &mut lanes)?;
+            let (coeffs, b) = extend_basis(v.subcols(0, active), &mut image, &mut rng)?;
+            for c in 0..W {
+                for r in 0..p {
+                    h[(r, p + c)] = coeffs[(r, c)];
+                    h[(p + c, r)] = coeffs[(r, c)];
+                }
+                for r in 0..W {
+                    h[(p + r, p + c)] = 0.5 * (coeffs[(p + r, c)] + coeffs[(p + c, r)]);
+                    h[(active + r, p + c)] = b[(r, c)];
+                    h[(p + c, active + r)] = b[(r, c)];
+                }
+            }
+            v.subcols_mut(active, W).copy_from(&image);
+            active += W;
         }
-        Err(payload) => std::panic::resume_unwind(payload),
-    };
-    let found = info.n_converged_eigen.min(count);
-    values.truncate(found);
-    let y = vectors.subcols(0, found).to_owned();
-    Ok((values, y))
+        let m = active - W;
+        let evd = h
+            .submatrix(0, 0, m, m)
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|e| Error::Numerical(format!("Lanczos Rayleigh-Ritz failed: {e:?}")))?;
+        // Descending theta.
+        let theta: Vec<f64> = (0..m).rev().map(|i| evd.S()[i]).collect();
+        let u = Mat::from_fn(m, m, |r, c| evd.U()[(r, m - 1 - c)]);
+        // Ritz residuals: ||op V u - theta V u|| = ||H[m.., ..m] u||.
+        let mut coupled = Mat::<f64>::zeros(W, m);
+        gemm(
+            coupled.as_mut(),
+            Accum::Replace,
+            h.submatrix(m, 0, W, m),
+            u.as_ref(),
+            1.0,
+        );
+        let converged = (0..count)
+            .take_while(|&j| {
+                coupled.col(j).norm_l2() <= floor.max(tolerance.min(relative * theta[j].abs()))
+            })
+            .count();
+        if converged >= count {
+            let mut y = Mat::<f64>::zeros(n, count);
+            gemm(
+                y.as_mut(),
+                Accum::Replace,
+                v.subcols(0, m),
+                u.subcols(0, count),
+                1.0,
+            );
+            return Ok((theta[..count].to_vec(), y));
+        }
+        // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in row chunks so no
+        // n x keep temporary is needed; the pending block moves after them.
+        const CHUNK: usize = 2048;
+        let mut rows = Mat::<f64>::zeros(CHUNK, keep);
+        for start in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - start);
+            let mut t = rows.submatrix_mut(0, 0, len, keep);
+            gemm(
+                t.rb_mut(),
+                Accum::Replace,
+                v.submatrix(start, 0, len, m),
+                u.subcols(0, keep),
+                1.0,
+            );
+            v.submatrix_mut(start, 0, len, keep).copy_from(t.rb());
+        }
+        let pending = v.subcols(m, W).to_owned();
+        v.subcols_mut(keep, W).copy_from(&pending);
+        h.fill(0.0);
+        for j in 0..keep {
+            h[(j, j)] = theta[j];
+            for r in 0..W {
+                h[(keep + r, j)] = coupled[(r, j)];
+                h[(j, keep + r)] = coupled[(r, j)];
+            }
+        }
+        active = keep + W;
+    }
+    Err(Error::Numerical(format!(
+        "the eigensolver did not converge {count} eigenpairs within {} restarts",
+        options.max_restarts
+    )))
 }
 
 /// An upper bound of the largest eigenvalue of the pencil (Gershgorin on `M^-1 L`).
@@ -315,9 +518,9 @@ fn solve(
         ));
     }
     let wanted = (k + options.margin.max(k / 5)).min(n);
-    // Lanczos needs a basis of up to max(64, 2 * wanted) vectors, smaller than n; on a
-    // mesh that small a dense solve is exact and cheap.
-    if n <= 2 * wanted.max(32) + 1 {
+    // Block Lanczos needs a basis of max(2 wanted, wanted + 4 blocks) vectors plus two
+    // blocks, smaller than n; on a mesh that small a dense solve is exact and cheap.
+    if n <= (2 * wanted).max(wanted + 4 * BLOCK) + 3 * BLOCK {
         return dense_eigenpairs(l, mass, k, options);
     }
     let area: f64 = mass.iter().sum();
@@ -327,13 +530,12 @@ fn solve(
     // conditioned (the operator's accuracy is eps times its condition number).
     let sigma = -1.0 / area;
     if !tracker.report(0.0) {
-        return Err(Error::Cancelled("the eigen-solve was cancelled".into()));
+        return Err(cancelled());
     }
     let a = shifted(l, mass, sigma);
-    let llt = a.sp_cholesky(Side::Lower).map_err(|e| {
-        Error::Numerical(format!(
-            "Cholesky factorization of L - sigma M failed: {e:?}"
-        ))
+    let analysis = Analysis::new(a.as_ref(), "the eigen-solve")?;
+    let factor = analysis.factor(a.val()).map_err(|e| {
+        Error::Numerical(format!("Cholesky factorization of L - sigma M failed: {e}"))
     })?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
@@ -345,7 +547,8 @@ fn solve(
         expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
     };
     let op = ShiftInvert {
-        llt: &llt,
+        analysis: &analysis,
+        factor: &factor,
         scaled_sqrt_mass: &scaled,
         deflate: None,
         meter: &main_meter,
@@ -355,10 +558,16 @@ fn solve(
     // (Weyl's law, lambda_k ~ 4 pi k / area), so ask that much tighter, with a factor 2;
     // but never below what the operator can resolve: applying it is accurate to about
     // eps * cond(L - sigma M), and asking for more makes Lanczos restart forever.
-    let floor = 2.0 * f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma;
+    let floor = f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
     let main_tol =
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
-    let (mut theta, mut y) = lanczos(&op, wanted, main_tol, options, options.seed)?;
+    let (mut theta, mut y) = lanczos::<BLOCK>(
+        &op,
+        wanted,
+        (main_tol, options.tolerance / 8.0, floor),
+        options,
+        options.seed,
+    )?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
             "the eigensolver converged {} of the {k} eigenpairs asked for within {} restarts",
@@ -380,7 +589,8 @@ fn solve(
     if theta.len() < n {
         for round in 1..=3u64 {
             let probe = ShiftInvert {
-                llt: &llt,
+                analysis: &analysis,
+                factor: &factor,
                 scaled_sqrt_mass: &scaled,
                 deflate: Some(y.as_ref()),
                 meter: &probe_meter,
@@ -388,7 +598,13 @@ fn solve(
             let extra = 8.min(n - theta.len());
             // The deflated operator's top is about theta_k, not 1: scale the tolerance.
             let tol = (options.tolerance * theta[k - 1]).max(floor);
-            let (t2, y2) = lanczos(&probe, extra, tol, options, options.seed ^ (0x5eed * round))?;
+            let (t2, y2) = lanczos::<PROBE_BLOCK>(
+                &probe,
+                extra,
+                (tol, options.tolerance, floor),
+                options,
+                options.seed ^ (0x5eed * round),
+            )?;
             let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
                 .filter(|&i| t2[i] > kth * (1.0 + 1e-9))

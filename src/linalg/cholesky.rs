@@ -1,0 +1,197 @@
+//! Simplicial sparse Cholesky (`A = L L^T`, faer's numeric factorization, AMD ordering)
+//! with our own blocked triangular solves, shared by the heat method and the
+//! eigensolver.
+//!
+//! Why our own solves: they are bound by streaming the factor from memory, so one pass
+//! over it should serve many right-hand sides. Here a block of `W` right-hand sides is
+//! stored vertex-major (`[f64; W]` per vertex, in the factor's order), so each factor
+//! entry costs one contiguous, vectorized update of `W` lanes (faer's simplicial solve
+//! takes 4 strided columns per pass). Measured per field, one thread, SCAPE 12.5k /
+//! TOSCA david0 52k: 4 lanes 0.45 / 4.6 ms, 8 lanes 0.33 / 2.9 ms, 16 lanes 0.29 /
+//! 2.0 ms. Each lane's arithmetic is independent of `W` and of the other lanes, so the
+//! bits of a solution do not depend on how right-hand sides are grouped.
+//!
+//! One [`Analysis`] (symbolic structure, 32-bit indices) can serve several numeric
+//! factors of matrices with the same pattern ([`Analysis::factor`]).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Par, Side};
+
+use crate::error::{Error, Result};
+
+/// The symbolic analysis of a symmetric pattern: the input pattern (32-bit), the fill
+/// reducing permutation and the structure of the simplicial factor.
+pub struct Analysis {
+    n: usize,
+    /// The input matrix's pattern with 32-bit indices (a third less memory traffic).
+    pattern: SymbolicSparseColMat<u32>,
+    symbolic: SymbolicCholesky<u32>,
+    /// Input vertex -> position in the factor's order.
+    to_factor: Vec<u32>,
+    /// Structure of the factor, CSC, diagonal first in each column.
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+}
+
+/// The numeric values of one factor, in its [`Analysis`]'s structure.
+pub struct Factor {
+    values: Vec<f64>,
+}
+
+impl Analysis {
+    /// Analyses the pattern of `a` (square, both triangles or the lower one stored;
+    /// `what` names the caller in error messages).
+    pub fn new(a: SparseColMatRef<'_, usize, f64>, what: &str) -> Result<Analysis> {
+        let n = a.ncols();
+        let narrow = |x: &[usize]| -> Result<Vec<u32>> {
+            x.iter()
+                .map(|&i| u32::try_from(i))
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| Error::TooLarge(format!("{what}: the matrix has over 2^32 entries")))
+        };
+        let wide = a.symbolic();
+        let pattern = SymbolicSparseColMat::new_checked(
+            n,
+            n,
+            narrow(wide.col_ptr())?,
+            None,
+            narrow(wide.row_idx())?,
+        );
+        // Simplicial: the solves here need its plain CSC factor. The supernodal one
+        // would factor faster on very large meshes, but on meshes of 10k-50k vertices
+        // faer picks simplicial by itself.
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| Error::Numerical(format!("{what}: symbolic analysis failed: {e:?}")))?;
+        let SymbolicCholeskyRaw::Simplicial(simplicial) = symbolic.raw() else {
+            return Err(Error::Numerical(format!(
+                "{what}: faer returned a supernodal factor structure"
+            )));
+        };
+        let col_ptr = simplicial.col_ptr().to_vec();
+        let row_idx = simplicial.row_idx().to_vec();
+        // The solves rely on the diagonal leading each column.
+        if !(0..n).all(|j| {
+            let start = col_ptr[j] as usize;
+            start < col_ptr[j + 1] as usize && row_idx[start] as usize == j
+        }) {
+            return Err(Error::Numerical(format!(
+                "{what}: unexpected Cholesky factor layout"
+            )));
+        }
+        let to_factor: Vec<u32> = match symbolic.perm() {
+            Some(perm) => perm.arrays().1.to_vec(),
+            None => (0..n as u32).collect(),
+        };
+        Ok(Analysis {
+            n,
+            pattern,
+            symbolic,
+            to_factor,
+            col_ptr,
+            row_idx,
+        })
+    }
+
+    /// The order of the matrix.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Column pointers of the analysed (input) pattern, 32-bit.
+    pub fn input_col_ptr(&self) -> &[u32] {
+        self.pattern.col_ptr()
+    }
+
+    /// Row indices of the analysed (input) pattern, 32-bit.
+    pub fn input_row_idx(&self) -> &[u32] {
+        self.pattern.row_idx()
+    }
+
+    /// Input vertex -> its row in the factor's order (where its right-hand side goes).
+    pub fn to_factor(&self) -> &[u32] {
+        &self.to_factor
+    }
+
+    /// Stored entries of one numeric factor (8 bytes each, plus 4 of structure).
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// The numeric factor of the matrix with the analysed pattern and `values` (in the
+    /// input's storage order), on this thread. The error is faer's, as text.
+    pub fn factor(&self, values: &[f64]) -> std::result::Result<Factor, String> {
+        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
+        let mut out = vec![0.0; self.symbolic.len_val()];
+        let mut mem = MemBuffer::new(
+            self.symbolic
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        self.symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut out,
+                a,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .map_err(|e| format!("{e:?}"))?;
+        Ok(Factor { values: out })
+    }
+
+    /// `x <- A^-1 x` for `W` right-hand sides at once, `A = L L^T`, `x` in the factor's
+    /// order (`x.len() == n`): a forward pass over the columns of `L` and a backward
+    /// pass over the same columns (as rows of `L^T`). Allocation-free.
+    pub fn solve_block<const W: usize>(&self, factor: &Factor, x: &mut [[f64; W]]) {
+        assert_eq!(
+            x.len(),
+            self.n,
+            "solve_block: the block has the wrong length"
+        );
+        let (col_ptr, row_idx, values) = (&self.col_ptr, &self.row_idx, &factor.values);
+        for j in 0..x.len() {
+            let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
+            let inv_d = 1.0 / values[start];
+            let mut xj = x[j];
+            for v in &mut xj {
+                *v *= inv_d;
+            }
+            x[j] = xj;
+            for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
+                let xi = &mut x[i as usize];
+                for l in 0..W {
+                    xi[l] -= lij * xj[l];
+                }
+            }
+        }
+        for j in (0..x.len()).rev() {
+            let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
+            let mut s = x[j];
+            for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
+                let xi = &x[i as usize];
+                for l in 0..W {
+                    s[l] -= lij * xi[l];
+                }
+            }
+            let inv_d = 1.0 / values[start];
+            for v in &mut s {
+                *v *= inv_d;
+            }
+            x[j] = s;
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! Shared sparse linear algebra kernels.
+
+pub mod cholesky;
