@@ -167,6 +167,7 @@ impl ShiftInvert<'_> {
 
     /// `out <- OP x` for the `W` columns of `x`; `lanes` is the solve's workspace.
     /// Fails only when the caller cancelled.
+    #[allow(clippy::needless_range_loop)]
     fn apply<const W: usize>(
         &self,
         x: MatRef<'_, f64>,
@@ -257,7 +258,8 @@ fn extend_basis(
     let mut broken = vec![false; b];
     for c in 0..b {
         let after = w.col(c).norm_l2();
-        if !(after > BREAKDOWN * before[c]) || after == 0.0 {
+        // NaN counts as broken down too.
+        if after.is_nan() || after <= BREAKDOWN * before[c] || after == 0.0 {
             broken[c] = true;
         }
     }
