@@ -15,7 +15,7 @@ eigenvalue difference, and each side's largest relative residual
 ||L phi - lambda M phi|| / ((||L||_inf + |lambda| max M) ||phi||).
 With scikit-sparse importable (run_spectrum_vs_scipy.sh builds it against Debian's
 libsuitesparse-dev), eigsh is also run with CHOLMOD's factorization of L - sigma M as its
-OPinv: the strongest scipy setup. libldf's peak memory is measured in a forked child
+OPinv: the strongest scipy setup. libldf's peak memory is measured in a fresh child process
 (VmHWM after a reset, minus the RSS before the call). SI-HKS for all vertices (default
 parameters) is timed on the cached spectrum.
 """
@@ -107,24 +107,28 @@ def rss_kib(field):
     return 0
 
 
-def ldf_peak_mib(ldf, V, F, k):
-    """libldf's extra peak memory for one spectrum, in a forked child (MiB)."""
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:
-        os.close(r)
-        try:
-            m = ldf.mesh(V, F)
-            Path("/proc/self/clear_refs").write_text("5")  # resets VmHWM to the current RSS
-            base = rss_kib("VmRSS")
-            ldf.spectrum(m, k)
-            os.write(w, str((rss_kib("VmHWM") - base) / 1024).encode())
-        finally:
-            os._exit(0)
-    os.close(w)
-    text = os.read(r, 64).decode()
-    os.waitpid(pid, 0)
-    return float(text) if text else float("nan")
+def ldf_peak_mib(lib, mesh_path, k):
+    """libldf's extra peak memory for one spectrum (MiB), measured in a fresh Python
+    process: forking this one after libldf's thread pool started would leave the child
+    without its worker threads."""
+    import subprocess
+    out = subprocess.run([sys.executable, __file__, "--peak-child", str(mesh_path), "--k", str(k), "--lib", lib],
+                         capture_output=True, text=True, timeout=600)
+    try:
+        return float(out.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return float("nan")
+
+
+def peak_child(args):
+    ldf = Ldf(args.lib)
+    V, F = read_binary_ply(args.peak_child)
+    F = np.ascontiguousarray(F, dtype=np.uint32)
+    m = ldf.mesh(V, F)
+    Path("/proc/self/clear_refs").write_text("5")  # resets VmHWM to the current RSS
+    base = rss_kib("VmRSS")
+    ldf.spectrum(m, args.k)
+    print((rss_kib("VmHWM") - base) / 1024)
 
 
 def eigsh_cholmod(L, M, k, sigma):
@@ -147,7 +151,10 @@ def main():
     ap.add_argument("--k", type=int, default=100)
     ap.add_argument("--meshes", nargs="+",
                     default=["faust_r/tr_reg_000", "scape/mesh000", "tosca/cat0", "tosca/david0"])
+    ap.add_argument("--peak-child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.peak_child:
+        return peak_child(args)
     ldf = Ldf(args.lib)
     print(f"scipy {scipy.__version__}, numpy {np.__version__}; RAYON_NUM_THREADS={os.environ['RAYON_NUM_THREADS']} "
           f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; k = {args.k}; load {os.getloadavg()}")
@@ -157,7 +164,8 @@ def main():
           f"{'SI-HKS s':>8}")
     for name in args.meshes:
         ds, shape = name.split("/")
-        V, F = read_binary_ply(Path(args.data) / ds / "meshes" / f"{shape}.ply")
+        mesh_path = Path(args.data) / ds / "meshes" / f"{shape}.ply"
+        V, F = read_binary_ply(mesh_path)
         F = np.ascontiguousarray(F, dtype=np.uint32)  # libldf's index type
         m = ldf.mesh(V, F)
         L, mass = ldf.operators(m)
@@ -182,7 +190,7 @@ def main():
         ldf.sihks(m)
         t_sihks = time.perf_counter() - t0
         ldf.lib.ldf_mesh_free(m)
-        peak = ldf_peak_mib(ldf, V, F, args.k)
+        peak = ldf_peak_mib(args.lib, mesh_path, args.k)
         dl = float(np.max(np.abs(lam_l[1:] - lam_s[1:]) / lam_s[1:]))
         print(f"{name:<20} {V.shape[0]:>6} {t_scipy:>9.2f} {t_chol:>9.2f} {t_ldf:>9.2f} {t_scipy / t_ldf:>7.2f} "
               f"{t_chol / t_ldf:>7.2f} {dl:>15.1e} {residual(L, mass, lam_s, phi_s):>9.1e} "

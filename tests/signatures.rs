@@ -119,8 +119,9 @@ fn sihks_of_a_mesh_and_of_it_scaled_by_10_agree() {
 
 #[test]
 fn hks_at_small_t_follows_the_flat_heat_kernel() {
-    // Unit square, 61 x 61 vertices; the centre vertex is 0.5 from the boundary.
-    let (p, t) = grid(61, 61, 1.0, 1.0);
+    // Unit square, 60 x 60 cells (61 x 61 vertices); the centre vertex is 0.5 from the
+    // boundary.
+    let (p, t) = grid(60, 60, 1.0, 1.0);
     let mesh = Mesh::new(&p, &t).unwrap();
     let centre = 30 * 61 + 30;
     let times = [1.5e-3, 2e-3, 3e-3];

@@ -541,6 +541,51 @@ fn solve(
     })?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
+    // The accuracy floor below is an estimate (Gershgorin bounds the condition number
+    // from above, and how much of it a Ritz vector feels depends on the mesh). If the
+    // pairs it accepted fail the true residual check, try again asking more: a floor 16
+    // and then 256 times lower, with fewer restarts allowed, before reporting failure.
+    let mut attempt = 0;
+    loop {
+        let run = lanczos_pairs(
+            l,
+            mass,
+            k,
+            options,
+            tracker,
+            (&analysis, &factor, &scaled, sigma),
+            16f64.powi(-attempt),
+        );
+        match run {
+            Err(Error::Numerical(_)) if attempt < 2 => attempt += 1,
+            other => return other,
+        }
+    }
+}
+
+/// One shift-invert block Lanczos solve (main run, completeness search, checks) with
+/// the accuracy floor scaled by `floor_scale`.
+fn lanczos_pairs(
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    k: usize,
+    options: &EigenOptions,
+    tracker: &Tracker<'_>,
+    (analysis, factor, scaled, sigma): (&Analysis, &Factor, &[f64], f64),
+    floor_scale: f64,
+) -> Result<Eigenpairs> {
+    let n = mass.len();
+    let wanted = (k + options.margin.max(k / 5)).min(n);
+    let retry_options;
+    let options = if floor_scale < 1.0 {
+        retry_options = EigenOptions {
+            max_restarts: options.max_restarts.min(60),
+            ..options.clone()
+        };
+        &retry_options
+    } else {
+        options
+    };
     let main_meter = SolveMeter {
         tracker,
         count: AtomicUsize::new(0),
@@ -549,9 +594,9 @@ fn solve(
         expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
     };
     let op = ShiftInvert {
-        analysis: &analysis,
-        factor: &factor,
-        scaled_sqrt_mass: &scaled,
+        analysis,
+        factor,
+        scaled_sqrt_mass: scaled,
         deflate: None,
         meter: &main_meter,
     };
@@ -560,7 +605,7 @@ fn solve(
     // (Weyl's law, lambda_k ~ 4 pi k / area), so ask that much tighter, with a factor 2;
     // but never below what the operator can resolve: applying it is accurate to about
     // eps * cond(L - sigma M), and asking for more makes Lanczos restart forever.
-    let floor = f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
+    let floor = floor_scale * f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
     let main_tol =
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     let (mut theta, mut y) = lanczos::<BLOCK>(
@@ -591,9 +636,9 @@ fn solve(
     if theta.len() < n {
         for round in 1..=3u64 {
             let probe = ShiftInvert {
-                analysis: &analysis,
-                factor: &factor,
-                scaled_sqrt_mass: &scaled,
+                analysis,
+                factor,
+                scaled_sqrt_mass: scaled,
                 deflate: Some(y.as_ref()),
                 meter: &probe_meter,
             };
