@@ -539,13 +539,14 @@ LdfStatus ldf_mesh_wks(const struct LdfMesh *mesh,
 // `eigenvectors`, if not NULL, receives `ldf_mesh_vertex_count(mesh) x k` values,
 // row-major in the caller's vertex numbering (row `i` holds `phi_0(i) .. phi_{k-1}(i)`),
 // M-orthonormal, NaN on rows of left-out vertices; each vector's largest-magnitude
-// entry is positive. Method: shift-invert Lanczos on a sparse Cholesky factorization,
-// with `k + max(20, k/5)` pairs computed, a search for skipped members of degenerate
-// clusters, and every returned pair's relative residual checked (<= 1e-8).
+// entry is positive. Method: shift-invert block Lanczos on a sparse Cholesky
+// factorization, with `k + max(20, k/5)` pairs computed, a search for skipped members
+// of degenerate clusters, and every returned pair's relative residual checked (<= 1e-8).
 // `k` 0 or above the kept vertex count: `LDF_ERR_INVALID_ARG`; no convergence:
 // `LDF_ERR_NUMERICAL`, nothing written. NULL `mesh` or `eigenvalues`: `LDF_ERR_NULL`.
-// Memory: about `(k + margin) * 2 * n` doubles for the Lanczos basis plus the
-// Cholesky factor (1.4 M entries at 52k vertices). Thread-safe; concurrent calls on
+// Memory: about `(2 (k + margin) + 16) * n` doubles for the Lanczos basis, twice
+// `k * n` for the result, plus the Cholesky factor: about 0.9 GB at 200k vertices and
+// `k = 100`. Thread-safe; concurrent calls on
 // one mesh compute it once.
 LdfStatus ldf_mesh_spectrum(const struct LdfMesh *mesh,
                             size_t k,

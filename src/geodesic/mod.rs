@@ -13,5 +13,5 @@ pub mod heat;
 pub mod local;
 pub mod sampling;
 
-pub use cache::DEFAULT_SAMPLES;
 pub(crate) use cache::GeodesicCache;
+pub use cache::DEFAULT_SAMPLES;
