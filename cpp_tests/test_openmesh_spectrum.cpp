@@ -51,7 +51,8 @@ void sphere() {
   }
   CHECK(std::fabs(lambda[0]) < 1e-10, "lambda_0 = 0");
   CHECK(per_band == std::vector<int>({1, 3, 5, 7, 9, 11}), "every cluster complete (2l+1 members)");
-  CHECK(worst < 0.03, "eigenvalues within 3% of l(l+1): worst " + num(worst));
+  // 642 vertices: the O(h^2) discretization error grows like l^2, 4.7% at l = 5.
+  CHECK(worst < 0.06, "eigenvalues within 6% of l(l+1): worst " + num(worst));
 
   CHECK_OK(ldf_mesh_mass(m.get(), mass.data(), n));
   double ortho = 0.0;

@@ -221,16 +221,20 @@ impl Rng {
 /// Block Gram–Schmidt against `basis` (orthonormal columns): `x <- x - basis (basis^T
 /// x)`, adding the coefficients to `coeffs`.
 fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMut<'_, f64>) {
-    let mut c = Mat::<f64>::zeros(basis.ncols(), x.ncols());
+    // c^T = x^T basis: the small block is the packed operand, not the n x m basis
+    // (faer packs the left operand; packing the basis every step cost more than the
+    // product).
+    let mut ct = Mat::<f64>::zeros(x.ncols(), basis.ncols());
     gemm(
-        c.as_mut(),
+        ct.as_mut(),
         Accum::Replace,
-        basis.transpose(),
-        x.as_ref(),
+        x.as_ref().transpose(),
+        basis,
         1.0,
     );
-    gemm(x.rb_mut(), Accum::Add, basis, c.as_ref(), -1.0);
-    coeffs += &c;
+    let c = ct.transpose();
+    gemm(x.rb_mut(), Accum::Add, basis, c, -1.0);
+    coeffs += c;
 }
 
 /// A column whose norm falls below this fraction of its norm before the projection
