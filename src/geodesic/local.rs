@@ -251,18 +251,53 @@ pub struct BallDistances {
     pub pairwise: Vec<f64>,
 }
 
-/// Scratch of the in-ball all-pairs computation: the ball as a small local mesh.
+/// Scratch of the in-ball all-pairs computation: the ball as a small local mesh, in
+/// flat local-id arrays, and an indexed heap for its marches.
 #[derive(Clone, Debug, Default)]
 pub struct BallWorkspace {
     local_of: Vec<u32>,
     stamp: Vec<u32>,
     gen: u32,
-    neighbours: Csr<(u32, f64)>,
-    stencils: Csr<Stencil>,
-    dist: Vec<f64>,
-    done: Vec<bool>,
-    heap: BinaryHeap<Entry>,
+    /// Per local vertex `i`: `[first edge, first stencil]`; entry `i + 1` ends them.
+    offsets: Vec<[u32; 2]>,
+    edges: Vec<LocalEdge>,
+    stencils: Vec<LocalStencil>,
+    /// Per local vertex: tentative or final distance and heap slot.
+    nodes: Vec<LocalNode>,
+    /// Indexed binary min-heap of `entry` keys (distance bits high, vertex low); each
+    /// vertex at most once, its key lowered in place.
+    heap: Vec<u64>,
 }
+
+/// A local edge: neighbour and length.
+#[derive(Clone, Copy, Debug)]
+struct LocalEdge {
+    to: u32,
+    len: f64,
+}
+
+/// A local stencil, with the Gram determinant and `|SO|^2` precomputed (the same
+/// arithmetic as [`plane_wave`], so the values are identical).
+#[derive(Clone, Copy, Debug)]
+struct LocalStencil {
+    target: u32,
+    other: u32,
+    g_ss: f64,
+    g_oo: f64,
+    g_so: f64,
+    det: f64,
+    qa: f64,
+}
+
+/// `slot`: [`UNSEEN`], [`DONE`], or the vertex's index in the heap.
+#[derive(Clone, Copy, Debug)]
+struct LocalNode {
+    dist: f64,
+    slot: u32,
+}
+
+const UNSEEN: u32 = u32::MAX;
+const DONE: u32 = u32::MAX - 1;
 
 impl LocalGeodesics {
     /// Builds the edge lists and stencils of `mesh`; `O(triangles)`, a few ms at 50k
@@ -610,46 +645,37 @@ impl LocalGeodesics {
             bws.local_of[v as usize] = l as u32;
             bws.stamp[v as usize] = bws.gen;
         }
-        let inside = |v: u32| bws.stamp[v as usize] == bws.gen;
-        let local = |v: u32| bws.local_of[v as usize];
-        let (mut nb_off, mut nb) = (Vec::new(), Vec::new());
-        let (mut st_off, mut st) = (Vec::new(), Vec::new());
-        std::mem::swap(&mut nb_off, &mut bws.neighbours.offsets);
-        std::mem::swap(&mut nb, &mut bws.neighbours.items);
-        std::mem::swap(&mut st_off, &mut bws.stencils.offsets);
-        std::mem::swap(&mut st, &mut bws.stencils.items);
-        nb_off.clear();
-        nb.clear();
-        st_off.clear();
-        st.clear();
-        nb_off.push(0);
-        st_off.push(0);
+        let (stamp, local_of, gen) = (&bws.stamp, &bws.local_of, bws.gen);
+        let inside = |v: u32| stamp[v as usize] == gen;
+        let local = |v: u32| local_of[v as usize];
+        bws.offsets.clear();
+        bws.edges.clear();
+        bws.stencils.clear();
+        bws.offsets.push([0, 0]);
         for &v in vertices {
             for &(c, len) in self.neighbours.row(v as usize) {
                 if inside(c) {
-                    nb.push((local(c), len));
+                    bws.edges.push(LocalEdge { to: local(c), len });
                 }
             }
-            nb_off.push(nb.len() as u32);
             for s in self.stencils.row(v as usize) {
-                if inside(s.target) && inside(s.other) {
-                    st.push(Stencil {
+                let qa = s.g_ss + s.g_oo - 2.0 * s.g_so;
+                // qa <= 0: plane_wave always refuses.
+                if inside(s.target) && inside(s.other) && qa > 0.0 {
+                    bws.stencils.push(LocalStencil {
                         target: local(s.target),
                         other: local(s.other),
-                        ..*s
+                        g_ss: s.g_ss,
+                        g_oo: s.g_oo,
+                        g_so: s.g_so,
+                        det: s.g_ss * s.g_oo - s.g_so * s.g_so,
+                        qa,
                     });
                 }
             }
-            st_off.push(st.len() as u32);
+            bws.offsets
+                .push([bws.edges.len() as u32, bws.stencils.len() as u32]);
         }
-        bws.neighbours = Csr {
-            offsets: nb_off,
-            items: nb,
-        };
-        bws.stencils = Csr {
-            offsets: st_off,
-            items: st,
-        };
     }
 
     /// The balls of `radius` around `centres` with their in-ball pairwise distances
@@ -709,58 +735,138 @@ impl BallWorkspace {
     /// A march on the local ball mesh from local vertex `s`, writing every local
     /// vertex's distance into `out` (all are reached: the ball is connected through
     /// its own edges, since each vertex got its value from in-ball neighbours).
+    ///
+    /// Same acceptance order as a lazy-deletion heap on the same keys (a vertex's
+    /// live key is always its current value's), so the same values, at one heap pop
+    /// per vertex.
     fn march_local(&mut self, s: u32, out: &mut [f64]) {
         let m = out.len();
-        self.dist.clear();
-        self.dist.resize(m, f64::INFINITY);
-        self.done.clear();
-        self.done.resize(m, false);
+        self.nodes.clear();
+        self.nodes.resize(
+            m,
+            LocalNode {
+                dist: f64::INFINITY,
+                slot: UNSEEN,
+            },
+        );
         self.heap.clear();
-        self.dist[s as usize] = 0.0;
-        self.heap.push(entry(0.0, s));
+        self.nodes[s as usize].dist = 0.0;
+        self.nodes[s as usize].slot = 0;
+        self.heap.push(entry(0.0, s).0);
         let mut left = m;
-        while let Some(e) = self.heap.pop() {
-            let v = entry_vertex(e);
-            let i = v as usize;
-            if self.done[i] {
-                continue;
-            }
-            let d = self.dist[i];
-            self.done[i] = true;
+        let (nodes, heap) = (&mut self.nodes, &mut self.heap);
+        let (offsets, edges, stencils) = (&self.offsets, &self.edges, &self.stencils);
+        while let Some(key) = heap_pop(nodes, heap) {
+            let i = key as u32 as usize;
+            let node = &mut nodes[i];
+            let d = node.dist;
+            node.slot = DONE;
             left -= 1;
             if left == 0 {
                 break;
             }
-            let (o0, o1) = (
-                self.neighbours.offsets[i] as usize,
-                self.neighbours.offsets[i + 1] as usize,
-            );
-            for &(c, len) in &self.neighbours.items[o0..o1] {
-                let ci = c as usize;
-                let nd = d + len;
-                if !self.done[ci] && nd < self.dist[ci] {
-                    self.dist[ci] = nd;
-                    self.heap.push(entry(nd, c));
+            let [e0, s0] = offsets[i];
+            let [e1, s1] = offsets[i + 1];
+            for e in &edges[e0 as usize..e1 as usize] {
+                let nd = d + e.len;
+                let c = &nodes[e.to as usize];
+                if c.slot != DONE && nd < c.dist {
+                    heap_lower(nodes, heap, e.to, nd);
                 }
             }
-            let (o0, o1) = (
-                self.stencils.offsets[i] as usize,
-                self.stencils.offsets[i + 1] as usize,
-            );
-            for st in &self.stencils.items[o0..o1] {
-                let (c, o) = (st.target as usize, st.other as usize);
-                if self.done[c] || !self.done[o] {
+            for st in &stencils[s0 as usize..s1 as usize] {
+                let c = nodes[st.target as usize];
+                let o = nodes[st.other as usize];
+                // One branch, not two: the flags are unpredictable.
+                if (c.slot == DONE) | (o.slot != DONE) {
                     continue;
                 }
-                let nd = plane_wave(d, self.dist[o], st.g_ss, st.g_oo, st.g_so);
-                if nd < self.dist[c] {
-                    self.dist[c] = nd;
-                    self.heap.push(entry(nd, st.target));
+                let nd = plane_wave_pre(d, o.dist, st);
+                if nd < c.dist {
+                    heap_lower(nodes, heap, st.target, nd);
                 }
             }
         }
-        out.copy_from_slice(&self.dist);
+        for (o, n) in out.iter_mut().zip(&self.nodes) {
+            *o = n.dist;
+        }
     }
+}
+
+/// Sets `v`'s tentative distance to `d` (lower than its current one) and moves it
+/// up the heap, inserting it first when unseen.
+#[inline]
+fn heap_lower(nodes: &mut [LocalNode], heap: &mut Vec<u64>, v: u32, d: f64) {
+    let key = entry(d, v).0;
+    let node = &mut nodes[v as usize];
+    node.dist = d;
+    let mut pos = if node.slot == UNSEEN {
+        heap.push(key);
+        heap.len() - 1
+    } else {
+        node.slot as usize
+    };
+    while pos > 0 {
+        let parent = (pos - 1) / 2;
+        let pk = heap[parent];
+        if pk <= key {
+            break;
+        }
+        heap[pos] = pk;
+        nodes[pk as u32 as usize].slot = pos as u32;
+        pos = parent;
+    }
+    heap[pos] = key;
+    nodes[v as usize].slot = pos as u32;
+}
+
+/// Removes and returns the smallest key.
+#[inline]
+fn heap_pop(nodes: &mut [LocalNode], heap: &mut Vec<u64>) -> Option<u64> {
+    let top = *heap.first()?;
+    let last = heap.pop()?;
+    let len = heap.len();
+    if len > 0 {
+        let mut pos = 0;
+        loop {
+            let l = 2 * pos + 1;
+            if l >= len {
+                break;
+            }
+            let r = l + 1;
+            let (c, ck) = if r < len && heap[r] < heap[l] {
+                (r, heap[r])
+            } else {
+                (l, heap[l])
+            };
+            if ck >= last {
+                break;
+            }
+            heap[pos] = ck;
+            nodes[ck as u32 as usize].slot = pos as u32;
+            pos = c;
+        }
+        heap[pos] = last;
+        nodes[last as u32 as usize].slot = pos as u32;
+    }
+    Some(top)
+}
+/// [`plane_wave`] with the stencil's determinant and `|SO|^2 > 0` precomputed.
+#[inline]
+fn plane_wave_pre(d_s: f64, d_o: f64, st: &LocalStencil) -> f64 {
+    let (g_ss, g_oo, g_so) = (st.g_ss, st.g_oo, st.g_so);
+    let qb = d_s * (g_oo - g_so) + d_o * (g_ss - g_so);
+    let qc = g_oo * d_s * d_s - 2.0 * g_so * d_s * d_o + g_ss * d_o * d_o - st.det;
+    let disc = qb * qb - st.qa * qc;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    let t = (qb + disc.sqrt()) / st.qa;
+    let (us, uo) = (t - d_s, t - d_o);
+    if us < 0.0 || uo < 0.0 || g_oo * us - g_so * uo < 0.0 || g_ss * uo - g_so * us < 0.0 {
+        return f64::INFINITY;
+    }
+    t
 }
 
 /// Unfolds the triangles beyond the edge opposite the obtuse corner `k` of triangle `t`
@@ -861,6 +967,87 @@ fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lazy-deletion march of the first version, on the ball's stencils in global
+    /// ids: the indexed-heap march must give the same values, bit for bit.
+    fn reference_rows(geo: &LocalGeodesics, vertices: &[u32]) -> Vec<f64> {
+        let m = vertices.len();
+        let local: std::collections::HashMap<u32, u32> = vertices
+            .iter()
+            .enumerate()
+            .map(|(l, &v)| (v, l as u32))
+            .collect();
+        let mut rows = vec![0.0; m * m];
+        for s in 0..m {
+            let mut dist = vec![f64::INFINITY; m];
+            let mut done = vec![false; m];
+            let mut heap = BinaryHeap::new();
+            dist[s] = 0.0;
+            heap.push(entry(0.0, s as u32));
+            while let Some(e) = heap.pop() {
+                let i = entry_vertex(e) as usize;
+                if done[i] {
+                    continue;
+                }
+                let d = dist[i];
+                done[i] = true;
+                for &(c, len) in geo.neighbours.row(vertices[i] as usize) {
+                    if let Some(&c) = local.get(&c) {
+                        let nd = d + len;
+                        if !done[c as usize] && nd < dist[c as usize] {
+                            dist[c as usize] = nd;
+                            heap.push(entry(nd, c));
+                        }
+                    }
+                }
+                for st in geo.stencils.row(vertices[i] as usize) {
+                    let (Some(&c), Some(&o)) = (local.get(&st.target), local.get(&st.other)) else {
+                        continue;
+                    };
+                    if done[c as usize] || !done[o as usize] {
+                        continue;
+                    }
+                    let nd = plane_wave(d, dist[o as usize], st.g_ss, st.g_oo, st.g_so);
+                    if nd < dist[c as usize] {
+                        dist[c as usize] = nd;
+                        heap.push(entry(nd, c));
+                    }
+                }
+            }
+            rows[s * m..(s + 1) * m].copy_from_slice(&dist);
+        }
+        rows
+    }
+
+    #[test]
+    fn indexed_heap_march_matches_the_lazy_one() {
+        for (p, t) in [
+            crate::shapes::icosphere(3),
+            crate::shapes::torus(1.0, 0.4, 24, 12),
+        ] {
+            let mesh = Mesh::new(&p, &t).unwrap();
+            let geo = LocalGeodesics::new(&mesh);
+            let mut ws = geo.workspace();
+            let mut bws = BallWorkspace::default();
+            for centre in [0u32, 17, 101] {
+                let ball = geo.ball(&mut ws, centre, 0.9).unwrap();
+                let m = ball.vertices.len();
+                let want = reference_rows(&geo, &ball.vertices);
+                geo.localize(&mut bws, &ball.vertices);
+                let mut got = vec![0.0; m * m];
+                for s in 0..m {
+                    bws.march_local(s as u32, &mut got[s * m..(s + 1) * m]);
+                }
+                assert!(m > 20);
+                assert!(
+                    got.iter()
+                        .zip(&want)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "ball of {m} at {centre}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn plane_wave_is_exact_for_a_plane_wave() {
