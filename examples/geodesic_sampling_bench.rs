@@ -6,6 +6,7 @@
 //!     cargo run --release --example geodesic_sampling_bench -- mesh.ply [samples] [seed]
 //!
 //! Thread count: rayon's default (all cores) unless RAYON_NUM_THREADS is set.
+//! `LDF_BENCH_BALLS_ONLY=1`: only the stencils, FPS (for D and the centres) and the balls.
 
 use std::time::Instant;
 
@@ -48,6 +49,18 @@ fn main() {
         "  stencils              {:8.1} ms  ({obtuse} obtuse corners, {unfolded} unfolded)",
         ms(t)
     );
+
+    let balls_only = std::env::var("LDF_BENCH_BALLS_ONLY").is_ok_and(|v| v == "1");
+    if balls_only {
+        let opts = FpsOptions {
+            samples,
+            seed,
+            fields: true,
+        };
+        let fps = farthest_point_sampling(&mesh, &geo, &opts).expect("fps");
+        balls(&mesh, &geo, &fps);
+        return;
+    }
 
     let t = Instant::now();
     let field = geo.distances(&[0]).expect("field");
@@ -150,6 +163,12 @@ fn main() {
         sampled.diameter
     );
 
+    balls(&mesh, &geo, &fps);
+}
+
+/// The LGA-BoF balls (radius 0.08 D) around the FPS samples, with their in-ball
+/// all-pairs distances: all vertices, then at most 150 and 64 nodes.
+fn balls(mesh: &Mesh, geo: &LocalGeodesics, fps: &ldf::geodesic::sampling::Fps) {
     let radius = 0.08 * fps.diameter;
     for max_nodes in [None, Some(150), Some(64)] {
         if max_nodes.is_none() && mesh.vertex_count() > 20_000 {
@@ -168,13 +187,17 @@ fn main() {
         let mean_m = stats.iter().map(|s| s.0).sum::<usize>() as f64 / stats.len() as f64;
         let max_m = stats.iter().map(|s| s.0).max().unwrap_or(0);
         let pairs: usize = stats.iter().map(|s| s.1 * s.1).sum();
+        // One march per node, each accepting the whole ball.
+        let pops: usize = stats.iter().map(|s| s.0 * s.1).sum();
         let max_pair = stats.iter().map(|s| s.2).fold(0.0, f64::max);
         let label = max_nodes.map_or("all vertices".to_string(), |k| format!("<= {k} nodes"));
         println!(
-            "  {} balls r=0.08D, pairwise, {label:>12}: {:8.1} ms  (m mean {mean_m:.0}, max {max_m}; {:.2} M pairs; max pair {:.3} r)",
+            "  {} balls r=0.08D, pairwise, {label:>12}: {:8.1} ms  (m mean {mean_m:.0}, max {max_m}; {:.2} M pairs; {:.1} M pops, {:.0} ns/pop/thread; max pair {:.3} r)",
             stats.len(),
             t_balls,
             pairs as f64 / 1e6,
+            pops as f64 / 1e6,
+            t_balls * 1e6 * rayon::current_num_threads() as f64 / pops as f64,
             max_pair / radius
         );
     }

@@ -210,6 +210,49 @@ fn ball_pairwise_is_symmetric_and_close_to_full_fields() {
 }
 
 #[test]
+fn balls_all_vertices_are_exact_symmetric_deterministic_and_great_circle() {
+    // Several balls of every vertex on the sphere: bit-identical whatever the thread
+    // count, each matrix exactly symmetric with zero diagonal, and close to great
+    // circles (the restriction to the ball costs nothing on a sphere).
+    let m = mesh(icosphere(4));
+    let geo = LocalGeodesics::new(&m);
+    let centres = [0u32, 7, 300, 1200, 2561];
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| geo.balls_pairwise(&centres, 0.3, None).unwrap())
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one, two);
+    let mut worst: f64 = 0.0;
+    for b in &one {
+        let k = b.nodes.len();
+        assert_eq!(k, b.ball.vertices.len());
+        for i in 0..k {
+            assert_eq!(b.pairwise[i * k + i], 0.0);
+            let p = m.positions()[b.ball.vertices[i] as usize];
+            for j in 0..k {
+                assert_eq!(
+                    b.pairwise[i * k + j].to_bits(),
+                    b.pairwise[j * k + i].to_bits()
+                );
+                let q = m.positions()[b.ball.vertices[j] as usize];
+                let g = (p[0] * q[0] + p[1] * q[1] + p[2] * q[2])
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                worst = worst.max((b.pairwise[i * k + j] - g).abs());
+            }
+        }
+    }
+    println!("5 balls r = 0.3 on the unit sphere: max |pairwise - great circle| = {worst:.5}");
+    // Measured 0.0262 (pairs up to 0.6 apart, edge length about 0.06), the same before
+    // and after the indexed-heap march (bit-identical values).
+    assert!(worst < 0.03, "{worst}");
+}
+
+#[test]
 fn fps_is_deterministic_spread_and_covers_like_the_ideal() {
     let m = mesh(icosphere(4));
     let geo = LocalGeodesics::new(&m);

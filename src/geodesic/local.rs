@@ -31,8 +31,16 @@
 //! One march visits each reached vertex once, with about 6 edge and 12 stencil entries;
 //! a reusable [`Workspace`] makes a truncated march cost what it reaches, not `O(n)`
 //! (generation stamps, no clearing). In-ball all-pairs distances ([`LocalGeodesics::ball_pairwise`])
-//! copy the ball's stencils into a small local mesh first, so the `m` marches of an
-//! `m`-vertex ball run in cache on `m`-sized arrays.
+//! copy the ball's stencils into a small local mesh first (flat arrays in local ids,
+//! the two stencils of a triangle paired so one test serves both, determinant and
+//! `|SO|^2` precomputed), so the `m` marches of an `m`-vertex ball run in cache on
+//! `m`-sized arrays, with an indexed 4-ary heap (decrease-key: one pop per vertex).
+//! Same values, bit for bit, as a lazy-deletion march on the same keys.
+//!
+//! The in-ball all-pairs cost is inherent to its definition (the distances restricted to
+//! the ball, method.md section 3): `m` marches of `m` vertices per ball, 134 M vertex
+//! acceptances for the 400 balls of r = 0.08 D on a 12.5k-vertex SCAPE shape, about
+//! 150 ns each on one core. `max_nodes` (`k` marches of `m`) is the lever for speed.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -258,13 +266,20 @@ pub struct BallWorkspace {
     local_of: Vec<u32>,
     stamp: Vec<u32>,
     gen: u32,
-    /// Per local vertex `i`: `[first edge, first stencil]`; entry `i + 1` ends them.
-    offsets: Vec<[u32; 2]>,
+    /// Per local vertex `i`: `[first edge, first stencil pair, first single stencil]`;
+    /// entry `i + 1` ends them.
+    offsets: Vec<[u32; 3]>,
     edges: Vec<LocalEdge>,
+    /// The two stencils of a triangle `s, x, y` (target `x` other `y`, and back): at most
+    /// one of them can fire (exactly one of `x`, `y` accepted), so one test serves both.
+    pairs: Vec<[LocalStencil; 2]>,
+    /// Stencils without a partner (unfolded obtuse corners, triangles cut by the ball).
     stencils: Vec<LocalStencil>,
+    /// Scratch of `localize`: one vertex's stencils before pairing.
+    scratch: Vec<LocalStencil>,
     /// Per local vertex: tentative or final distance and heap slot.
     nodes: Vec<LocalNode>,
-    /// Indexed binary min-heap of `entry` keys (distance bits high, vertex low); each
+    /// Indexed 4-ary min-heap of `entry` keys (distance bits high, vertex low); each
     /// vertex at most once, its key lowered in place.
     heap: Vec<u64>,
 }
@@ -298,6 +313,9 @@ struct LocalNode {
 
 const UNSEEN: u32 = u32::MAX;
 const DONE: u32 = u32::MAX - 1;
+
+/// Children per node of the march heap: shallower than binary, same order.
+const ARITY: usize = 4;
 
 impl LocalGeodesics {
     /// Builds the edge lists and stencils of `mesh`; `O(triangles)`, a few ms at 50k
@@ -650,19 +668,21 @@ impl LocalGeodesics {
         let local = |v: u32| local_of[v as usize];
         bws.offsets.clear();
         bws.edges.clear();
+        bws.pairs.clear();
         bws.stencils.clear();
-        bws.offsets.push([0, 0]);
+        bws.offsets.push([0, 0, 0]);
         for &v in vertices {
             for &(c, len) in self.neighbours.row(v as usize) {
                 if inside(c) {
                     bws.edges.push(LocalEdge { to: local(c), len });
                 }
             }
+            bws.scratch.clear();
             for s in self.stencils.row(v as usize) {
                 let qa = s.g_ss + s.g_oo - 2.0 * s.g_so;
                 // qa <= 0: plane_wave always refuses.
                 if inside(s.target) && inside(s.other) && qa > 0.0 {
-                    bws.stencils.push(LocalStencil {
+                    bws.scratch.push(LocalStencil {
                         target: local(s.target),
                         other: local(s.other),
                         g_ss: s.g_ss,
@@ -673,8 +693,30 @@ impl LocalGeodesics {
                     });
                 }
             }
-            bws.offsets
-                .push([bws.edges.len() as u32, bws.stencils.len() as u32]);
+            // Pair `(x, y)` with `(y, x)`. The march takes the minimum of all candidate
+            // values, so the order of the stencils does not change any result.
+            let key = |s: &LocalStencil| (s.target.min(s.other), s.target.max(s.other));
+            bws.scratch
+                .sort_unstable_by_key(|s| (key(s), s.target, s.g_ss.to_bits()));
+            let mut j = 0;
+            while j < bws.scratch.len() {
+                let a = bws.scratch[j];
+                match bws.scratch.get(j + 1) {
+                    Some(&b) if key(&b) == key(&a) && b.target == a.other => {
+                        bws.pairs.push([a, b]);
+                        j += 2;
+                    }
+                    _ => {
+                        bws.stencils.push(a);
+                        j += 1;
+                    }
+                }
+            }
+            bws.offsets.push([
+                bws.edges.len() as u32,
+                bws.pairs.len() as u32,
+                bws.stencils.len() as u32,
+            ]);
         }
     }
 
@@ -755,7 +797,8 @@ impl BallWorkspace {
         self.heap.push(entry(0.0, s).0);
         let mut left = m;
         let (nodes, heap) = (&mut self.nodes, &mut self.heap);
-        let (offsets, edges, stencils) = (&self.offsets, &self.edges, &self.stencils);
+        let (offsets, edges, pairs, stencils) =
+            (&self.offsets, &self.edges, &self.pairs, &self.stencils);
         while let Some(key) = heap_pop(nodes, heap) {
             let i = key as u32 as usize;
             let node = &mut nodes[i];
@@ -765,13 +808,31 @@ impl BallWorkspace {
             if left == 0 {
                 break;
             }
-            let [e0, s0] = offsets[i];
-            let [e1, s1] = offsets[i + 1];
+            let [e0, p0, s0] = offsets[i];
+            let [e1, p1, s1] = offsets[i + 1];
             for e in &edges[e0 as usize..e1 as usize] {
                 let nd = d + e.len;
                 let c = &nodes[e.to as usize];
                 if c.slot != DONE && nd < c.dist {
                     heap_lower(nodes, heap, e.to, nd);
+                }
+            }
+            for pair in &pairs[p0 as usize..p1 as usize] {
+                let x = nodes[pair[0].target as usize];
+                let y = nodes[pair[1].target as usize];
+                let (x_done, y_done) = (x.slot == DONE, y.slot == DONE);
+                if x_done == y_done {
+                    continue;
+                }
+                // The one not accepted is the target, the other the stencil's other.
+                let (st, c, o) = if y_done {
+                    (&pair[0], x, y)
+                } else {
+                    (&pair[1], y, x)
+                };
+                let nd = plane_wave_pre(d, o.dist, st);
+                if nd < c.dist {
+                    heap_lower(nodes, heap, st.target, nd);
                 }
             }
             for st in &stencils[s0 as usize..s1 as usize] {
@@ -807,7 +868,7 @@ fn heap_lower(nodes: &mut [LocalNode], heap: &mut Vec<u64>, v: u32, d: f64) {
         node.slot as usize
     };
     while pos > 0 {
-        let parent = (pos - 1) / 2;
+        let parent = (pos - 1) / ARITY;
         let pk = heap[parent];
         if pk <= key {
             break;
@@ -829,16 +890,17 @@ fn heap_pop(nodes: &mut [LocalNode], heap: &mut Vec<u64>) -> Option<u64> {
     if len > 0 {
         let mut pos = 0;
         loop {
-            let l = 2 * pos + 1;
+            let l = ARITY * pos + 1;
             if l >= len {
                 break;
             }
-            let r = l + 1;
-            let (c, ck) = if r < len && heap[r] < heap[l] {
-                (r, heap[r])
-            } else {
-                (l, heap[l])
-            };
+            let kids = &heap[l..(l + ARITY).min(len)];
+            let (mut c, mut ck) = (l, kids[0]);
+            for (j, &k) in kids.iter().enumerate().skip(1) {
+                if k < ck {
+                    (c, ck) = (l + j, k);
+                }
+            }
             if ck >= last {
                 break;
             }
@@ -851,6 +913,7 @@ fn heap_pop(nodes: &mut [LocalNode], heap: &mut Vec<u64>) -> Option<u64> {
     }
     Some(top)
 }
+
 /// [`plane_wave`] with the stencil's determinant and `|SO|^2 > 0` precomputed.
 #[inline]
 fn plane_wave_pre(d_s: f64, d_o: f64, st: &LocalStencil) -> f64 {
