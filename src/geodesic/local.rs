@@ -631,14 +631,19 @@ impl LocalGeodesics {
             }
             (nodes, areas)
         };
-        let mut pairwise = vec![0.0; k * k];
-        for a in 0..k {
-            for b in a + 1..k {
-                let d = 0.5 * (rows[a * m + nodes[b] as usize] + rows[b * m + nodes[a] as usize]);
-                pairwise[a * k + b] = d;
-                pairwise[b * k + a] = d;
+        // The node columns of the rows (all of them, in place, when every vertex is a
+        // node), then (d_ab + d_ba) / 2 in place, tile by tile.
+        let mut pairwise = if k == m {
+            rows
+        } else {
+            let mut p = Vec::with_capacity(k * k);
+            for a in 0..k {
+                let row = &rows[a * m..(a + 1) * m];
+                p.extend(nodes.iter().map(|&b| row[b as usize]));
             }
-        }
+            p
+        };
+        symmetrize(&mut pairwise, k);
         BallDistances {
             ball: ball.clone(),
             nodes,
@@ -912,6 +917,26 @@ fn heap_pop(nodes: &mut [LocalNode], heap: &mut Vec<u64>) -> Option<u64> {
         nodes[last as u32 as usize].slot = pos as u32;
     }
     Some(top)
+}
+
+/// `p` (`k x k`, row-major) to `(p_ab + p_ba) / 2` in both entries, zero diagonal, in
+/// tiles so that the column side stays in cache.
+fn symmetrize(p: &mut [f64], k: usize) {
+    const TILE: usize = 32;
+    for a0 in (0..k).step_by(TILE) {
+        for b0 in (a0..k).step_by(TILE) {
+            for a in a0..(a0 + TILE).min(k) {
+                for b in b0.max(a + 1)..(b0 + TILE).min(k) {
+                    let d = 0.5 * (p[a * k + b] + p[b * k + a]);
+                    p[a * k + b] = d;
+                    p[b * k + a] = d;
+                }
+            }
+        }
+    }
+    for a in 0..k {
+        p[a * k + a] = 0.0;
+    }
 }
 
 /// [`plane_wave`] with the stencil's determinant and `|SO|^2 > 0` precomputed.
