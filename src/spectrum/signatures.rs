@@ -297,6 +297,36 @@ fn ensure_finite(out: &[f64], what: &str) -> Result<()> {
     }
 }
 
+/// The shared per-vertex loop of the signatures: `n x width` rows, each computed by
+/// `row(scratch, w, out_row)` from the vertex's weights `w_k = phi_k(x)^2`, in parallel
+/// over fixed blocks of [`ROWS_PER_TASK`] vertices (so the result does not depend on the
+/// pool), with one `scratch` per task from `init`.
+fn per_vertex<S>(
+    spec: &Spectrum,
+    width: usize,
+    what: &str,
+    init: impl Fn() -> S + Sync + Send,
+    row: impl Fn(&mut S, &[f64], &mut [f64]) + Sync + Send,
+) -> Result<Vec<f64>> {
+    let k = spec.k;
+    let mut out = try_vec(checked_len(spec.n, width, what)?, what)?;
+    out.par_chunks_mut(width.saturating_mul(ROWS_PER_TASK))
+        .enumerate()
+        .for_each_init(
+            || (vec![0.0f64; k], init()),
+            |(w, scratch), (c, rows)| {
+                for (r, o) in rows.chunks_exact_mut(width).enumerate() {
+                    let x = c * ROWS_PER_TASK + r;
+                    for (wk, &p) in w.iter_mut().zip(&spec.phi[x * k..(x + 1) * k]) {
+                        *wk = p * p;
+                    }
+                    row(scratch, w, o);
+                }
+            },
+        );
+    Ok(out)
+}
+
 /// Two dot products of `w` with `a` and `b`, in a fixed order, with independent
 /// accumulators so that the compiler vectorizes them.
 #[inline]
@@ -387,7 +417,7 @@ pub fn hks(pairs: EigenpairsRef, times: &[f64]) -> Result<Vec<f64>> {
             times[i]
         )));
     }
-    let (n, k, nt) = (spec.n, spec.k, times.len());
+    let (k, nt) = (spec.k, times.len());
     let lmin = spec.lambda_min();
     // e[j][k] = exp(-(lambda_k - lambda_min) t_j); the shift exp(-lambda_min t_j) is applied
     // after the sum.
@@ -398,32 +428,26 @@ pub fn hks(pairs: EigenpairsRef, times: &[f64]) -> Result<Vec<f64>> {
         }
     }
     let shift: Vec<f64> = times.iter().map(|&t| -lmin * t).collect();
-    let mut out = try_vec(checked_len(n, nt, "HKS output")?, "HKS output")?;
-    out.par_chunks_mut(nt.saturating_mul(ROWS_PER_TASK))
-        .enumerate()
-        .for_each_init(
-            || vec![0.0f64; k],
-            |w, (c, rows)| {
-                for (r, h_row) in rows.chunks_exact_mut(nt).enumerate() {
-                    let x = c * ROWS_PER_TASK + r;
-                    for (wk, &p) in w.iter_mut().zip(&spec.phi[x * k..(x + 1) * k]) {
-                        *wk = p * p;
+    let out = per_vertex(
+        &spec,
+        nt,
+        "HKS output",
+        || (),
+        |_, w, h_row| {
+            for (j, h) in h_row.iter_mut().enumerate() {
+                let d = dot(w, &table[j * k..(j + 1) * k]);
+                *h = if d >= TINY_SUM {
+                    if shift[j] == 0.0 {
+                        d
+                    } else {
+                        (shift[j] + d.ln()).exp()
                     }
-                    for (j, h) in h_row.iter_mut().enumerate() {
-                        let d = dot(w, &table[j * k..(j + 1) * k]);
-                        *h = if d >= TINY_SUM {
-                            if shift[j] == 0.0 {
-                                d
-                            } else {
-                                (shift[j] + d.ln()).exp()
-                            }
-                        } else {
-                            log_heat_fallback(w, &spec.lambda, times[j]).0.exp()
-                        };
-                    }
-                }
-            },
-        );
+                } else {
+                    log_heat_fallback(w, &spec.lambda, times[j]).0.exp()
+                };
+            }
+        },
+    )?;
     ensure_finite(&out, "HKS")?;
     Ok(out)
 }
@@ -666,7 +690,7 @@ pub fn sihks(pairs: EigenpairsRef, mesh_area: f64, params: &SihksParams) -> Resu
             grid.t[samples - 1]
         )));
     }
-    let (n, k, nf) = (spec.n, spec.k, params.frequencies);
+    let nf = params.frequencies;
     let first = usize::from(!params.keep_dc);
     let tables = SihksTables::new(lambda, grid, params.derivative)?;
     let len = tables.signal_len();
@@ -677,22 +701,16 @@ pub fn sihks(pairs: EigenpairsRef, mesh_area: f64, params: &SihksParams) -> Resu
         .map(|i| (2.0 * PI * i as f64 / len as f64).sin())
         .collect();
 
-    let mut out = try_vec(checked_len(n, nf, "SI-HKS output")?, "SI-HKS output")?;
-    out.par_chunks_mut(nf.saturating_mul(ROWS_PER_TASK))
-        .enumerate()
-        .for_each_init(
-            || (vec![0.0f64; k], vec![0.0f64; len], vec![0.0f64; samples]),
-            |(w, s, logh), (c, rows)| {
-                for (r, o) in rows.chunks_exact_mut(nf).enumerate() {
-                    let x = c * ROWS_PER_TASK + r;
-                    for (wk, &p) in w.iter_mut().zip(&spec.phi[x * k..(x + 1) * k]) {
-                        *wk = p * p;
-                    }
-                    tables.vertex_signal(w, s, logh);
-                    dft_magnitudes(s, first, &cos_t, &sin_t, o);
-                }
-            },
-        );
+    let out = per_vertex(
+        &spec,
+        nf,
+        "SI-HKS output",
+        || (vec![0.0f64; len], vec![0.0f64; samples]),
+        |(s, logh), w, o| {
+            tables.vertex_signal(w, s, logh);
+            dft_magnitudes(s, first, &cos_t, &sin_t, o);
+        },
+    )?;
     ensure_finite(&out, "SI-HKS")?;
     Ok(out)
 }
@@ -717,7 +735,7 @@ pub fn wks(pairs: EigenpairsRef, energies: usize) -> Result<Vec<f64>> {
     if energies == 0 {
         return Err(invalid("energies is 0, expected >= 1"));
     }
-    let (n, k) = (spec.n, spec.k);
+    let k = spec.k;
     let keep: Vec<usize> = (0..k).filter(|&i| spec.lambda[i] > 0.0).collect();
     let log_l: Vec<f64> = keep.iter().map(|&i| spec.lambda[i].ln()).collect();
     let e_lo = log_l.iter().fold(f64::INFINITY, |m, &l| m.min(l));
@@ -755,23 +773,17 @@ pub fn wks(pairs: EigenpairsRef, energies: usize) -> Result<Vec<f64>> {
             *c /= sum;
         }
     }
-    let mut out = try_vec(checked_len(n, energies, "WKS output")?, "WKS output")?;
-    out.par_chunks_mut(energies.saturating_mul(ROWS_PER_TASK))
-        .enumerate()
-        .for_each_init(
-            || vec![0.0f64; k],
-            |w, (c, rows)| {
-                for (r, o) in rows.chunks_exact_mut(energies).enumerate() {
-                    let x = c * ROWS_PER_TASK + r;
-                    for (wk, &p) in w.iter_mut().zip(&spec.phi[x * k..(x + 1) * k]) {
-                        *wk = p * p;
-                    }
-                    for (j, v) in o.iter_mut().enumerate() {
-                        *v = dot(w, &table[j * k..(j + 1) * k]);
-                    }
-                }
-            },
-        );
+    let out = per_vertex(
+        &spec,
+        energies,
+        "WKS output",
+        || (),
+        |_, w, o| {
+            for (j, v) in o.iter_mut().enumerate() {
+                *v = dot(w, &table[j * k..(j + 1) * k]);
+            }
+        },
+    )?;
     ensure_finite(&out, "WKS")?;
     Ok(out)
 }
