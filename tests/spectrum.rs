@@ -235,3 +235,21 @@ fn neumann_square_finds_every_member_of_its_double_eigenvalues() {
         );
     }
 }
+
+#[test]
+fn the_same_bits_whatever_the_thread_count() {
+    let (p, t) = torus(1.0, 0.4, 48, 24);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| solve(&p, &t, 40))
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert_eq!(one.eigenvalues, other.eigenvalues, "{threads} threads");
+        assert_eq!(one.eigenvectors, other.eigenvectors, "{threads} threads");
+    }
+}

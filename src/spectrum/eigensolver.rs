@@ -18,8 +18,9 @@
 //! vector orthogonalized against the basis. Running out of restarts is an
 //! `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
 //! so 16 right-hand sides cost about 4 single solves; a block also sees clusters of up
-//! to 16 equal eigenvalues at once. All products are sequential faer kernels, so the
-//! bits do not depend on the thread count.
+//! to 16 equal eigenvalues at once. The products with the `n`-row basis run in parallel
+//! over fixed blocks of rows (partial sums added in block order), everything else is
+//! sequential, so the bits do not depend on the thread count.
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 256-column basis):
 //! the basis 200k x 256 doubles (410 MB), the 120 returned vectors (190 MB, and as
@@ -42,6 +43,8 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::linalg::cholesky::{Analysis, Factor};
@@ -218,22 +221,67 @@ impl Rng {
     }
 }
 
+/// Rows per parallel task in the products with the `n`-row basis. Fixed, so the
+/// partial sums, and with them the bits, do not depend on the number of threads.
+const ROW_BLOCK: usize = 4096;
+
+/// `x` split into consecutive blocks of `rows` rows (the last one shorter).
+fn row_blocks(mut x: MatMut<'_, f64>, rows: usize) -> Vec<MatMut<'_, f64>> {
+    let mut out = Vec::new();
+    while x.nrows() > rows {
+        let (top, rest) = x.split_at_row_mut(rows);
+        out.push(top);
+        x = rest;
+    }
+    out.push(x);
+    out
+}
+
+/// `dst <- src * u` for `n`-row `src` and `dst`, in parallel over [`ROW_BLOCK`] rows.
+fn tall_times_small(dst: MatMut<'_, f64>, src: MatRef<'_, f64>, u: MatRef<'_, f64>) {
+    row_blocks(dst, ROW_BLOCK)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, d)| {
+            let rows = d.nrows();
+            gemm(d, Accum::Replace, src.subrows(i * ROW_BLOCK, rows), u, 1.0);
+        });
+}
+
 /// Block Gram–Schmidt against `basis` (orthonormal columns): `x <- x - basis (basis^T
-/// x)`, adding the coefficients to `coeffs`.
+/// x)`, adding the coefficients to `coeffs`. Both products run in parallel over fixed
+/// row blocks; the partial `basis^T x` are summed in block order.
 fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMut<'_, f64>) {
-    // c^T = x^T basis: the small block is the packed operand, not the n x m basis
-    // (faer packs the left operand; packing the basis every step cost more than the
-    // product).
-    let mut ct = Mat::<f64>::zeros(x.ncols(), basis.ncols());
-    gemm(
-        ct.as_mut(),
-        Accum::Replace,
-        x.as_ref().transpose(),
-        basis,
-        1.0,
-    );
+    let (n, m, b) = (basis.nrows(), basis.ncols(), x.ncols());
+    let xr = x.rb();
+    // c^T = x^T basis: the small block is the packed operand, not the basis.
+    let partials: Vec<Mat<f64>> = (0..n.div_ceil(ROW_BLOCK))
+        .into_par_iter()
+        .map(|i| {
+            let (r0, rows) = (i * ROW_BLOCK, ROW_BLOCK.min(n - i * ROW_BLOCK));
+            let mut ct = Mat::<f64>::zeros(b, m);
+            gemm(
+                ct.as_mut(),
+                Accum::Replace,
+                xr.subrows(r0, rows).transpose(),
+                basis.subrows(r0, rows),
+                1.0,
+            );
+            ct
+        })
+        .collect();
+    let mut ct = Mat::<f64>::zeros(b, m);
+    for p in &partials {
+        ct += p;
+    }
     let c = ct.transpose();
-    gemm(x.rb_mut(), Accum::Add, basis, c, -1.0);
+    row_blocks(x.rb_mut(), ROW_BLOCK)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, xb)| {
+            let rows = xb.nrows();
+            gemm(xb, Accum::Add, basis.subrows(i * ROW_BLOCK, rows), c, -1.0);
+        });
     coeffs += c;
 }
 
@@ -408,31 +456,20 @@ fn lanczos<const W: usize>(
             .count();
         if converged >= count {
             let mut y = Mat::<f64>::zeros(n, count);
-            gemm(
-                y.as_mut(),
-                Accum::Replace,
-                v.subcols(0, m),
-                u.subcols(0, count),
-                1.0,
-            );
+            tall_times_small(y.as_mut(), v.subcols(0, m), u.subcols(0, count));
             return Ok((theta[..count].to_vec(), y));
         }
-        // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in row chunks so no
-        // n x keep temporary is needed; the pending block moves after them.
-        const CHUNK: usize = 2048;
-        let mut rows = Mat::<f64>::zeros(CHUNK, keep);
-        for start in (0..n).step_by(CHUNK) {
-            let len = CHUNK.min(n - start);
-            let mut t = rows.submatrix_mut(0, 0, len, keep);
-            gemm(
-                t.rb_mut(),
-                Accum::Replace,
-                v.submatrix(start, 0, len, m),
-                u.subcols(0, keep),
-                1.0,
-            );
-            v.submatrix_mut(start, 0, len, keep).copy_from(t.rb());
-        }
+        // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
+        // each through its own small temporary (no n x keep copy); the pending block
+        // moves after them.
+        let uk = u.subcols(0, keep);
+        row_blocks(v.as_mut(), ROW_BLOCK)
+            .into_par_iter()
+            .for_each(|vb| {
+                let mut t = Mat::<f64>::zeros(vb.nrows(), keep);
+                gemm(t.as_mut(), Accum::Replace, vb.rb().subcols(0, m), uk, 1.0);
+                vb.subcols_mut(0, keep).copy_from(&t);
+            });
         let pending = v.subcols(m, W).to_owned();
         v.subcols_mut(keep, W).copy_from(&pending);
         h.fill(0.0);
