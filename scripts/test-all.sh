@@ -139,13 +139,20 @@ step_memcheck() {
     echo "valgrind not installed: memcheck skipped (apt-get install -y valgrind to run it)"
     return 0
   fi
-  local exe scratch="$BUILD/memcheck"
-  mkdir -p "$scratch"
+  # The two run side by side (each takes a few minutes under valgrind: the smoke test
+  # computes spectra, signatures and geodesics), each with its own scratch folder.
+  local exe pids=() failed=0
   for exe in smoke-shared smoke-static; do
     echo "--- valgrind $exe"
+    mkdir -p "$BUILD/memcheck/$exe"
     valgrind --quiet --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite \
-      "$CARGO_TARGET_DIR/tmp/$exe.exe" "$scratch"
+      "$CARGO_TARGET_DIR/tmp/$exe.exe" "$BUILD/memcheck/$exe" &
+    pids+=($!)
   done
+  for pid in "${pids[@]}"; do
+    wait "$pid" || failed=1
+  done
+  return "$failed"
 }
 
 # ---- 3. header ---------------------------------------------------------------------------
