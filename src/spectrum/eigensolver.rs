@@ -381,10 +381,16 @@ fn extend_basis(
 fn lanczos<const W: usize>(
     op: &ShiftInvert<'_>,
     count: usize,
-    (tolerance, relative, floor): (f64, f64, f64),
+    (tolerance, relative, mut floor): (f64, f64, f64),
     options: &EigenOptions,
     seed: u64,
+    accept: &dyn Fn(&[f64], MatRef<'_, f64>) -> bool,
 ) -> Result<(Vec<f64>, Mat<f64>)> {
+    // The accuracy floor is an estimate (Gershgorin bounds the condition number from
+    // above, and how much of it a Ritz vector feels depends on the mesh): when the
+    // pairs it lets through fail `accept` (the true residual check), the floor is
+    // lowered 16 times and the iteration goes on from the same basis, at most 3 times.
+    let mut floor_cuts = 0;
     let n = op.n();
     // Basis size: room for the wanted pairs, the kept extra Ritz vectors and a few
     // blocks of new directions, a multiple of the block size, smaller than n.
@@ -457,7 +463,11 @@ fn lanczos<const W: usize>(
         if converged >= count {
             let mut y = Mat::<f64>::zeros(n, count);
             tall_times_small(y.as_mut(), v.subcols(0, m), u.subcols(0, count));
-            return Ok((theta[..count].to_vec(), y));
+            if floor_cuts == 3 || accept(&theta[..count], y.as_ref()) {
+                return Ok((theta[..count].to_vec(), y));
+            }
+            floor /= 16.0;
+            floor_cuts += 1;
         }
         // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
         // each through its own small temporary (no n x keep copy); the pending block
@@ -582,51 +592,28 @@ fn solve(
     })?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
-    // The accuracy floor below is an estimate (Gershgorin bounds the condition number
-    // from above, and how much of it a Ritz vector feels depends on the mesh). If the
-    // pairs it accepted fail the true residual check, try again asking more: a floor 16
-    // and then 256 times lower, with fewer restarts allowed, before reporting failure.
-    let mut attempt = 0;
-    loop {
-        let run = lanczos_pairs(
-            l,
-            mass,
-            k,
-            options,
-            tracker,
-            (&analysis, &factor, &scaled, sigma),
-            16f64.powi(-attempt),
-        );
-        match run {
-            Err(Error::Numerical(_)) if attempt < 2 => attempt += 1,
-            other => return other,
-        }
-    }
+    lanczos_pairs(
+        l,
+        mass,
+        k,
+        options,
+        tracker,
+        (&analysis, &factor, &sqrt_mass, &scaled, sigma),
+    )
 }
 
-/// One shift-invert block Lanczos solve (main run, completeness search, checks) with
-/// the accuracy floor scaled by `floor_scale`.
+/// The shift-invert block Lanczos solve proper: the main run, the completeness search,
+/// the checks.
 fn lanczos_pairs(
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
     k: usize,
     options: &EigenOptions,
     tracker: &Tracker<'_>,
-    (analysis, factor, scaled, sigma): (&Analysis, &Factor, &[f64], f64),
-    floor_scale: f64,
+    (analysis, factor, sqrt_mass, scaled, sigma): (&Analysis, &Factor, &[f64], &[f64], f64),
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let wanted = (k + options.margin.max(k / 5)).min(n);
-    let retry_options;
-    let options = if floor_scale < 1.0 {
-        retry_options = EigenOptions {
-            max_restarts: options.max_restarts.min(60),
-            ..options.clone()
-        };
-        &retry_options
-    } else {
-        options
-    };
     let main_meter = SolveMeter {
         tracker,
         count: AtomicUsize::new(0),
@@ -646,7 +633,7 @@ fn lanczos_pairs(
     // (Weyl's law, lambda_k ~ 4 pi k / area), so ask that much tighter, with a factor 2;
     // but never below what the operator can resolve: applying it is accurate to about
     // eps * cond(L - sigma M), and asking for more makes Lanczos restart forever.
-    let floor = floor_scale * f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
+    let floor = f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
     let main_tol =
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     let (mut theta, mut y) = lanczos::<BLOCK>(
@@ -655,6 +642,20 @@ fn lanczos_pairs(
         (main_tol, options.tolerance / 8.0, floor),
         options,
         options.seed,
+        &|theta, y| {
+            // The pencil residuals of the k pairs the caller gets, as `finish` checks them.
+            let lambda: Vec<f64> = theta[..k]
+                .iter()
+                .map(|&t| (sigma - sigma / t).max(0.0))
+                .collect();
+            let mut phi = vec![0.0; n * k];
+            for c in 0..k {
+                for i in 0..n {
+                    phi[i * k + c] = y[(i, c)] / sqrt_mass[i];
+                }
+            }
+            check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
+        },
     )?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
@@ -692,6 +693,8 @@ fn lanczos_pairs(
                 (tol, options.tolerance, floor),
                 options,
                 options.seed ^ (0x5eed * round),
+                // Only a missed pair matters here, and `finish` checks it.
+                &|_, _| true,
             )?;
             let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
