@@ -12,8 +12,9 @@
 //! reorthogonalization when the new Lanczos vector becomes tiny (a 40 x 40 grid with
 //! `k = 30`, the bumpy ellipsoid with `k = 60`). Here every loop is bounded: at most
 //! `max_restarts` restarts, each a fixed number of block steps; the block Gram–Schmidt
-//! (two classical passes, each followed by a Householder QR of the block, all
-//! matrix-matrix products) takes at most 4 passes; a column that breaks down (its norm
+//! (classical passes, each followed by a Householder QR of the block, all
+//! matrix-matrix products, repeated only where the DGKS test asks) takes at most 4
+//! passes; a column that breaks down (its norm
 //! falls to rounding level: an invariant subspace) is replaced by a seeded random
 //! vector orthogonalized against the basis. Running out of restarts is an
 //! `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
@@ -292,11 +293,13 @@ const BREAKDOWN: f64 = 64.0 * f64::EPSILON;
 
 /// Extends the orthonormal `basis` by the block `w`: on return `w` holds orthonormal
 /// columns orthogonal to `basis`, and `w_in = basis * coeffs + w * b`, up to the
-/// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt
-/// twice, each pass followed by a Householder QR of the block (BCGS2: "twice is
-/// enough"), all matrix-matrix products. Broken-down columns (the invariant-subspace
-/// case that makes plain Lanczos stall) are replaced by seeded random vectors. Bounded:
-/// at most 4 passes, then an error.
+/// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt:
+/// first against the last two blocks, then against the whole basis, each pass followed
+/// by a Householder QR of the block, and again ("twice is enough") only where the DGKS
+/// test says orthogonality may have been lost (about 1 step in 40 on SCAPE); all
+/// matrix-matrix products. Broken-down columns (the invariant-subspace case that makes
+/// plain Lanczos stall) are replaced by seeded random vectors. Bounded: at most 4
+/// passes against the whole basis, then an error.
 fn extend_basis(
     basis: MatRef<'_, f64>,
     w: &mut Mat<f64>,
@@ -304,7 +307,21 @@ fn extend_basis(
 ) -> Result<(Mat<f64>, Mat<f64>)> {
     let (n, b) = (w.nrows(), w.ncols());
     let mut coeffs = Mat::<f64>::zeros(basis.ncols(), b);
-    let before: Vec<f64> = (0..b).map(|c| w.col(c).norm_l2()).collect();
+    let norms = |w: &Mat<f64>| -> Vec<f64> { (0..b).map(|c| w.col(c).norm_l2()).collect() };
+    let before = norms(w);
+    // In exact arithmetic the image of the newest block is orthogonal to all but the
+    // last two blocks: take those (large) components out first, so the pass against the
+    // whole basis removes only small ones and usually needs no repeat (below).
+    let m = basis.ncols();
+    let local = (2 * b).min(m);
+    if local < m {
+        project_out(
+            basis.subcols(m - local, local),
+            w.as_mut(),
+            coeffs.rb_mut().subrows_mut(m - local, local),
+        );
+    }
+    let before_global = norms(w);
     project_out(basis, w.as_mut(), coeffs.as_mut());
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
@@ -348,8 +365,18 @@ fn extend_basis(
             }
         }
     }
-    // Further passes restore orthogonality to `basis` lost in the first.
+    // Further passes restore orthogonality to `basis` lost in the first. Not needed
+    // when the pass against the whole basis removed little (every column kept more
+    // than 1/sqrt(2) of its norm: the Daniel–Gragg–Kaufman–Stewart test), which bounds
+    // the loss of orthogonality by a small multiple of the rounding error.
+    let mild = !broken.iter().any(|&x| x)
+        && (0..b).all(|c| {
+            remainder.col(c).norm_l2() > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]
+        });
     for pass in 1.. {
+        if mild {
+            break;
+        }
         let mut c2 = Mat::<f64>::zeros(basis.ncols(), b);
         project_out(basis, q.as_mut(), c2.as_mut());
         let qr2 = q.qr();
