@@ -271,8 +271,11 @@ pub unsafe extern "C" fn ldf_mesh_sample_distances(
         let fps = unsafe { sampling(m, params)? };
         let (k, n) = (fps.samples.len(), m.vertex_count());
         let f = fps.fields.as_ref().expect("the cached sampling has fields");
+        let total = k
+            .checked_mul(k)
+            .ok_or_else(|| Error::TooLarge(format!("{k} x {k} sample distances overflow")))?;
         // SAFETY: the caller promises k x k doubles.
-        let out = unsafe { slice_mut(out, k * k, "out")? };
+        let out = unsafe { slice_mut(out, total, "out")? };
         for i in 0..k {
             for j in 0..k {
                 let dij = f[i * n + fps.samples[j] as usize] as f64;
