@@ -317,12 +317,13 @@ LdfStatus ldf_mesh_geodesic_local(const struct LdfMesh *mesh,
                                   double radius,
                                   double *out);
 
-// Farthest point sampling with the default options but `n_samples` and `seed`: the first
-// sample is the vertex farthest from vertex `splitmix64(seed) mod n` (working order),
-// each next one the vertex farthest from those chosen (fast marching; ties to the
-// lowest id). `out` receives `n_samples` caller vertex ids, in the order chosen, none
-// repeated. Deterministic for a seed, whatever the thread count. `n_samples` 0 or above
-// the kept vertex count: `LDF_ERR_INVALID_ARG`.
+// Farthest point sampling: the first sample is the vertex farthest from vertex
+// `splitmix64(seed) mod n` (working order), each next one the vertex farthest from
+// those chosen (fast marching; ties to the lowest id). `out` receives `n_samples` caller
+// vertex ids, in the order chosen, none repeated. Deterministic for a seed, whatever
+// the thread count. Computes no distance fields (and caches nothing) unless the mesh
+// already holds that sampling from `ldf_mesh_fps_fields`. `n_samples` 0 or above the
+// kept vertex count: `LDF_ERR_INVALID_ARG`.
 LdfStatus ldf_mesh_fps(const struct LdfMesh *mesh, size_t n_samples, uint64_t seed, uint32_t *out);
 
 // Farthest point sampling as `ldf_mesh_fps`, with `params` (NULL = defaults; with

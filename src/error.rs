@@ -54,3 +54,14 @@ impl std::error::Error for Error {}
 
 /// Shorthand used throughout the crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// A vector of `len` default values, or [`Error::TooLarge`] naming `what` when the
+/// memory cannot be had: large per-vertex outputs must fail as a status, not abort the
+/// host process.
+pub(crate) fn try_zeroed<T: Clone + Default>(len: usize, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|_| Error::TooLarge(format!("{what}: {len} values do not fit in memory")))?;
+    v.resize(len, T::default());
+    Ok(v)
+}

@@ -98,9 +98,14 @@ fn matches_a_dense_solve_and_is_m_orthonormal() {
 
 #[test]
 fn neumann_rectangle_matches_pi_squared_m2_over_a2_plus_n2_over_b2() {
-    let (a, b) = (2.0, 1.0);
-    let (p, t) = grid(60, 30, a, b);
-    let e = solve(&p, &t, 12);
+    check_neumann_rectangle(2.0, 1.0, (60, 30), 12);
+}
+
+/// The first `count` eigenvalues of an `a x b` grid with `cells` against the Neumann
+/// spectrum `pi^2 (m^2 / a^2 + n^2 / b^2)`, each within 1%.
+fn check_neumann_rectangle(a: f64, b: f64, cells: (usize, usize), count: usize) {
+    let (p, t) = grid(cells.0, cells.1, a, b);
+    let e = solve(&p, &t, count);
     let mut exact: Vec<f64> = (0..8)
         .flat_map(|m| {
             (0..8).map(move |q| {
@@ -110,7 +115,7 @@ fn neumann_rectangle_matches_pi_squared_m2_over_a2_plus_n2_over_b2() {
         .collect();
     exact.sort_by(f64::total_cmp);
     assert!(e.eigenvalues[0].abs() < 1e-8);
-    for (i, &want) in exact.iter().enumerate().take(12).skip(1) {
+    for (i, &want) in exact.iter().enumerate().take(count).skip(1) {
         let rel = (e.eigenvalues[i] - want).abs() / want;
         assert!(
             rel < 0.01,
@@ -219,21 +224,7 @@ fn bumpy_ellipsoid_with_k_60_terminates_and_converges() {
 /// least 5% apart, the discretization error at 60 x 60 under 1%).
 #[test]
 fn neumann_square_finds_every_member_of_its_double_eigenvalues() {
-    let (p, t) = grid(60, 60, 1.0, 1.0);
-    let e = solve(&p, &t, 22);
-    let mut exact: Vec<f64> = (0..8)
-        .flat_map(|m| (0..8).map(move |q| std::f64::consts::PI.powi(2) * (m * m + q * q) as f64))
-        .collect();
-    exact.sort_by(f64::total_cmp);
-    assert!(e.eigenvalues[0].abs() < 1e-8);
-    for (i, &want) in exact.iter().enumerate().take(22).skip(1) {
-        let rel = (e.eigenvalues[i] - want).abs() / want;
-        assert!(
-            rel < 0.01,
-            "lambda_{i} = {} vs {want} ({rel:.1e})",
-            e.eigenvalues[i]
-        );
-    }
+    check_neumann_rectangle(1.0, 1.0, (60, 60), 22);
 }
 
 #[test]

@@ -75,6 +75,17 @@ unsafe fn working_sources(mesh: &Mesh, sources: *const u32, n_sources: usize) ->
 
 /// Runs the sampling `params` asks for (NULL = defaults).
 unsafe fn sampling(mesh: &Mesh, params: *const LdfGeodesicParams) -> Result<std::sync::Arc<Fps>> {
+    // SAFETY: see `request`.
+    let (samples, seed, sink) = unsafe { request(mesh, params)? };
+    mesh.sampling(samples, seed, sink.as_ref())
+}
+
+/// What `params` (NULL = defaults) asks for: the sample count (0 = the default), the
+/// seed and the progress sink.
+unsafe fn request(
+    mesh: &Mesh,
+    params: *const LdfGeodesicParams,
+) -> Result<(usize, u64, Box<dyn crate::progress::Progress>)> {
     // SAFETY: see `read_params`.
     let p = unsafe { read_params(params, default_params())? };
     let samples = if p.n_samples == 0 {
@@ -82,8 +93,11 @@ unsafe fn sampling(mesh: &Mesh, params: *const LdfGeodesicParams) -> Result<std:
     } else {
         p.n_samples
     };
-    let sink = progress_sink(p.progress, p.progress_user_data);
-    mesh.sampling(samples, p.seed, sink.as_ref())
+    Ok((
+        samples,
+        p.seed,
+        progress_sink(p.progress, p.progress_user_data),
+    ))
 }
 
 /// Geodesic distance from every vertex to the nearest of `sources` (caller ids) by the
@@ -155,12 +169,13 @@ pub unsafe extern "C" fn ldf_mesh_geodesic_local(
     })
 }
 
-/// Farthest point sampling with the default options but `n_samples` and `seed`: the first
-/// sample is the vertex farthest from vertex `splitmix64(seed) mod n` (working order),
-/// each next one the vertex farthest from those chosen (fast marching; ties to the
-/// lowest id). `out` receives `n_samples` caller vertex ids, in the order chosen, none
-/// repeated. Deterministic for a seed, whatever the thread count. `n_samples` 0 or above
-/// the kept vertex count: `LDF_ERR_INVALID_ARG`.
+/// Farthest point sampling: the first sample is the vertex farthest from vertex
+/// `splitmix64(seed) mod n` (working order), each next one the vertex farthest from
+/// those chosen (fast marching; ties to the lowest id). `out` receives `n_samples` caller
+/// vertex ids, in the order chosen, none repeated. Deterministic for a seed, whatever
+/// the thread count. Computes no distance fields (and caches nothing) unless the mesh
+/// already holds that sampling from `ldf_mesh_fps_fields`. `n_samples` 0 or above the
+/// kept vertex count: `LDF_ERR_INVALID_ARG`.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_fps(
     mesh: *const LdfMesh,
@@ -169,27 +184,37 @@ pub unsafe extern "C" fn ldf_mesh_fps(
     out: *mut u32,
 ) -> LdfStatus {
     guard(|| {
-        if n_samples == 0 {
-            return Err(Error::InvalidArgument(
-                "n_samples is 0: ask for 1 or more samples".into(),
-            ));
-        }
-        let params = LdfGeodesicParams {
-            n_samples,
-            seed,
-            ..default_params()
-        };
-        // SAFETY: `params` is a valid local; the rest is the caller's promise.
-        unsafe {
-            fps_into(
-                mesh,
-                &params,
-                out,
-                std::ptr::null_mut(),
-                std::ptr::null_mut(),
-            )
-        }
+        let m = mesh_ref(mesh, "mesh")?;
+        out_ptr(out, "out")?;
+        let samples = m.farthest_points(n_samples, seed)?;
+        // SAFETY: the caller promises n_samples writable ids.
+        let ids = unsafe { slice_mut(out, samples.len(), "out")? };
+        write_ids(m, &samples, ids);
+        Ok(())
     })
+}
+
+/// Working vertex ids as the caller's.
+fn write_ids(mesh: &Mesh, working: &[u32], out: &mut [u32]) {
+    let to_input = mesh.to_input();
+    for (o, &s) in out.iter_mut().zip(working) {
+        *o = to_input[s as usize];
+    }
+}
+
+/// The shared start of the sampling queries: the mesh, a checked output pointer, and
+/// the (cached) sampling `params` asks for.
+unsafe fn sampled<'a, T>(
+    mesh: *const LdfMesh,
+    params: *const LdfGeodesicParams,
+    out: *mut T,
+    out_name: &str,
+) -> Result<(&'a Mesh, std::sync::Arc<Fps>)> {
+    let m = mesh_ref(mesh, "mesh")?;
+    out_ptr(out, out_name)?;
+    // SAFETY: see `sampling`.
+    let fps = unsafe { sampling(m, params)? };
+    Ok((m, fps))
 }
 
 /// Farthest point sampling as `ldf_mesh_fps`, with `params` (NULL = defaults; with
@@ -207,30 +232,13 @@ pub unsafe extern "C" fn ldf_mesh_fps_fields(
     fields: *mut f64,
     cell_areas: *mut f64,
 ) -> LdfStatus {
-    // SAFETY: the caller's promise, passed on.
-    guard(|| unsafe { fps_into(mesh, params, samples, fields, cell_areas) })
-}
-
-unsafe fn fps_into(
-    mesh: *const LdfMesh,
-    params: *const LdfGeodesicParams,
-    samples: *mut u32,
-    fields: *mut f64,
-    cell_areas: *mut f64,
-) -> Result<()> {
-    {
-        let m = mesh_ref(mesh, "mesh")?;
-        out_ptr(samples, "samples")?;
-        // SAFETY: see `sampling`.
-        let fps = unsafe { sampling(m, params)? };
+    guard(|| {
+        // SAFETY: the caller's pointers, checked by the helpers.
+        let (m, fps) = unsafe { sampled(mesh, params, samples, "samples")? };
         let k = fps.samples.len();
-        let to_input = m.to_input();
         // SAFETY: the caller promises the documented output sizes.
         unsafe {
-            let ids = slice_mut(samples, k, "samples")?;
-            for (o, &s) in ids.iter_mut().zip(&fps.samples) {
-                *o = to_input[s as usize];
-            }
+            write_ids(m, &fps.samples, slice_mut(samples, k, "samples")?);
             if !cell_areas.is_null() {
                 slice_mut(cell_areas, k, "cell_areas")?.copy_from_slice(&fps.cell_areas);
             }
@@ -252,7 +260,7 @@ unsafe fn fps_into(
             }
         }
         Ok(())
-    }
+    })
 }
 
 /// The `n_samples x n_samples` geodesic distances between the farthest point samples of
@@ -265,10 +273,8 @@ pub unsafe extern "C" fn ldf_mesh_sample_distances(
     out: *mut f64,
 ) -> LdfStatus {
     guard(|| {
-        let m = mesh_ref(mesh, "mesh")?;
-        out_ptr(out, "out")?;
-        // SAFETY: see `sampling`.
-        let fps = unsafe { sampling(m, params)? };
+        // SAFETY: the caller's pointers, checked by the helper.
+        let (m, fps) = unsafe { sampled(mesh, params, out, "out")? };
         let (k, n) = (fps.samples.len(), m.vertex_count());
         let f = fps.fields.as_ref().expect("the cached sampling has fields");
         let total = k
@@ -299,11 +305,9 @@ pub unsafe extern "C" fn ldf_mesh_geodesic_diameter(
     out: *mut f64,
 ) -> LdfStatus {
     guard(|| {
-        let m = mesh_ref(mesh, "mesh")?;
-        out_ptr(out, "out")?;
-        // SAFETY: see `sampling`.
-        let fps = unsafe { sampling(m, params)? };
-        // SAFETY: checked non-NULL and aligned above.
+        // SAFETY: the caller's pointers, checked by the helper.
+        let (_, fps) = unsafe { sampled(mesh, params, out, "out")? };
+        // SAFETY: checked non-NULL and aligned by `sampled`.
         unsafe { slice_mut(out, 1, "out")?[0] = fps.diameter };
         Ok(())
     })
@@ -338,19 +342,11 @@ unsafe fn agd_into(
     params: *const LdfGeodesicParams,
     out: *mut f64,
 ) -> Result<()> {
-    {
-        let m = mesh_ref(mesh, "mesh")?;
-        out_ptr(out, "out")?;
-        // SAFETY: see `read_params`.
-        let p = unsafe { read_params(params, default_params())? };
-        let samples = if p.n_samples == 0 {
-            m.default_sample_count()
-        } else {
-            p.n_samples
-        };
-        let sink = progress_sink(p.progress, p.progress_user_data);
-        let agd = m.agd(samples, p.seed, sink.as_ref())?;
-        // SAFETY: the caller promises the documented output size.
-        unsafe { write_rows(m, &agd.values, 1, out) }
-    }
+    let m = mesh_ref(mesh, "mesh")?;
+    out_ptr(out, "out")?;
+    // SAFETY: see `request`.
+    let (samples, seed, sink) = unsafe { request(m, params)? };
+    let agd = m.agd(samples, seed, sink.as_ref())?;
+    // SAFETY: the caller promises the documented output size.
+    unsafe { write_rows(m, &agd.values, 1, out) }
 }

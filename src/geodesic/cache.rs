@@ -21,7 +21,7 @@ use super::agd::{modified_agd, Agd};
 use super::heat::{HeatParams, HeatSolver};
 use super::local::LocalGeodesics;
 use super::sampling::{farthest_point_sampling, Fps, FpsOptions};
-use crate::error::{Error, Result};
+use crate::error::{try_zeroed, Error, Result};
 use crate::mesh::Mesh;
 use crate::progress::{Progress, Tracker};
 
@@ -72,6 +72,23 @@ impl Mesh {
     /// `min(400, vertex count)`: the sample count the diameter and the AGD use.
     pub fn default_sample_count(&self) -> usize {
         DEFAULT_SAMPLES.min(self.vertex_count())
+    }
+
+    /// The farthest point samples alone (working ids): those of the cached sampling when
+    /// it is the one asked for, else fast marching only, with no fields and nothing
+    /// cached.
+    pub fn farthest_points(&self, samples: usize, seed: u64) -> Result<Vec<u32>> {
+        if let Some((k, fps)) = lock(&self.geodesic_cache().sampling).as_ref() {
+            if *k == (samples, seed) {
+                return Ok(fps.samples.clone());
+            }
+        }
+        let opts = FpsOptions {
+            samples,
+            seed,
+            fields: false,
+        };
+        Ok(farthest_point_sampling(self, self.local_geodesics(), &opts)?.samples)
     }
 
     /// Farthest point sampling of `samples` points from `seed`, with every sample's
@@ -156,13 +173,4 @@ impl Mesh {
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// A zeroed vector, or `Error::TooLarge` instead of an abort when memory runs out.
-fn try_zeroed<T: Clone + Default>(len: usize, what: &str) -> Result<Vec<T>> {
-    let mut v = Vec::new();
-    v.try_reserve_exact(len)
-        .map_err(|_| Error::TooLarge(format!("{what}: {len} values do not fit in memory")))?;
-    v.resize(len, T::default());
-    Ok(v)
 }

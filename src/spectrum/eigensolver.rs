@@ -205,8 +205,9 @@ impl ShiftInvert<'_> {
     }
 }
 
-/// Lanczos applications per wanted pair, for the progress estimate only (block
-/// Lanczos with 16 lanes, measured on FAUST, SCAPE and TOSCA meshes with `k = 100`).
+/// Right-hand sides solved per wanted pair, for the progress estimate only (block
+/// Lanczos with 16 lanes, `k = 100`: measured 7.4 on SCAPE mesh000, 6.6 on TOSCA cat0,
+/// 5.5 on TOSCA david0).
 const EXPECTED_SOLVES_PER_PAIR: f64 = 6.0;
 
 /// Deterministic pseudo-random numbers (splitmix64) in [-1, 1].
@@ -671,16 +672,7 @@ fn lanczos_pairs(
         options.seed,
         &|theta, y| {
             // The pencil residuals of the k pairs the caller gets, as `finish` checks them.
-            let lambda: Vec<f64> = theta[..k]
-                .iter()
-                .map(|&t| (sigma - sigma / t).max(0.0))
-                .collect();
-            let mut phi = vec![0.0; n * k];
-            for c in 0..k {
-                for i in 0..n {
-                    phi[i * k + c] = y[(i, c)] / sqrt_mass[i];
-                }
-            }
+            let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
             check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
         },
     )?;
@@ -797,12 +789,33 @@ fn finish(
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    // Back to the pencil: lambda = lambda_of(theta), phi = M^-1/2 y; ascending.
-    let mut eigenvalues: Vec<f64> = theta[..k].iter().map(|&t| lambda_of(t).max(0.0)).collect();
+    let (eigenvalues, eigenvectors) = to_pencil(theta, y.as_ref(), k, &sqrt_mass, lambda_of);
+    let max_residual = check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
+    Ok(Eigenpairs {
+        eigenvalues,
+        eigenvectors,
+        n,
+        max_residual,
+        recovered,
+        solves,
+    })
+}
+
+/// The first `k` transformed pairs back in the pencil's terms: `lambda = lambda_of(theta)`
+/// (clipped at 0), `phi = M^-1/2 y` as an `n x k` row-major matrix, each column signed
+/// so that its largest-magnitude entry is positive (results then do not flip between
+/// runs or thread counts).
+fn to_pencil(
+    theta: &[f64],
+    y: MatRef<'_, f64>,
+    k: usize,
+    sqrt_mass: &[f64],
+    lambda_of: impl Fn(f64) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = sqrt_mass.len();
+    let eigenvalues: Vec<f64> = theta[..k].iter().map(|&t| lambda_of(t).max(0.0)).collect();
     let mut eigenvectors = vec![0.0; n * k];
     for c in 0..k {
-        // Sign convention: the largest-magnitude entry of each eigenvector is positive,
-        // so results do not flip between runs or thread counts.
         let col = y.col(c);
         let mut pivot = 0;
         for i in 0..n {
@@ -815,18 +828,7 @@ fn finish(
             eigenvectors[i * k + c] = sign * col[i] / sqrt_mass[i];
         }
     }
-    if eigenvalues.first().is_some_and(|&l| l < 0.0) {
-        eigenvalues[0] = 0.0;
-    }
-    let max_residual = check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
-    Ok(Eigenpairs {
-        eigenvalues,
-        eigenvectors,
-        n,
-        max_residual,
-        recovered,
-        solves,
-    })
+    (eigenvalues, eigenvectors)
 }
 
 fn sort_descending(theta: &mut Vec<f64>, y: &mut Mat<f64>) {

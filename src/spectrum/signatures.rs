@@ -35,7 +35,7 @@ use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
-use crate::error::Error;
+use crate::error::{try_zeroed, Error};
 use crate::Result;
 
 /// Eigenvalues with `|lambda| <= ZERO_EIGENVALUE_RTOL * max_k |lambda_k|` are set to exactly 0
@@ -270,15 +270,6 @@ fn check_pairs<'a>(pairs: &EigenpairsRef<'a>) -> Result<Spectrum<'a>> {
     })
 }
 
-/// `Vec::with_capacity` that reports failure instead of aborting.
-fn try_vec(len: usize, what: &str) -> Result<Vec<f64>> {
-    let mut v = Vec::new();
-    v.try_reserve_exact(len)
-        .map_err(|_| Error::TooLarge(format!("{what}: {len} values do not fit in memory")))?;
-    v.resize(len, 0.0);
-    Ok(v)
-}
-
 fn checked_len(a: usize, b: usize, what: &str) -> Result<usize> {
     a.checked_mul(b)
         .ok_or_else(|| Error::TooLarge(format!("{what}: {a} x {b} overflows")))
@@ -309,7 +300,7 @@ fn per_vertex<S>(
     row: impl Fn(&mut S, &[f64], &mut [f64]) + Sync + Send,
 ) -> Result<Vec<f64>> {
     let k = spec.k;
-    let mut out = try_vec(checked_len(spec.n, width, what)?, what)?;
+    let mut out = try_zeroed::<f64>(checked_len(spec.n, width, what)?, what)?;
     out.par_chunks_mut(width.saturating_mul(ROWS_PER_TASK))
         .enumerate()
         .for_each_init(
@@ -421,7 +412,7 @@ pub fn hks(pairs: EigenpairsRef, times: &[f64]) -> Result<Vec<f64>> {
     let lmin = spec.lambda_min();
     // e[j][k] = exp(-(lambda_k - lambda_min) t_j); the shift exp(-lambda_min t_j) is applied
     // after the sum.
-    let mut table = try_vec(checked_len(nt, k, "HKS table")?, "HKS table")?;
+    let mut table = try_zeroed::<f64>(checked_len(nt, k, "HKS table")?, "HKS table")?;
     for (row, &t) in table.chunks_exact_mut(k).zip(times) {
         for (e, &l) in row.iter_mut().zip(&spec.lambda) {
             *e = (-(l - lmin) * t).exp();
@@ -545,8 +536,8 @@ impl SihksTables {
         let k = lambda.len();
         let lambda_min = lambda.iter().fold(f64::INFINITY, |m, &l| m.min(l));
         let len = checked_len(grid.t.len(), k, "SI-HKS table")?;
-        let mut e = try_vec(len, "SI-HKS table")?;
-        let mut b = try_vec(len, "SI-HKS table")?;
+        let mut e = try_zeroed::<f64>(len, "SI-HKS table")?;
+        let mut b = try_zeroed::<f64>(len, "SI-HKS table")?;
         for ((erow, brow), &t) in e
             .chunks_exact_mut(k)
             .zip(b.chunks_exact_mut(k))
@@ -755,7 +746,7 @@ pub fn wks(pairs: EigenpairsRef, energies: usize) -> Result<Vec<f64>> {
         }
     };
     // c[j][k] over all k (0 for the zero modes), normalized per energy.
-    let mut table = try_vec(checked_len(energies, k, "WKS table")?, "WKS table")?;
+    let mut table = try_zeroed::<f64>(checked_len(energies, k, "WKS table")?, "WKS table")?;
     let inv2s2 = 1.0 / (2.0 * sigma * sigma);
     for (j, row) in table.chunks_exact_mut(k).enumerate() {
         let e = energy(j);

@@ -427,6 +427,13 @@ static void test_spectrum(void) {
     EXPECT_ERR(ldf_mesh_spectrum(m, 5, NULL, phi), LDF_ERR_NULL, "eigenvalues");
     EXPECT_ERR(ldf_mesh_spectrum(NULL, 5, lambda, phi), LDF_ERR_NULL, "mesh");
     EXPECT_ERR(ldf_mesh_spectrum(m, SIZE_MAX / 2, lambda, phi), LDF_ERR_TOO_LARGE, "overflow");
+    {
+        /* Default k on a mesh under 100 vertices: all 6 kept pairs; left-out row NaN. */
+        double s[7 * 6];
+        CHECK(ldf_mesh_sihks(m, NULL, s) == LDF_OK);
+        for (i = 0; i < 6 * 6; ++i) CHECK(isfinite(s[i]));
+        for (i = 6 * 6; i < 7 * 6; ++i) CHECK(isnan(s[i]));
+    }
     ldf_mesh_free(m);
 }
 
@@ -598,9 +605,16 @@ static void test_geodesics(void) {
     gp.progress = log_progress;
     gp.progress_user_data = &log;
     log.cancel_at_call = 0;
-    /* Cached from ldf_mesh_fps above: the same samples, no progress reports. */
+    /* The full sampling (fields, cell areas) picks the samples ldf_mesh_fps picked. */
     CHECK(ldf_mesh_fps_fields(m, &gp, samples2, fields, areas) == LDF_OK);
     CHECK(memcmp(samples, samples2, sizeof samples) == 0);
+    CHECK(log.calls >= 2 && log.monotone && log.last == 1.0);
+    /* Now cached: ldf_mesh_fps serves it, and the same call again reports nothing. */
+    CHECK(ldf_mesh_fps(m, S, 7, samples2) == LDF_OK);
+    CHECK(memcmp(samples, samples2, sizeof samples) == 0);
+    log.calls = 0;
+    CHECK(ldf_mesh_fps_fields(m, &gp, samples2, NULL, NULL) == LDF_OK);
+    CHECK(log.calls == 0);
     CHECK(ldf_mesh_mass(m, mass, N) == LDF_OK);
     for (i = 0; i < N; ++i) total += mass[i];
     for (i = 0; i < S; ++i) {
@@ -609,6 +623,7 @@ static void test_geodesics(void) {
     }
     CHECK(fabs(mean - total) < 1e-12 * total);
     gp.seed = 8; /* a new sampling: reports progress */
+    log.calls = 0; log.last = 0; log.monotone = 1;
     CHECK(ldf_mesh_fps_fields(m, &gp, samples2, NULL, NULL) == LDF_OK);
     CHECK(log.calls >= 2 && log.monotone && log.last == 1.0);
     if (!(log.calls >= 2 && log.monotone && log.last == 1.0))
