@@ -284,6 +284,10 @@ typedef struct LdfSihksParams {
 // A bug inside libldf was caught at the boundary; the message says where. Please report it.
 #define LDF_ERR_PANIC 10
 
+// A file (codebook, network, model) was written by a newer libldf: its format version
+// is above the one this library reads. Upgrade libldf to read it.
+#define LDF_ERR_UNSUPPORTED_VERSION 11
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus

@@ -25,6 +25,9 @@ pub enum Error {
     Numerical(String),
     /// A progress callback asked the computation to stop.
     Cancelled(String),
+    /// A file written by a newer libldf: its format version is above the one this build
+    /// reads.
+    Unsupported(String),
 }
 
 impl Error {
@@ -39,7 +42,8 @@ impl Error {
             | Error::Io(m)
             | Error::Format(m)
             | Error::Numerical(m)
-            | Error::Cancelled(m) => m,
+            | Error::Cancelled(m)
+            | Error::Unsupported(m) => m,
         }
     }
 }

@@ -36,6 +36,9 @@ pub const LDF_ERR_NUMERICAL: LdfStatus = 8;
 pub const LDF_ERR_CANCELLED: LdfStatus = 9;
 /// A bug inside libldf was caught at the boundary; the message says where. Please report it.
 pub const LDF_ERR_PANIC: LdfStatus = 10;
+/// A file (codebook, network, model) was written by a newer libldf: its format version
+/// is above the one this library reads. Upgrade libldf to read it.
+pub const LDF_ERR_UNSUPPORTED_VERSION: LdfStatus = 11;
 
 pub(crate) fn status_of(e: &Error) -> LdfStatus {
     match e {
@@ -48,6 +51,7 @@ pub(crate) fn status_of(e: &Error) -> LdfStatus {
         Error::Format(_) => LDF_ERR_FORMAT,
         Error::Numerical(_) => LDF_ERR_NUMERICAL,
         Error::Cancelled(_) => LDF_ERR_CANCELLED,
+        Error::Unsupported(_) => LDF_ERR_UNSUPPORTED_VERSION,
     }
 }
 
@@ -211,6 +215,7 @@ fn status_name(status: LdfStatus) -> &'static CStr {
         LDF_ERR_NUMERICAL => c"LDF_ERR_NUMERICAL",
         LDF_ERR_CANCELLED => c"LDF_ERR_CANCELLED",
         LDF_ERR_PANIC => c"LDF_ERR_PANIC",
+        LDF_ERR_UNSUPPORTED_VERSION => c"LDF_ERR_UNSUPPORTED_VERSION",
         _ => c"LDF_ERR_UNKNOWN",
     }
 }

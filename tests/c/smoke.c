@@ -57,6 +57,7 @@ static void test_version(void) {
     CHECK(strcmp(ldf_status_name(LDF_ERR_NUMERICAL), "LDF_ERR_NUMERICAL") == 0);
     CHECK(strcmp(ldf_status_name(LDF_ERR_CANCELLED), "LDF_ERR_CANCELLED") == 0);
     CHECK(strcmp(ldf_status_name(LDF_ERR_PANIC), "LDF_ERR_PANIC") == 0);
+    CHECK(strcmp(ldf_status_name(LDF_ERR_UNSUPPORTED_VERSION), "LDF_ERR_UNSUPPORTED_VERSION") == 0);
     CHECK(strcmp(ldf_status_name(-3), "LDF_ERR_UNKNOWN") == 0);
     CHECK(strcmp(ldf_status_name(12345), "LDF_ERR_UNKNOWN") == 0);
 }
