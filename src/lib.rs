@@ -14,12 +14,16 @@
 
 // The compiler holds every module but `ffi` to safe code.
 #[deny(unsafe_code)]
+pub mod codebook;
+#[deny(unsafe_code)]
 pub mod container;
 #[deny(unsafe_code)]
 pub mod error;
 pub mod ffi;
 #[deny(unsafe_code)]
 pub mod geodesic;
+#[deny(unsafe_code)]
+pub mod lgabof;
 #[deny(unsafe_code)]
 pub mod linalg;
 #[deny(unsafe_code)]

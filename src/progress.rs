@@ -97,6 +97,31 @@ impl<'a> Tracker<'a> {
     }
 }
 
+/// A stage's own `0..1` mapped onto `start .. start + span` of a whole run's
+/// [`Tracker`]: hand it to the stage as its [`Progress`].
+pub struct Span<'a, 'b> {
+    outer: &'a Tracker<'b>,
+    start: f64,
+    span: f64,
+}
+
+impl<'a, 'b> Span<'a, 'b> {
+    pub fn new(outer: &'a Tracker<'b>, start: f64, span: f64) -> Span<'a, 'b> {
+        Span { outer, start, span }
+    }
+}
+
+impl Progress for Span<'_, '_> {
+    fn report(&self, fraction: f64) -> bool {
+        let f = if fraction.is_nan() {
+            0.0
+        } else {
+            fraction.clamp(0.0, 1.0)
+        };
+        self.outer.report(self.start + self.span * f)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -74,3 +74,14 @@ pub(crate) unsafe fn read_params<T: Copy>(params: *const T, default: T) -> Resul
     // SAFETY: non-NULL; the caller promises one initialised struct.
     Ok(unsafe { slice(params, 1, "params")?[0] })
 }
+
+/// A caller's NUL-terminated UTF-8 path.
+pub(crate) unsafe fn path_arg<'a>(path: *const std::ffi::c_char) -> Result<&'a str> {
+    if path.is_null() {
+        return Err(Error::Null("path is NULL".into()));
+    }
+    // SAFETY: non-NULL; the caller promises a NUL-terminated string.
+    unsafe { std::ffi::CStr::from_ptr(path) }
+        .to_str()
+        .map_err(|_| Error::InvalidArgument("path is not valid UTF-8".into()))
+}

@@ -48,25 +48,35 @@ pub unsafe extern "C" fn ldf_geodesic_params_default(out: *mut LdfGeodesicParams
 
 /// The caller's source ids as working ids, each checked.
 unsafe fn working_sources(mesh: &Mesh, sources: *const u32, n_sources: usize) -> Result<Vec<u32>> {
-    // SAFETY: the caller promises n_sources ids at `sources`.
-    let ids = unsafe { slice(sources, n_sources, "sources")? };
+    // SAFETY: the caller's promise, passed on.
+    unsafe { working_ids(mesh, sources, n_sources, "source") }
+}
+
+/// The caller's vertex ids (`what`: "source", "feature point") as working ids, each
+/// checked: in range, and kept by cleaning.
+pub(crate) unsafe fn working_ids(
+    mesh: &Mesh,
+    ids: *const u32,
+    n_ids: usize,
+    what: &str,
+) -> Result<Vec<u32>> {
+    // SAFETY: the caller promises n_ids ids at `ids`.
+    let ids = unsafe { slice(ids, n_ids, what)? };
     if ids.is_empty() {
-        return Err(Error::InvalidArgument(
-            "no sources given (n_sources = 0)".into(),
-        ));
+        return Err(Error::InvalidArgument(format!("no {what} given (count 0)")));
     }
     let n = mesh.input_vertex_count();
     ids.iter()
         .map(|&v| {
             if v as usize >= n {
                 return Err(Error::InvalidArgument(format!(
-                    "source {v} is out of range: the mesh has {n} vertices"
+                    "{what} {v} is out of range: the mesh has {n} vertices"
                 )));
             }
             mesh.working_index(v as usize).ok_or_else(|| {
                 Error::InvalidArgument(format!(
-                    "source {v} was left out by cleaning (unreferenced, or in a dropped \
-                     component): no distance is defined from it"
+                    "{what} {v} was left out by cleaning (unreferenced, or in a dropped \
+                     component): nothing is defined there"
                 ))
             })
         })

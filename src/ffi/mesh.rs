@@ -1,9 +1,9 @@
 //! The `LdfMesh` handle: construction from arrays or files, the cleaning report, cached
 //! geometry, and the operators L and M as plain arrays.
 
-use std::ffi::{c_char, CStr};
+use std::ffi::c_char;
 
-use super::args::{capacity, out_ptr, slice, slice_mut};
+use super::args::{capacity, out_ptr, path_arg, slice, slice_mut};
 use super::status::{guard, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
@@ -218,13 +218,8 @@ pub unsafe extern "C" fn ldf_mesh_new_f32(
 pub unsafe extern "C" fn ldf_mesh_read(path: *const c_char, out: *mut *mut LdfMesh) -> LdfStatus {
     guard(|| {
         out_ptr(out, "out")?;
-        if path.is_null() {
-            return Err(Error::Null("path is NULL".into()));
-        }
         // SAFETY: the caller promises a NUL-terminated string.
-        let path = unsafe { CStr::from_ptr(path) }
-            .to_str()
-            .map_err(|_| Error::InvalidArgument("path is not valid UTF-8".into()))?;
+        let path = unsafe { path_arg(path)? };
         hand_out(Mesh::read(path)?, out);
         Ok(())
     })

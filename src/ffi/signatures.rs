@@ -67,7 +67,7 @@ fn default_spectrum() -> LdfSpectrumParams {
     }
 }
 
-fn default_sihks() -> LdfSihksParams {
+pub(crate) fn default_sihks() -> LdfSihksParams {
     let d = SihksParams::default();
     LdfSihksParams {
         spectrum: default_spectrum(),
@@ -115,7 +115,7 @@ fn spectrum_request(mesh: &Mesh, p: &LdfSpectrumParams) -> (usize, Box<dyn Progr
     (k, progress_sink(p.progress, p.progress_user_data))
 }
 
-fn sihks_params(p: &LdfSihksParams) -> Result<SihksParams> {
+pub(crate) fn sihks_params(p: &LdfSihksParams) -> Result<SihksParams> {
     let derivative = match p.derivative {
         LDF_SIHKS_ANALYTIC => SihksDerivative::Analytic,
         LDF_SIHKS_FORWARD_DIFFERENCE => SihksDerivative::ForwardDifference,

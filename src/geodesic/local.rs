@@ -259,6 +259,22 @@ pub struct BallDistances {
     pub pairwise: Vec<f64>,
 }
 
+/// The marches inside a ball from its nodes (all its vertices, or a well-spread
+/// subsample; see [`LocalGeodesics::ball_fields`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BallFields {
+    pub ball: Ball,
+    /// The nodes, as indices into `ball.vertices`: `0..m` when every vertex is a node,
+    /// else the in-ball farthest point samples, centre first.
+    pub nodes: Vec<u32>,
+    /// Per ball vertex, the index into `nodes` of its nearest node (its in-ball geodesic
+    /// Voronoi cell; itself when every vertex is a node).
+    pub owner: Vec<u32>,
+    /// `k x m` row-major, `k = nodes.len()`, `m = ball.vertices.len()`: row `a` is the
+    /// in-ball distance from node `a` to every ball vertex (not symmetrized).
+    pub rows: Vec<f64>,
+}
+
 /// Scratch of the in-ball all-pairs computation: the ball as a small local mesh, in
 /// flat local-id arrays, and an indexed heap for its marches.
 #[derive(Clone, Debug, Default)]
@@ -566,40 +582,33 @@ impl LocalGeodesics {
         })
     }
 
-    /// Distances between the nodes of `ball`: every vertex when `max_nodes` is `None`
-    /// or at least the ball's size, else `max_nodes` of them chosen by farthest point
-    /// sampling inside the ball (centre first, each next the ball vertex farthest from
-    /// the chosen ones, ties to the nearer-to-the-centre vertex), each node weighted by
-    /// its in-ball Voronoi area.
+    /// The marches from the nodes of `ball` to all its vertices: every vertex is a node
+    /// when `max_nodes` is `None` or at least the ball's size, else `max_nodes` of them
+    /// are chosen by farthest point sampling inside the ball (centre first, each next
+    /// the ball vertex farthest from the chosen ones, ties to the nearer-to-the-centre
+    /// vertex).
     ///
     /// One march from each node, restricted to the ball (only triangles and unfolded
     /// strips whose vertices all lie in the ball take part), run on a local copy of the
     /// ball's stencils; the in-ball sampling reuses those marches, so it costs nothing
-    /// extra. Marches from `a` and from `b` differ slightly (first-order scheme), so
-    /// the result is symmetrized as `(d_ab + d_ba) / 2`; the diagonal is 0. A shortest
-    /// path that leaves the ball is not seen: a pair's value is then an upper bound
-    /// (rare for radii small against the curvature radius). Cost: `k` marches of `m`
-    /// vertices, `O(k m)` memory.
-    pub fn ball_pairwise(
+    /// extra. A shortest path that leaves the ball is not seen: a value is then an upper
+    /// bound (rare for radii small against the curvature radius). Cost: `k` marches of
+    /// `m` vertices, `O(k m)` memory.
+    pub fn ball_fields(
         &self,
         bws: &mut BallWorkspace,
         ball: &Ball,
         max_nodes: Option<usize>,
-    ) -> BallDistances {
+    ) -> BallFields {
         let m = ball.vertices.len();
         self.localize(bws, &ball.vertices);
         let k = max_nodes.map_or(m, |k| k.clamp(1, m));
         let mut rows = vec![0.0; k * m];
-        let (nodes, node_areas) = if k == m {
+        let (nodes, owner) = if k == m {
             for i in 0..m {
                 bws.march_local(i as u32, &mut rows[i * m..(i + 1) * m]);
             }
-            let areas = ball
-                .vertices
-                .iter()
-                .map(|&v| self.mass[v as usize])
-                .collect();
-            ((0..m as u32).collect::<Vec<_>>(), areas)
+            ((0..m as u32).collect(), (0..m as u32).collect())
         } else {
             let mut nodes = Vec::with_capacity(k);
             let mut near = vec![f64::INFINITY; m];
@@ -625,27 +634,55 @@ impl LocalGeodesics {
                     next = j;
                 }
             }
-            let mut areas = vec![0.0; k];
-            for j in 0..m {
-                areas[owner[j] as usize] += self.mass[ball.vertices[j] as usize];
-            }
-            (nodes, areas)
+            (nodes, owner)
         };
+        BallFields {
+            ball: ball.clone(),
+            nodes,
+            owner,
+            rows,
+        }
+    }
+
+    /// Distances between the nodes of `ball` (see [`LocalGeodesics::ball_fields`] for
+    /// the nodes and the marches), each node weighted by its in-ball Voronoi area.
+    /// Marches from `a` and from `b` differ slightly (first-order scheme), so the result
+    /// is symmetrized as `(d_ab + d_ba) / 2`; the diagonal is 0.
+    pub fn ball_pairwise(
+        &self,
+        bws: &mut BallWorkspace,
+        ball: &Ball,
+        max_nodes: Option<usize>,
+    ) -> BallDistances {
+        self.pairwise_of(self.ball_fields(bws, ball, max_nodes))
+    }
+
+    fn pairwise_of(&self, fields: BallFields) -> BallDistances {
+        let BallFields {
+            ball,
+            nodes,
+            owner,
+            rows,
+        } = fields;
+        let (k, m) = (nodes.len(), ball.vertices.len());
+        let mut node_areas = vec![0.0; k];
+        for (j, &o) in owner.iter().enumerate() {
+            node_areas[o as usize] += self.mass[ball.vertices[j] as usize];
+        }
         // The node columns of the rows (all of them, in place, when every vertex is a
         // node), then (d_ab + d_ba) / 2 in place, tile by tile.
         let mut pairwise = if k == m {
             rows
         } else {
             let mut p = Vec::with_capacity(k * k);
-            for a in 0..k {
-                let row = &rows[a * m..(a + 1) * m];
+            for row in rows.chunks_exact(m) {
                 p.extend(nodes.iter().map(|&b| row[b as usize]));
             }
             p
         };
         symmetrize(&mut pairwise, k);
         BallDistances {
-            ball: ball.clone(),
+            ball,
             nodes,
             node_areas,
             pairwise,
@@ -725,12 +762,12 @@ impl LocalGeodesics {
         }
     }
 
-    /// The balls of `radius` around `centres` with their in-ball pairwise distances
-    /// ([`LocalGeodesics::ball_pairwise`] with `max_nodes`), in parallel over balls,
-    /// each passed to `f` as it is made (so the matrices need not all be held at once);
-    /// `f`'s results come back in `centres` order, and are the same whatever the thread
-    /// count.
-    pub fn map_balls<T, F>(
+    /// The balls of `radius` around `centres` with their in-ball marches
+    /// ([`LocalGeodesics::ball_fields`] with `max_nodes`), in parallel over balls, each
+    /// passed to `f` as it is made (so the marches need not all be held at once); `f`'s
+    /// results come back in `centres` order, and are the same whatever the thread
+    /// count. `f` gets the ball's index and a reusable scratch of its own thread.
+    pub fn map_ball_fields<T, S, F>(
         &self,
         centres: &[u32],
         radius: f64,
@@ -739,7 +776,8 @@ impl LocalGeodesics {
     ) -> Result<Vec<T>>
     where
         T: Send,
-        F: Fn(usize, BallDistances) -> T + Sync,
+        S: Default,
+        F: Fn(usize, BallFields, &mut S) -> T + Sync,
     {
         for &c in centres {
             self.check_vertex(c)?;
@@ -758,13 +796,32 @@ impl LocalGeodesics {
             .par_iter()
             .enumerate()
             .map_init(
-                || (self.workspace(), BallWorkspace::default()),
-                |(ws, bws), (k, &c)| {
+                || (self.workspace(), BallWorkspace::default(), S::default()),
+                |(ws, bws, scratch), (k, &c)| {
                     let ball = self.ball(ws, c, radius)?;
-                    Ok(f(k, self.ball_pairwise(bws, &ball, max_nodes)))
+                    Ok(f(k, self.ball_fields(bws, &ball, max_nodes), scratch))
                 },
             )
             .collect()
+    }
+
+    /// The balls of `radius` around `centres` with their in-ball pairwise distances
+    /// ([`LocalGeodesics::ball_pairwise`] with `max_nodes`), as
+    /// [`LocalGeodesics::map_ball_fields`] does.
+    pub fn map_balls<T, F>(
+        &self,
+        centres: &[u32],
+        radius: f64,
+        max_nodes: Option<usize>,
+        f: F,
+    ) -> Result<Vec<T>>
+    where
+        T: Send,
+        F: Fn(usize, BallDistances) -> T + Sync,
+    {
+        self.map_ball_fields(centres, radius, max_nodes, |k, fields, _: &mut ()| {
+            f(k, self.pairwise_of(fields))
+        })
     }
 
     /// [`LocalGeodesics::map_balls`] keeping every ball: `sum k^2` doubles of memory.

@@ -8,6 +8,7 @@
 //! (its cleaning policy), so every distance here is finite.
 
 pub mod agd;
+pub mod anchors;
 mod cache;
 pub mod heat;
 pub mod local;

@@ -1,0 +1,141 @@
+//! How the in-ball node cap of the LGA-BoF trades time for accuracy: for one mesh, the
+//! LGA-BoFs of its 400 farthest point samples with caps 16..96 against the exact
+//! all-pairs sum (on the first 40 points), with words taken from the mesh's own
+//! scaled SI-HKS + AGD at 100 farthest points (a stand-in vocabulary: the estimate's
+//! error does not depend on how the words were found).
+//!
+//!     cargo run --release --example lgabof_nodes_study -- ../shared/data/scape/meshes/mesh000.ply
+
+use std::time::Instant;
+
+use ldf::codebook::descriptor::DescriptorParams;
+use ldf::codebook::quantize::{sigma_min, soft_assign};
+use ldf::codebook::scaling::Scaling;
+use ldf::lgabof::{lgabof, BofWeighting, LgaBofParams};
+use ldf::progress::NoProgress;
+use ldf::Mesh;
+
+fn main() {
+    let path = std::env::args().nth(1).expect("a mesh path");
+    let mesh = Mesh::read(&path).expect("mesh");
+    let t = Instant::now();
+    let dp = DescriptorParams::default();
+    let dim = dp.dim();
+    let mut desc = dp.compute(&mesh, &NoProgress).unwrap();
+    let scaling = Scaling::fit([&desc[..]], dim).unwrap();
+    scaling.apply(&mut desc);
+    let fps = mesh.sampling(400, 0, &NoProgress).unwrap();
+    let diameter = fps.diameter;
+    let words: Vec<f64> = fps.samples[..100]
+        .iter()
+        .flat_map(|&v| desc[v as usize * dim..(v as usize + 1) * dim].to_vec())
+        .collect();
+    let s = sigma_min(&words, dim).unwrap();
+    let theta = soft_assign(&words, dim, s * s, &desc);
+    println!(
+        "{path}: {} vertices, D = {diameter:.4}; descriptors + sampling {:.2} s; {} threads",
+        mesh.vertex_count(),
+        t.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+    let points = &fps.samples[..];
+    if let Ok(cap) = std::env::var("LDF_STUDY_CAP") {
+        let q: f64 = cap.parse().unwrap();
+        let r = 0.08 * diameter;
+        let na = (q * mesh.total_area() / (std::f64::consts::PI * r * r)).ceil() as usize;
+        let t = Instant::now();
+        let am = ldf::geodesic::anchors::AnchorMarches::new(&mesh, na, points, r).unwrap();
+        println!(
+            "anchors {na}: marched {:?}, reach {:.3} (r {r:.3}, rho {:.3}), {:.3} s",
+            am.marched(),
+            am.reach,
+            am.fps.covering_radius,
+            t.elapsed().as_secs_f64()
+        );
+        let params = LgaBofParams {
+            nodes_per_ball: Some(cap.parse().unwrap()),
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let c0 = cpu_seconds();
+        for _ in 0..5 {
+            lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();
+        }
+        println!(
+            "cap {cap}: {:.3} s per 400 points ({:.3} s CPU)",
+            t.elapsed().as_secs_f64() / 5.0,
+            (cpu_seconds() - c0) / 5.0
+        );
+        return;
+    }
+    let t = Instant::now();
+    println!(
+        "mean ball size {:.0} ({:.3} s for the 400 balls alone)",
+        ball_sizes(&mesh, points, 0.08 * diameter),
+        t.elapsed().as_secs_f64()
+    );
+    for weighting in [BofWeighting::Area, BofWeighting::Plain] {
+        let exact_params = LgaBofParams {
+            nodes_per_ball: None,
+            weighting,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let exact = lgabof(&mesh, &theta, 100, diameter, &points[..40], &exact_params).unwrap();
+        println!(
+            "{weighting:?}: exact, 40 points: {:.2} s",
+            t.elapsed().as_secs_f64()
+        );
+        for cap in [16, 24, 32, 48, 64, 96] {
+            let params = LgaBofParams {
+                nodes_per_ball: Some(cap),
+                weighting,
+                ..Default::default()
+            };
+            let t = Instant::now();
+            let all = lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();
+            let secs = t.elapsed().as_secs_f64();
+            let len = 5050;
+            let mut errs: Vec<f64> = (0..40)
+                .map(|p| {
+                    let a = &all[p * len..(p + 1) * len];
+                    let b = &exact[p * len..(p + 1) * len];
+                    let num: f64 = a.iter().zip(b).map(|(x, y)| ((x - y) as f64).powi(2)).sum();
+                    let den: f64 = b.iter().map(|y| (*y as f64).powi(2)).sum();
+                    (num / den).sqrt()
+                })
+                .collect();
+            errs.sort_by(f64::total_cmp);
+            println!(
+                "  cap {cap:3}: 400 points {secs:.3} s; relative Frobenius error vs exact: mean {:.4}, max {:.4}",
+                errs.iter().sum::<f64>() / 40.0,
+                errs[39]
+            );
+        }
+    }
+}
+
+#[allow(dead_code)]
+fn ball_sizes(mesh: &Mesh, points: &[u32], radius: f64) -> f64 {
+    let geo = mesh.local_geodesics();
+    let mut ws = geo.workspace();
+    let total: usize = points
+        .iter()
+        .map(|&p| geo.ball(&mut ws, p, radius).unwrap().vertices.len())
+        .sum();
+    total as f64 / points.len() as f64
+}
+
+/// This process's user + system CPU time, from /proc (Linux).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let ticks: f64 = fields.get(11).and_then(|u| u.parse().ok()).unwrap_or(0.0)
+        + fields.get(12).and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    ticks / 100.0
+}

@@ -1,0 +1,307 @@
+//! Local geodesic-aware bags of features (method.md §3): for a feature point `x` with
+//! geodesic ball `O_x` of radius `d_l`,
+//!
+//! ```text
+//! V(x) = sum_{i, j in O_x} w_i w_j theta(x_i) theta(x_j)^T exp(-k_gd g(x_i, x_j) / sigma_gd)
+//! ```
+//!
+//! scaled so its largest entry is 1, returned as the upper triangle (`K (K + 1) / 2`
+//! values, row by row) in `f32`. `w_i` is the vertex's lumped area (the default: `V`
+//! becomes an integral, stable under remeshing) or 1 (the paper's plain sum).
+//!
+//! **How the in-ball pairs are estimated.** All pairs of a ball of `m` vertices cost
+//! `m` marches of `m` vertices (`m` is about 580 on SCAPE at `0.08 D`: 40 balls take
+//! 4 s). Instead the mesh gets anchors, a farthest point sampling dense enough that
+//! about `nodes_per_ball` of them fall in a ball, each marched once for all the balls
+//! ([`AnchorMarches`]). Each ball vertex `j` is gathered into its anchor's cell `c(j)`
+//! (`Phi_c = sum_{j in cell c, j in O_x} w_j theta_j`), and the pair `(i, j)` takes the
+//! geodesic distance from `i` to the anchor `c(j)`:
+//!
+//! ```text
+//! V ~ sum_i sum_c w_i theta_i exp(-k_gd g(i, c) / sigma_gd) Phi_c^T = (E A)^T Phi
+//! ```
+//!
+//! symmetrized as `(V + V^T) / 2`. Only one end of each pair moves, by at most an
+//! anchor cell's radius, and every vertex's mass stays in the sum (dropping vertices to
+//! a subsample would lose it). With every vertex an anchor (`nodes_per_ball = None`) it
+//! is the exact sum, up to the symmetrization of the kernel rather than the distance.
+//! Two GEMM-shaped products per ball: `E A` (`q x m` by `m x K`) and `(E A)^T Phi`
+//! (`K x q` by `q x K`). Distances are the surface's geodesics (the marches are not
+//! restricted to the ball).
+//!
+//! [`AnchorMarches`]: crate::geodesic::anchors::AnchorMarches
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::geodesic::anchors::AnchorMarches;
+use crate::geodesic::local::Workspace;
+use crate::Mesh;
+
+/// How the terms of the sum are weighted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BofWeighting {
+    /// By the vertices' lumped areas: stable when the same surface is meshed anew.
+    Area,
+    /// Each vertex 1, as the paper.
+    Plain,
+}
+
+/// Parameters of the LGA-BoF, all scale-free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LgaBofParams {
+    /// Ball radius `d_l` as a fraction of the geodesic diameter `D`. Default 0.08.
+    pub radius: f64,
+    /// Kernel sharpness `k_gd`, with `sigma_gd = D`. Default 10.
+    pub k_gd: f64,
+    pub weighting: BofWeighting,
+    /// Anchors per ball, on average (see the module notes): the mesh gets
+    /// `ceil(nodes_per_ball * area / (pi r^2))` anchors. `None`: every vertex is an
+    /// anchor (the exact sum; `n` marches). Default `Some(DEFAULT_NODES_PER_BALL)`.
+    pub nodes_per_ball: Option<usize>,
+}
+
+/// The default anchor density of the in-ball estimate; see
+/// [`LgaBofParams::nodes_per_ball`] and the README's LGA-BoF section for the error and
+/// time it was chosen by.
+pub const DEFAULT_NODES_PER_BALL: usize = 24;
+
+impl Default for LgaBofParams {
+    fn default() -> Self {
+        LgaBofParams {
+            radius: 0.08,
+            k_gd: 10.0,
+            weighting: BofWeighting::Area,
+            nodes_per_ball: Some(DEFAULT_NODES_PER_BALL),
+        }
+    }
+}
+
+impl LgaBofParams {
+    pub fn validate(&self) -> Result<()> {
+        if !(self.radius.is_finite() && self.radius > 0.0 && self.radius <= 1.0) {
+            return Err(Error::InvalidArgument(format!(
+                "LGA-BoF radius {} (a fraction of the geodesic diameter) must lie in (0, 1]",
+                self.radius
+            )));
+        }
+        if !(self.k_gd.is_finite() && self.k_gd >= 0.0) {
+            return Err(Error::InvalidArgument(format!(
+                "LGA-BoF k_gd {} must be finite and non-negative",
+                self.k_gd
+            )));
+        }
+        if self.nodes_per_ball == Some(0) {
+            return Err(Error::InvalidArgument(
+                "LGA-BoF nodes_per_ball must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Values per LGA-BoF: the upper triangle of a `k x k` matrix.
+pub fn bof_len(k: usize) -> usize {
+    k * (k + 1) / 2
+}
+
+/// Per-thread scratch of the per-ball products.
+struct Scratch {
+    ws: Workspace,
+    /// Per vertex: its index in the current ball, or `u32::MAX`.
+    local: Vec<u32>,
+    /// Per anchor: its cell index in the current ball, or `u32::MAX`.
+    cell: Vec<u32>,
+    cells: Vec<u32>,
+    a: Vec<f64>,
+    e: Vec<f64>,
+    phi: Vec<f64>,
+}
+
+/// The LGA-BoFs of `points` (working vertex ids) from the soft assignments `theta`
+/// (`n x k`, working numbering) and the geodesic diameter: `points.len() x bof_len(k)`.
+/// Parallel over anchors, then over points; the same bits whatever the thread count.
+pub fn lgabof(
+    mesh: &Mesh,
+    theta: &[f64],
+    k: usize,
+    diameter: f64,
+    points: &[u32],
+    params: &LgaBofParams,
+) -> Result<Vec<f32>> {
+    params.validate()?;
+    let n = mesh.vertex_count();
+    if k == 0 || theta.len() != n * k {
+        return Err(Error::InvalidArgument(format!(
+            "soft assignments: {} values for {n} vertices and {k} words",
+            theta.len()
+        )));
+    }
+    if !(diameter.is_finite() && diameter > 0.0) {
+        return Err(Error::InvalidArgument(format!(
+            "geodesic diameter {diameter} must be positive"
+        )));
+    }
+    if let Some(&p) = points.iter().find(|&&p| p as usize >= n) {
+        return Err(Error::InvalidArgument(format!(
+            "feature point {p} is out of range (the mesh has {n} vertices)"
+        )));
+    }
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    let radius = params.radius * diameter;
+    let anchors = match params.nodes_per_ball {
+        None => n,
+        Some(q) => {
+            let ball_area = std::f64::consts::PI * radius * radius;
+            ((q as f64 * mesh.total_area() / ball_area).ceil() as usize).clamp(1, n)
+        }
+    };
+    let marches = AnchorMarches::new(mesh, anchors, points, radius)?;
+    let decay = params.k_gd / diameter;
+    // The kernel of every march value, once (balls share the anchors).
+    let kernel: Vec<f32> = marches
+        .entries()
+        .par_iter()
+        .with_min_len(4096)
+        .map(|&(_, g)| (-decay * g as f64).exp() as f32)
+        .collect();
+    let ball = BallGeometry {
+        marches: &marches,
+        kernel: &kernel,
+        // A ball vertex lies within r of the centre, an anchor whose cell meets the
+        // ball within r + rho; the slack covers the f32 rounding of the march order.
+        reach_past_centre: radius * (1.0 + 1e-5),
+        anchor_bound: (radius + marches.fps.covering_radius) * (1.0 + 1e-5),
+    };
+    let mass = &mesh.operators().mass;
+    let geo = mesh.local_geodesics();
+    let rows: Vec<Vec<f32>> = points
+        .par_iter()
+        .map_init(
+            || Scratch {
+                ws: geo.workspace(),
+                local: vec![u32::MAX; n],
+                cell: vec![u32::MAX; anchors],
+                cells: Vec::new(),
+                a: Vec::new(),
+                e: Vec::new(),
+                phi: Vec::new(),
+            },
+            |s, &p| {
+                geo.march(&mut s.ws, &[(p, 0.0)], radius)?;
+                Ok(ball_bof(&ball, theta, k, mass, params.weighting, s))
+            },
+        )
+        .collect::<Result<_>>()?;
+    Ok(rows.concat())
+}
+
+/// What every ball reads: the anchor marches, their kernel values, and the bounds that
+/// let a ball read only the start of each march.
+struct BallGeometry<'a> {
+    marches: &'a AnchorMarches,
+    kernel: &'a [f32],
+    reach_past_centre: f64,
+    anchor_bound: f64,
+}
+
+/// The LGA-BoF of the ball that `s.ws` holds (its last march).
+fn ball_bof(
+    geometry: &BallGeometry,
+    theta: &[f64],
+    k: usize,
+    mass: &[f64],
+    weighting: BofWeighting,
+    s: &mut Scratch,
+) -> Vec<f32> {
+    let marches = geometry.marches;
+    let verts = s.ws.accepted();
+    let m = verts.len();
+    let owner = &marches.fps.owner;
+    s.cells.clear();
+    for (j, &v) in verts.iter().enumerate() {
+        s.local[v as usize] = j as u32;
+        let a = owner[v as usize];
+        if s.cell[a as usize] == u32::MAX {
+            s.cell[a as usize] = s.cells.len() as u32;
+            s.cells.push(a);
+        }
+    }
+    let q = s.cells.len();
+
+    // A (m x k): weighted assignments; Phi (q x k): their sums per anchor cell.
+    s.a.clear();
+    s.phi.clear();
+    s.phi.resize(q * k, 0.0);
+    for &v in verts {
+        let w = match weighting {
+            BofWeighting::Area => mass[v as usize],
+            BofWeighting::Plain => 1.0,
+        };
+        let t = &theta[v as usize * k..(v as usize + 1) * k];
+        let cell = s.cell[owner[v as usize] as usize] as usize * k;
+        for (c, &x) in t.iter().enumerate() {
+            let wx = w * x;
+            s.a.push(wx);
+            s.phi[cell + c] += wx;
+        }
+    }
+    // E (q x m): the kernel of each cell's anchor march at the ball's vertices (every
+    // one is within the march's reach; see AnchorMarches). A march lists vertices
+    // nearest first, and a ball vertex is within d(anchor, centre) + r of the anchor,
+    // so each march is read only that far.
+    s.e.clear();
+    s.e.resize(q * m, 0.0);
+    for (c, &a) in s.cells.iter().enumerate() {
+        let row = &mut s.e[c * m..(c + 1) * m];
+        let to_centre = s.ws.distance(marches.fps.samples[a as usize]);
+        let bound = (to_centre.min(geometry.anchor_bound) + geometry.reach_past_centre) as f32;
+        let (entries, first) = marches.march_of(a).expect("cells near a ball are marched");
+        for (&(v, g), &kv) in entries.iter().zip(&geometry.kernel[first..]) {
+            if g > bound {
+                break;
+            }
+            let j = s.local[v as usize];
+            if j != u32::MAX {
+                row[j as usize] = kv as f64;
+            }
+        }
+    }
+    for &v in verts {
+        s.local[v as usize] = u32::MAX;
+    }
+    for &a in &s.cells {
+        s.cell[a as usize] = u32::MAX;
+    }
+    let a = MatRef::from_row_major_slice(&s.a, m, k);
+    let e = MatRef::from_row_major_slice(&s.e, q, m);
+    let phi = MatRef::from_row_major_slice(&s.phi, q, k);
+    let mut ea = Mat::<f64>::zeros(q, k);
+    matmul(ea.as_mut(), Accum::Replace, e, a, 1.0, Par::Seq);
+    let mut v = Mat::<f64>::zeros(k, k);
+    matmul(
+        v.as_mut(),
+        Accum::Replace,
+        ea.as_ref().transpose(),
+        phi,
+        1.0,
+        Par::Seq,
+    );
+    let mut out = Vec::with_capacity(bof_len(k));
+    let mut largest = 0.0f64;
+    for r in 0..k {
+        for c in r..k {
+            let x = 0.5 * (v[(r, c)] + v[(c, r)]);
+            largest = largest.max(x);
+            out.push(x);
+        }
+    }
+    // largest > 0: every weight, assignment row (sums to 1) and kernel value at the
+    // diagonal cell pairs is positive.
+    out.iter().map(|&x| (x / largest) as f32).collect()
+}
