@@ -36,6 +36,7 @@ endif()
 
 # CGAL 5.5 is header-only; its config defines CGAL::CGAL (with Boost and GMP/MPFR).
 find_package(CGAL CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 
 set(LDF_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
@@ -87,6 +88,10 @@ ldf_add_test_exe(test_openmesh_geodesic ldf::ldf test_openmesh_geodesic.cpp)
 target_link_libraries(test_openmesh_geodesic PRIVATE OpenMeshCore)
 target_compile_options(test_openmesh_geodesic PRIVATE ${ldf_openmesh_quiet})
 add_test(NAME openmesh_geodesic COMMAND test_openmesh_geodesic)
+ldf_add_test_exe(test_openmesh_codebook ldf::ldf test_openmesh_codebook.cpp)
+target_link_libraries(test_openmesh_codebook PRIVATE OpenMeshCore Threads::Threads)
+target_compile_options(test_openmesh_codebook PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_codebook COMMAND test_openmesh_codebook)
 
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)
@@ -101,7 +106,6 @@ add_test(NAME cgal_surface_mesh COMMAND test_cgal)
 
 # ---- error paths ----------------------------------------------------------------------
 ldf_add_test_exe(test_errors ldf::ldf test_errors.cpp)
-find_package(Threads REQUIRED)
 target_link_libraries(test_errors PRIVATE Threads::Threads)
 target_compile_options(test_errors PRIVATE -Werror)
 add_test(NAME errors COMMAND test_errors)

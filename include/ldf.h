@@ -34,6 +34,41 @@
 #define LDF_ABI_VERSION 1
 
 
+// The codebook format this build writes and the newest it reads.
+#define FORMAT_VERSION 1
+
+// The default `k_BoF`: see [`crate::codebook::train::CodebookParams::k_bof`] for the
+// measurement behind it.
+#define DEFAULT_K_BOF 1.0
+
+// Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
+#define LDF_DESCRIPTOR_SIHKS_AGD 0
+
+// Descriptor: SI-HKS alone.
+#define LDF_DESCRIPTOR_SIHKS 1
+
+// Descriptor: WKS (`wks_energies` columns) then modified AGD.
+#define LDF_DESCRIPTOR_WKS_AGD 2
+
+// Descriptor: WKS alone.
+#define LDF_DESCRIPTOR_WKS 3
+
+// Descriptor: columns the caller computes (`ldf_codebook_train_descriptors`); reported
+// by `ldf_codebook_descriptor` only.
+#define LDF_DESCRIPTOR_CUSTOM 4
+
+// Words by Minkowski weighted k-means from the anomalous-pattern initialization.
+#define LDF_CLUSTER_IMWK 0
+
+// Words by Euclidean k-means++ and Lloyd iterations (for comparison).
+#define LDF_CLUSTER_KMEANS_PP 1
+
+// LGA-BoF terms weighted by the vertices' areas (stable under remeshing).
+#define LDF_BOF_AREA 0
+
+// LGA-BoF terms weighted 1 each, as the paper.
+#define LDF_BOF_PLAIN 1
+
 // The vertex was kept: per-vertex outputs are defined for it.
 #define LDF_VERTEX_KEPT 0
 
@@ -77,6 +112,11 @@
 // corner keeps its real, guarded, triangle update). Kimmel & Sethian show a short strip
 // suffices for meshes without extreme angles; SCAPE and TOSCA need at most a few.
 #define MAX_UNFOLD 8
+
+// The default anchor density of the in-ball estimate; see
+// [`LgaBofParams::nodes_per_ball`] and the README's LGA-BoF section for the error and
+// time it was chosen by.
+#define DEFAULT_NODES_PER_BALL 24
 
 // Reports closer together than this are dropped (1000 calls at most per run).
 #define Tracker_MIN_STEP 1e-3
@@ -137,6 +177,12 @@
 // and the descriptor would shift with `k`.
 #define DEFAULT_REFERENCE_AREA 2e4
 
+// A trained vocabulary of geometric words: descriptor parameters, scaling, words and
+// their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
+// `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
+// `ldf_codebook_free`. Immutable: any number of threads may use one at once.
+typedef struct LdfCodebook LdfCodebook;
+
 // An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
 //
 // Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
@@ -155,6 +201,96 @@ typedef int32_t LdfStatus;
 // nothing. It is called from a libldf worker thread (not necessarily the caller's),
 // never from two threads at once, at most about 1000 times per solve.
 typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
+
+// The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
+// what you need.
+typedef struct LdfSpectrumParams {
+  // Eigenpairs used; 0 (the default) = 100, or the kept vertex count if smaller.
+  size_t k;
+  // Called during the eigen-solve (NULL = no reports). Not called when the mesh's
+  // cache already holds the spectrum.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfSpectrumParams;
+
+// SI-HKS parameters (`method.md` §1). Fill with `ldf_sihks_params_default`; the
+// defaults are the paper's grid with libldf's documented choices.
+typedef struct LdfSihksParams {
+  // The spectrum: `k` and the progress callback.
+  struct LdfSpectrumParams spectrum;
+  // Base of `t = alpha^tau`, > 1. Default 2.
+  double alpha;
+  // First `tau`. Default 1.
+  double tau_start;
+  // Last `tau` (included when on the grid). Default 20.
+  double tau_end;
+  // `tau` step. Default 0.2 (96 samples).
+  double tau_step;
+  // `|DFT|` bins returned: the row width of the output. Default 6.
+  size_t frequencies;
+  // `LDF_SIHKS_ANALYTIC` (default) or `LDF_SIHKS_FORWARD_DIFFERENCE`.
+  int32_t derivative;
+  // Nonzero: return bins `0 .. frequencies - 1` (DC kept); 0 (default): `1 .. frequencies`.
+  int32_t keep_dc;
+  // Eigenvalues are rescaled to a mesh of this area before sampling, which makes the
+  // descriptor scale-invariant and fits the `tau` window to any mesh's units. Default
+  // 2e4. 0 = raw units, as the paper (suits TOSCA's units only).
+  double reference_area;
+} LdfSihksParams;
+
+// How `ldf_codebook_train` works. Fill with `ldf_codebook_params_default`.
+typedef struct LdfCodebookParams {
+  // Number of words K, at least 2. Default 100 (the paper's).
+  size_t n_words;
+  // `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
+  int32_t descriptor;
+  // The SI-HKS parameters; `sihks.spectrum.k` is the number of eigenpairs (0 = 100,
+  // or fewer on small meshes); `sihks.spectrum.progress` is not called (use
+  // `progress` below).
+  struct LdfSihksParams sihks;
+  // WKS energies, for the WKS descriptors. Default 6.
+  size_t wks_energies;
+  // Farthest point samples of the AGD estimate, and their seed. Default 400 and 0
+  // (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes from it).
+  size_t agd_samples;
+  uint64_t agd_seed;
+  // `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.
+  int32_t method;
+  // Minkowski exponent (distance and weight exponent), in [1, 16]. Default 2.
+  double beta;
+  // Cap on the clustering's assignment passes. Default 100.
+  size_t max_iterations;
+  // Seed of the clustering and of the per-shape row sampling. Default 0.
+  uint64_t seed;
+  // Descriptor rows clustered per shape (uniform draw without replacement); 0 (the
+  // default) = every vertex. The scaling always uses every vertex.
+  size_t max_points_per_shape;
+  // Soft quantization width: `theta ~ exp(-|x - c|^2 / (k_bof sigma_min^2))`. Default 1.
+  double k_bof;
+  // Called during training with the fraction done (NULL = no reports); return
+  // nonzero to cancel (`LDF_ERR_CANCELLED`, no codebook made).
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfCodebookParams;
+
+// How `ldf_mesh_lgabof` works. Fill with `ldf_lgabof_params_default`.
+typedef struct LdfLgaBofParams {
+  // Ball radius as a fraction of the geodesic diameter D, in (0, 1]. Default 0.08.
+  double radius;
+  // Kernel `exp(-k_gd g / D)` on in-ball geodesics. Default 10.
+  double k_gd;
+  // `LDF_BOF_AREA` (default) or `LDF_BOF_PLAIN`.
+  int32_t weighting;
+  // Anchors per ball of the in-ball distance estimate (see the README); 0 = every
+  // vertex an anchor, the exact sum (quadratic cost). Default 24.
+  size_t nodes_per_ball;
+  // Called while the mesh's descriptor is computed (NULL = no reports); return
+  // nonzero to cancel.
+  LdfProgressFn progress;
+  void *progress_user_data;
+} LdfLgaBofParams;
 
 // Sampling-based geodesic queries: how many farthest point samples, from which seed,
 // and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
@@ -213,43 +349,6 @@ typedef struct LdfMeshReport {
   int64_t euler_characteristic;
 } LdfMeshReport;
 
-// The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
-// what you need.
-typedef struct LdfSpectrumParams {
-  // Eigenpairs used; 0 (the default) = 100, or the kept vertex count if smaller.
-  size_t k;
-  // Called during the eigen-solve (NULL = no reports). Not called when the mesh's
-  // cache already holds the spectrum.
-  LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
-  void *progress_user_data;
-} LdfSpectrumParams;
-
-// SI-HKS parameters (`method.md` §1). Fill with `ldf_sihks_params_default`; the
-// defaults are the paper's grid with libldf's documented choices.
-typedef struct LdfSihksParams {
-  // The spectrum: `k` and the progress callback.
-  struct LdfSpectrumParams spectrum;
-  // Base of `t = alpha^tau`, > 1. Default 2.
-  double alpha;
-  // First `tau`. Default 1.
-  double tau_start;
-  // Last `tau` (included when on the grid). Default 20.
-  double tau_end;
-  // `tau` step. Default 0.2 (96 samples).
-  double tau_step;
-  // `|DFT|` bins returned: the row width of the output. Default 6.
-  size_t frequencies;
-  // `LDF_SIHKS_ANALYTIC` (default) or `LDF_SIHKS_FORWARD_DIFFERENCE`.
-  int32_t derivative;
-  // Nonzero: return bins `0 .. frequencies - 1` (DC kept); 0 (default): `1 .. frequencies`.
-  int32_t keep_dc;
-  // Eigenvalues are rescaled to a mesh of this area before sampling, which makes the
-  // descriptor scale-invariant and fits the `tau` window to any mesh's units. Default
-  // 2e4. 0 = raw units, as the paper (suits TOSCA's units only).
-  double reference_area;
-} LdfSihksParams;
-
 // Success.
 #define LDF_OK 0
 
@@ -291,6 +390,97 @@ typedef struct LdfSihksParams {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// Fills `*out` with the codebook defaults. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_codebook_params_default(struct LdfCodebookParams *out);
+
+// Fills `*out` with the LGA-BoF defaults. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_lgabof_params_default(struct LdfLgaBofParams *out);
+
+// Trains a codebook on `n_meshes` meshes (`params` NULL = defaults): each mesh's
+// descriptor (computed and cached on the mesh, meshes in parallel), the scaling on
+// every vertex, the words by clustering. Errors: NULL pointers, no meshes, bad
+// parameters (`LDF_ERR_INVALID_ARG`), fewer distinct descriptor rows than words,
+// `LDF_ERR_NUMERICAL` if the eigen-solve fails, `LDF_ERR_CANCELLED`. `*out` is written
+// only on success.
+LdfStatus ldf_codebook_train(const struct LdfMesh *const *meshes,
+                             size_t n_meshes,
+                             const struct LdfCodebookParams *params,
+                             struct LdfCodebook **out);
+
+// Trains a codebook on caller-computed descriptors: `n_sets` row-major blocks, block
+// `i` at `descriptors[i]` with `n_rows[i]` rows of `dim` finite values (one block per
+// training shape). `params->descriptor` is ignored (the codebook's descriptor is
+// "custom"); use it with `ldf_mesh_lgabof_descriptors`.
+LdfStatus ldf_codebook_train_descriptors(const double *const *descriptors,
+                                         const size_t *n_rows,
+                                         size_t n_sets,
+                                         size_t dim,
+                                         const struct LdfCodebookParams *params,
+                                         struct LdfCodebook **out);
+
+// Writes the codebook to `path` (a safetensors file; see the README for its tensors
+// and metadata), atomically: a temporary file renamed into place.
+LdfStatus ldf_codebook_save(const struct LdfCodebook *codebook, const char *path);
+
+// Reads a codebook file. Truncated, corrupted, foreign or inconsistent files:
+// `LDF_ERR_FORMAT`; a newer format version: `LDF_ERR_UNSUPPORTED_VERSION`; unreadable:
+// `LDF_ERR_IO`.
+LdfStatus ldf_codebook_load(const char *path, struct LdfCodebook **out);
+
+// Frees a codebook. NULL is a no-op; a second free is caught in the common case.
+void ldf_codebook_free(struct LdfCodebook *codebook);
+
+// The number of words K (0 for NULL or a dead handle).
+size_t ldf_codebook_size(const struct LdfCodebook *codebook);
+
+// Descriptor columns per vertex (0 for NULL or a dead handle).
+size_t ldf_codebook_dim(const struct LdfCodebook *codebook);
+
+// Values per LGA-BoF: K (K + 1) / 2 (5050 for K = 100; 0 for NULL).
+size_t ldf_codebook_bof_len(const struct LdfCodebook *codebook);
+
+// The codebook's descriptor, an `LDF_DESCRIPTOR_*` value (-1 for NULL).
+int32_t ldf_codebook_descriptor(const struct LdfCodebook *codebook);
+
+// Copies the words (K x dim, row-major, in the scaled space) into `words` and, unless
+// NULL, their feature weights (K x dim) into `weights`; `capacity` is each array's
+// length in values.
+LdfStatus ldf_codebook_words(const struct LdfCodebook *codebook,
+                             double *words,
+                             double *weights,
+                             size_t capacity_values);
+
+// Soft assignments of `n_rows` descriptor rows (`dim` unscaled values each, as the
+// codebook's descriptor gives them): `out` gets `n_rows x K` values, each row
+// non-negative and summing to 1.
+LdfStatus ldf_codebook_assign(const struct LdfCodebook *codebook,
+                              const double *rows,
+                              size_t n_rows,
+                              double *out);
+
+// The LGA-BoFs of `n_points` feature points (caller's vertex ids) of `mesh`:
+// `out` gets `n_points x ldf_codebook_bof_len(codebook)` floats, row by row the upper
+// triangle of each K x K bag, largest entry 1. The mesh's descriptor (the codebook's
+// kind, not "custom"), geodesic diameter and distances are computed and cached on the
+// mesh. A point left out by cleaning or out of range: `LDF_ERR_INVALID_ARG`.
+LdfStatus ldf_mesh_lgabof(const struct LdfMesh *mesh,
+                          const struct LdfCodebook *codebook,
+                          const uint32_t *points,
+                          size_t n_points,
+                          const struct LdfLgaBofParams *params,
+                          float *out);
+
+// `ldf_mesh_lgabof` from the caller's descriptor: `descriptors` holds
+// `ldf_mesh_input_vertex_count(mesh) x ldf_codebook_dim(codebook)` values in the
+// caller's numbering (rows of vertices left out by cleaning are ignored and may be NaN).
+LdfStatus ldf_mesh_lgabof_descriptors(const struct LdfMesh *mesh,
+                                      const struct LdfCodebook *codebook,
+                                      const double *descriptors,
+                                      const uint32_t *points,
+                                      size_t n_points,
+                                      const struct LdfLgaBofParams *params,
+                                      float *out);
 
 // Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
 // NULL `out`: `LDF_ERR_NULL`.

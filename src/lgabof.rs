@@ -161,7 +161,7 @@ pub fn lgabof(
             ((q as f64 * mesh.total_area() / ball_area).ceil() as usize).clamp(1, n)
         }
     };
-    let marches = AnchorMarches::new(mesh, anchors, points, radius)?;
+    let marches = mesh.anchor_marches(anchors, points, radius)?;
     let decay = params.k_gd / diameter;
     // The kernel of every march value, once (balls share the anchors).
     let kernel: Vec<f32> = marches

@@ -490,7 +490,7 @@ pub unsafe extern "C" fn ldf_mesh_lgabof(
         // SAFETY: the caller promises n_points ids and a params struct.
         let (ids, p) = unsafe {
             (
-                working_ids(mesh, points, n_points, "feature point")?,
+                working_ids(mesh, points, n_points, "points", "feature point")?,
                 read_params(params, default_lgabof_params())?,
             )
         };
@@ -528,7 +528,7 @@ pub unsafe extern "C" fn ldf_mesh_lgabof_descriptors(
         let (input, ids, p) = unsafe {
             (
                 slice(descriptors, in_len, "descriptors")?,
-                working_ids(mesh, points, n_points, "feature point")?,
+                working_ids(mesh, points, n_points, "points", "feature point")?,
                 read_params(params, default_lgabof_params())?,
             )
         };

@@ -49,21 +49,22 @@ pub unsafe extern "C" fn ldf_geodesic_params_default(out: *mut LdfGeodesicParams
 /// The caller's source ids as working ids, each checked.
 unsafe fn working_sources(mesh: &Mesh, sources: *const u32, n_sources: usize) -> Result<Vec<u32>> {
     // SAFETY: the caller's promise, passed on.
-    unsafe { working_ids(mesh, sources, n_sources, "source") }
+    unsafe { working_ids(mesh, sources, n_sources, "sources", "source") }
 }
 
-/// The caller's vertex ids (`what`: "source", "feature point") as working ids, each
-/// checked: in range, and kept by cleaning.
+/// The caller's vertex ids (the argument `name`, each a `what`: "source", "feature
+/// point") as working ids, each checked: in range, and kept by cleaning.
 pub(crate) unsafe fn working_ids(
     mesh: &Mesh,
     ids: *const u32,
     n_ids: usize,
+    name: &str,
     what: &str,
 ) -> Result<Vec<u32>> {
     // SAFETY: the caller promises n_ids ids at `ids`.
-    let ids = unsafe { slice(ids, n_ids, what)? };
+    let ids = unsafe { slice(ids, n_ids, name)? };
     if ids.is_empty() {
-        return Err(Error::InvalidArgument(format!("no {what} given (count 0)")));
+        return Err(Error::InvalidArgument(format!("no {name} given (count 0)")));
     }
     let n = mesh.input_vertex_count();
     ids.iter()

@@ -48,62 +48,42 @@ impl AnchorMarches {
                 "{anchors} anchors for a mesh of {n} vertices"
             )));
         }
-        if !(radius.is_finite() && radius >= 0.0) {
-            return Err(Error::InvalidArgument(format!(
-                "ball radius {radius} is not finite and non-negative"
-            )));
-        }
-        let geo = mesh.local_geodesics();
+        check_radius(radius)?;
         let fps = farthest_point_sampling(
             mesh,
-            geo,
+            mesh.local_geodesics(),
             &FpsOptions {
                 samples: anchors,
                 seed: 0,
                 fields: false,
             },
         )?;
-        // Anchors whose cells meet a ball lie within radius + rho of its centre.
-        let rho = fps.covering_radius;
-        let mut slot = vec![NOT_MARCHED; anchors];
-        let mut ws = geo.workspace();
-        if !centres.is_empty() {
-            let sources: Vec<(u32, f64)> = centres.iter().map(|&c| (c, 0.0)).collect();
-            geo.march(&mut ws, &sources, radius + rho)?;
-            for &v in ws.accepted() {
-                slot[fps.owner[v as usize] as usize] = 0;
-            }
+        let needed = needed(mesh, &fps, centres, radius)?;
+        march_set(mesh, fps, &needed, radius)
+    }
+
+    /// These marches if they serve balls of `radius` around `centres`, else marches of
+    /// the same anchors that serve both the old balls and the new.
+    pub fn extended(
+        self: &std::sync::Arc<Self>,
+        mesh: &Mesh,
+        centres: &[u32],
+        radius: f64,
+    ) -> Result<std::sync::Arc<AnchorMarches>> {
+        check_radius(radius)?;
+        let mut want = needed(mesh, &self.fps, centres, radius)?;
+        if want.iter().all(|&a| self.slot[a as usize] != NOT_MARCHED) {
+            return Ok(self.clone());
         }
-        let needed: Vec<u32> = (0..anchors as u32)
-            .filter(|&a| slot[a as usize] != NOT_MARCHED)
-            .collect();
-        for (row, &a) in needed.iter().enumerate() {
-            slot[a as usize] = row as u32;
-        }
-        // A little slack over 2 r + rho: first-order marches from two ends disagree by
-        // a fraction of an edge.
-        let reach = (2.0 * radius + rho) * 1.02 + mesh.mean_edge_length();
-        let marches: Vec<Vec<(u32, f32)>> = needed
-            .par_iter()
-            .map_init(
-                || geo.workspace(),
-                |ws, &a| march(geo, ws, fps.samples[a as usize], reach),
-            )
-            .collect::<Result<_>>()?;
-        let mut offsets = Vec::with_capacity(needed.len() + 1);
-        offsets.push(0);
-        let mut entries = Vec::with_capacity(marches.iter().map(Vec::len).sum());
-        for m in marches {
-            entries.extend_from_slice(&m);
-            offsets.push(entries.len());
-        }
-        Ok(AnchorMarches {
-            fps,
-            reach,
-            slot,
-            offsets,
-            entries,
-        })
+        want.extend((0..self.slot.len() as u32).filter(|&a| self.slot[a as usize] != NOT_MARCHED));
+        want.sort_unstable();
+        want.dedup();
+        Ok(std::sync::Arc::new(march_set(
+            mesh,
+            self.fps.clone(),
+            &want,
+            radius,
+        )?))
     }
 
     /// The march of anchor `a` (an index into `fps.samples`): (vertex, distance) of
@@ -128,6 +108,65 @@ impl AnchorMarches {
     pub fn marched(&self) -> (usize, usize) {
         (self.offsets.len() - 1, self.entries.len())
     }
+}
+
+fn check_radius(radius: f64) -> Result<()> {
+    if radius.is_finite() && radius >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument(format!(
+            "ball radius {radius} is not finite and non-negative"
+        )))
+    }
+}
+
+/// The anchors (ascending) whose cells meet a ball of `radius` around one of
+/// `centres`: they lie within `radius + rho` of its centre.
+fn needed(mesh: &Mesh, fps: &Fps, centres: &[u32], radius: f64) -> Result<Vec<u32>> {
+    let mut hit = vec![false; fps.samples.len()];
+    if !centres.is_empty() {
+        let geo = mesh.local_geodesics();
+        let mut ws = geo.workspace();
+        let sources: Vec<(u32, f64)> = centres.iter().map(|&c| (c, 0.0)).collect();
+        geo.march(&mut ws, &sources, radius + fps.covering_radius)?;
+        for &v in ws.accepted() {
+            hit[fps.owner[v as usize] as usize] = true;
+        }
+    }
+    Ok((0..hit.len() as u32).filter(|&a| hit[a as usize]).collect())
+}
+
+/// The marches of anchors `set` (ascending) for balls of `radius`.
+fn march_set(mesh: &Mesh, fps: Fps, set: &[u32], radius: f64) -> Result<AnchorMarches> {
+    let geo = mesh.local_geodesics();
+    let mut slot = vec![NOT_MARCHED; fps.samples.len()];
+    for (row, &a) in set.iter().enumerate() {
+        slot[a as usize] = row as u32;
+    }
+    // A little slack over 2 r + rho: first-order marches from two ends disagree by
+    // a fraction of an edge.
+    let reach = (2.0 * radius + fps.covering_radius) * 1.02 + mesh.mean_edge_length();
+    let marches: Vec<Vec<(u32, f32)>> = set
+        .par_iter()
+        .map_init(
+            || geo.workspace(),
+            |ws, &a| march(geo, ws, fps.samples[a as usize], reach),
+        )
+        .collect::<Result<_>>()?;
+    let mut offsets = Vec::with_capacity(set.len() + 1);
+    offsets.push(0);
+    let mut entries = Vec::with_capacity(marches.iter().map(Vec::len).sum());
+    for m in marches {
+        entries.extend_from_slice(&m);
+        offsets.push(entries.len());
+    }
+    Ok(AnchorMarches {
+        fps,
+        reach,
+        slot,
+        offsets,
+        entries,
+    })
 }
 
 fn march(

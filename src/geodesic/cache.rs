@@ -18,6 +18,7 @@
 use std::sync::{Arc, Mutex, OnceLock};
 
 use super::agd::{modified_agd, Agd};
+use super::anchors::AnchorMarches;
 use super::heat::{HeatParams, HeatSolver};
 use super::local::LocalGeodesics;
 use super::sampling::{farthest_point_sampling, Fps, FpsOptions};
@@ -42,6 +43,8 @@ pub(crate) struct GeodesicCache {
     /// The most recent sampling, keyed by `(samples, seed)`.
     sampling: Mutex<Keyed<Fps>>,
     agd: Mutex<Keyed<Agd>>,
+    /// The latest anchor marches, keyed by `(anchors, radius bits)`.
+    anchors: Mutex<Keyed<AnchorMarches>>,
 }
 
 impl Mesh {
@@ -168,6 +171,27 @@ impl Mesh {
         let agd = Arc::new(modified_agd(self, &fps)?);
         *slot = Some((key, agd.clone()));
         Ok(agd)
+    }
+}
+
+impl Mesh {
+    /// The marches of `anchors` anchors that serve balls of `radius` around `centres`
+    /// (see [`super::anchors`]); the latest are cached and reused, or extended, by the
+    /// next request with the same anchors and radius.
+    pub fn anchor_marches(
+        &self,
+        anchors: usize,
+        centres: &[u32],
+        radius: f64,
+    ) -> Result<Arc<AnchorMarches>> {
+        let key = (anchors, radius.to_bits());
+        let mut slot = lock(&self.geodesic_cache().anchors);
+        let marches = match slot.as_ref() {
+            Some((k, cached)) if *k == key => cached.extended(self, centres, radius)?,
+            _ => Arc::new(AnchorMarches::new(self, anchors, centres, radius)?),
+        };
+        *slot = Some((key, marches.clone()));
+        Ok(marches)
     }
 }
 

@@ -658,6 +658,141 @@ static void test_geodesics(void) {
     ldf_mesh_free(m);
 }
 
+static double bof_max(const float *v, size_t len, int *in_range) {
+    size_t i;
+    double best = 0;
+    *in_range = 1;
+    for (i = 0; i < len; ++i) {
+        if (!(v[i] >= 0 && v[i] <= 1)) *in_range = 0;
+        if (v[i] > best) best = v[i];
+    }
+    return best;
+}
+
+static void test_codebook(const char *dir) {
+    enum { NX = 14, N = NX * NX, K = 4, BOF = K * (K + 1) / 2 };
+    LdfMesh *m = make_grid(NX, NX);
+    const LdfMesh *meshes[1];
+    LdfCodebookParams cp;
+    LdfLgaBofParams lp;
+    LdfCodebook *cb = NULL, *back = NULL, *custom = NULL;
+    struct progress_log log = {0, 0.0, 1, 0};
+    uint32_t points[3] = {0, 97, 150}, far_point = N + 5;
+    float bags[3 * BOF], again[3 * BOF];
+    double words[K * 7], weights[K * 7], theta[2 * K], xyz[N * 3];
+    const double *blocks[1];
+    size_t rows[1] = {N};
+    char path[1024], junk[1024];
+    int ok, i;
+    CHECK(m != NULL);
+    if (!m) return;
+    meshes[0] = m;
+
+    CHECK(ldf_codebook_params_default(&cp) == LDF_OK);
+    CHECK(cp.n_words == 100 && cp.descriptor == LDF_DESCRIPTOR_SIHKS_AGD && cp.method == LDF_CLUSTER_IMWK);
+    CHECK(cp.beta == 2 && cp.k_bof == 1 && cp.max_points_per_shape == 0 && cp.agd_samples == 400);
+    CHECK(ldf_lgabof_params_default(&lp) == LDF_OK);
+    CHECK(lp.radius == 0.08 && lp.k_gd == 10 && lp.weighting == LDF_BOF_AREA && lp.nodes_per_ball == 24);
+    cp.n_words = K;
+    cp.sihks.spectrum.k = 30;
+    cp.progress = log_progress;
+    cp.progress_user_data = &log;
+    log.cancel_at_call = 1;
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, &cb), LDF_ERR_CANCELLED, "cancel");
+    CHECK(cb == NULL);
+    log.calls = 0; log.last = 0; log.cancel_at_call = 0;
+    CHECK(ldf_codebook_train(meshes, 1, &cp, &cb) == LDF_OK);
+    CHECK(log.monotone && log.last == 1.0);
+    CHECK(ldf_codebook_size(cb) == K && ldf_codebook_dim(cb) == 7 && ldf_codebook_bof_len(cb) == BOF);
+    CHECK(ldf_codebook_descriptor(cb) == LDF_DESCRIPTOR_SIHKS_AGD);
+    CHECK(ldf_codebook_words(cb, words, weights, K * 7) == LDF_OK);
+    for (i = 0, ok = 1; i < K; ++i) {
+        double s = 0;
+        int v;
+        for (v = 0; v < 7; ++v) s += weights[i * 7 + v];
+        if (fabs(s - 1) > 1e-9) ok = 0;
+    }
+    CHECK(ok && all_finite(words, K * 7));
+    EXPECT_ERR(ldf_codebook_words(cb, words, NULL, K * 7 - 1), LDF_ERR_BUFFER_TOO_SMALL, "words");
+    CHECK(ldf_codebook_assign(cb, words, 0, theta) == LDF_OK);
+
+    CHECK(ldf_mesh_lgabof(m, cb, points, 3, NULL, bags) == LDF_OK);
+    CHECK(bof_max(bags, BOF, &ok) == 1.0 && ok);
+    CHECK(bof_max(bags + 2 * BOF, BOF, &ok) == 1.0 && ok);
+
+    /* Save, load, same bags bit for bit. */
+    snprintf(path, sizeof path, "%s/words.safetensors", dir);
+    CHECK(ldf_codebook_save(cb, path) == LDF_OK);
+    CHECK(ldf_codebook_load(path, &back) == LDF_OK);
+    CHECK(ldf_codebook_size(back) == K);
+    CHECK(ldf_mesh_lgabof(m, back, points, 3, &lp, again) == LDF_OK);
+    CHECK(memcmp(bags, again, sizeof bags) == 0);
+
+    /* Caller columns: the positions. */
+    for (i = 0; i < N * 3; ++i) xyz[i] = 0;
+    for (i = 0; i < N; ++i) { xyz[3 * i] = (double)(i % NX); xyz[3 * i + 1] = (double)(i / NX); xyz[3 * i + 2] = (double)((i * 7) % 5); }
+    blocks[0] = xyz;
+    CHECK(ldf_codebook_train_descriptors(blocks, rows, 1, 3, &cp, &custom) == LDF_OK);
+    CHECK(ldf_codebook_descriptor(custom) == LDF_DESCRIPTOR_CUSTOM && ldf_codebook_dim(custom) == 3);
+    CHECK(ldf_mesh_lgabof_descriptors(m, custom, xyz, points, 3, &lp, bags) == LDF_OK);
+    CHECK(bof_max(bags, 3 * BOF, &ok) == 1.0 && ok);
+    CHECK(ldf_codebook_assign(custom, xyz, 2, theta) == LDF_OK);
+    CHECK(fabs(theta[0] + theta[1] + theta[2] + theta[3] - 1) < 1e-12);
+    EXPECT_ERR(ldf_mesh_lgabof(m, custom, points, 3, &lp, bags), LDF_ERR_INVALID_ARG, "custom");
+
+    /* Refused parameters and input. */
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_codebook_train(NULL, 1, &cp, &back), LDF_ERR_NULL, "meshes");
+    EXPECT_ERR(ldf_codebook_train(meshes, 0, &cp, &back), LDF_ERR_INVALID_ARG, "no training");
+    cp.progress = NULL;
+    cp.n_words = 1;
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, &back), LDF_ERR_INVALID_ARG, "2 words");
+    cp.n_words = K;
+    cp.descriptor = 9;
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, &back), LDF_ERR_INVALID_ARG, "descriptor");
+    cp.descriptor = LDF_DESCRIPTOR_SIHKS_AGD;
+    cp.method = 7;
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, &back), LDF_ERR_INVALID_ARG, "method");
+    cp.method = LDF_CLUSTER_IMWK;
+    cp.k_bof = -1;
+    EXPECT_ERR(ldf_codebook_train(meshes, 1, &cp, &back), LDF_ERR_INVALID_ARG, "k_BoF");
+    EXPECT_ERR(ldf_codebook_train_descriptors(blocks, rows, 1, 0, NULL, &back), LDF_ERR_INVALID_ARG, "dim");
+    lp.weighting = 5;
+    EXPECT_ERR(ldf_mesh_lgabof(m, cb, points, 3, &lp, bags), LDF_ERR_INVALID_ARG, "weighting");
+    lp.weighting = LDF_BOF_AREA;
+    lp.radius = 0;
+    EXPECT_ERR(ldf_mesh_lgabof(m, cb, points, 3, &lp, bags), LDF_ERR_INVALID_ARG, "radius");
+    lp.radius = 0.08;
+    EXPECT_ERR(ldf_mesh_lgabof(m, cb, &far_point, 1, &lp, bags), LDF_ERR_INVALID_ARG, "feature point");
+    EXPECT_ERR(ldf_mesh_lgabof(m, cb, points, 0, &lp, bags), LDF_ERR_INVALID_ARG, "no points");
+    EXPECT_ERR(ldf_mesh_lgabof(m, NULL, points, 3, &lp, bags), LDF_ERR_NULL, "codebook");
+    EXPECT_ERR(ldf_mesh_lgabof(m, cb, points, 3, &lp, NULL), LDF_ERR_NULL, "out");
+
+    /* Refused files: missing, a mesh file, a truncated codebook. */
+    snprintf(junk, sizeof junk, "%s/none.safetensors", dir);
+    EXPECT_ERR(ldf_codebook_load(junk, &back), LDF_ERR_IO, "cannot read");
+    CHECK(write_file(dir, "mesh.safetensors", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", junk, sizeof junk));
+    EXPECT_ERR(ldf_codebook_load(junk, &back), LDF_ERR_FORMAT, "safetensors");
+    {
+        FILE *f = fopen(path, "rb");
+        char buf[4096];
+        size_t len = f ? fread(buf, 1, sizeof buf, f) : 0;
+        if (f) fclose(f);
+        f = fopen(junk, "wb");
+        if (f) { fwrite(buf, 1, len / 2, f); fclose(f); }
+        EXPECT_ERR(ldf_codebook_load(junk, &back), LDF_ERR_FORMAT, "codebook");
+    }
+    EXPECT_ERR(ldf_codebook_load(NULL, &back), LDF_ERR_NULL, "path");
+    EXPECT_ERR(ldf_codebook_save(NULL, path), LDF_ERR_NULL, "codebook");
+    CHECK(ldf_codebook_size(NULL) == 0 && ldf_codebook_bof_len(NULL) == 0 && ldf_codebook_descriptor(NULL) == -1);
+
+    ldf_codebook_free(back);
+    ldf_codebook_free(custom);
+    ldf_codebook_free(cb);
+    ldf_codebook_free(NULL);
+    ldf_mesh_free(m);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -670,6 +805,7 @@ int main(int argc, char **argv) {
     test_spectrum();
     test_signatures();
     test_geodesics();
+    test_codebook(dir);
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }

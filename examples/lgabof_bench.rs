@@ -1,10 +1,13 @@
-//! How the in-ball node cap of the LGA-BoF trades time for accuracy: for one mesh, the
-//! LGA-BoFs of its 400 farthest point samples with caps 16..96 against the exact
-//! all-pairs sum (on the first 40 points), with words taken from the mesh's own
-//! scaled SI-HKS + AGD at 100 farthest points (a stand-in vocabulary: the estimate's
-//! error does not depend on how the words were found).
+//! Times the LGA-BoF of a mesh's 400 farthest point samples once the mesh's geodesic
+//! products are cached (the issue's benchmark), and, with `--study`, how the anchor
+//! density (`nodes_per_ball`) trades time for accuracy against the exact all-pairs sum
+//! (on the first 40 points). Words: the mesh's own scaled SI-HKS + AGD at 100 farthest
+//! points, a stand-in vocabulary of K = 100 (neither the time nor the estimate's error
+//! depends on how the words were found).
 //!
-//!     cargo run --release --example lgabof_nodes_study -- ../shared/data/scape/meshes/mesh000.ply
+//!     cargo run --release --example lgabof_bench -- ../shared/data/scape/meshes/mesh000.ply [--study]
+//!
+//! Threads: rayon's default (all cores) unless RAYON_NUM_THREADS is set.
 
 use std::time::Instant;
 
@@ -39,34 +42,39 @@ fn main() {
         rayon::current_num_threads()
     );
     let points = &fps.samples[..];
-    if let Ok(cap) = std::env::var("LDF_STUDY_CAP") {
-        let q: f64 = cap.parse().unwrap();
+    let study = std::env::args().any(|a| a == "--study");
+    {
+        let cap = ldf::lgabof::DEFAULT_NODES_PER_BALL;
+        let q = cap as f64;
         let r = 0.08 * diameter;
         let na = (q * mesh.total_area() / (std::f64::consts::PI * r * r)).ceil() as usize;
+        let params = LgaBofParams::default();
         let t = Instant::now();
-        let am = ldf::geodesic::anchors::AnchorMarches::new(&mesh, na, points, r).unwrap();
+        lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();
+        let cold = t.elapsed().as_secs_f64();
+        let marches = mesh.anchor_marches(na, points, r).unwrap();
         println!(
-            "anchors {na}: marched {:?}, reach {:.3} (r {r:.3}, rho {:.3}), {:.3} s",
-            am.marched(),
-            am.reach,
-            am.fps.covering_radius,
-            t.elapsed().as_secs_f64()
+            "anchors: {na}, {} marched, {} values, reach {:.3} D (r = 0.08 D, covering radius {:.3} D)",
+            marches.marched().0,
+            marches.marched().1,
+            marches.reach / diameter,
+            marches.fps.covering_radius / diameter,
         );
-        let params = LgaBofParams {
-            nodes_per_ball: Some(cap.parse().unwrap()),
-            ..Default::default()
-        };
-        let t = Instant::now();
+        let mut warm = f64::INFINITY;
         let c0 = cpu_seconds();
-        for _ in 0..5 {
+        for _ in 0..3 {
+            let t = Instant::now();
             lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();
+            warm = warm.min(t.elapsed().as_secs_f64());
         }
         println!(
-            "cap {cap}: {:.3} s per 400 points ({:.3} s CPU)",
-            t.elapsed().as_secs_f64() / 5.0,
-            (cpu_seconds() - c0) / 5.0
+            "LGA-BoF, 400 points, defaults (nodes_per_ball {cap}, area-weighted): first call {cold:.3} s \
+             (anchor marches included); with the anchor marches cached {warm:.3} s (best of 3; {:.3} s CPU per run)",
+            (cpu_seconds() - c0) / 3.0
         );
-        return;
+        if !study {
+            return;
+        }
     }
     let t = Instant::now();
     println!(
@@ -86,7 +94,7 @@ fn main() {
             "{weighting:?}: exact, 40 points: {:.2} s",
             t.elapsed().as_secs_f64()
         );
-        for cap in [16, 24, 32, 48, 64, 96] {
+        for cap in [8, 16, 24, 32, 48, 64, 96] {
             let params = LgaBofParams {
                 nodes_per_ball: Some(cap),
                 weighting,
@@ -107,7 +115,7 @@ fn main() {
                 .collect();
             errs.sort_by(f64::total_cmp);
             println!(
-                "  cap {cap:3}: 400 points {secs:.3} s; relative Frobenius error vs exact: mean {:.4}, max {:.4}",
+                "  nodes_per_ball {cap:3}: 400 points {secs:.3} s; relative Frobenius error vs exact: mean {:.4}, max {:.4}",
                 errs.iter().sum::<f64>() / 40.0,
                 errs[39]
             );
@@ -115,7 +123,6 @@ fn main() {
     }
 }
 
-#[allow(dead_code)]
 fn ball_sizes(mesh: &Mesh, points: &[u32], radius: f64) -> f64 {
     let geo = mesh.local_geodesics();
     let mut ws = geo.workspace();
