@@ -486,20 +486,11 @@ pub unsafe extern "C" fn ldf_mesh_lgabof(
     out: *mut f32,
 ) -> LdfStatus {
     guard(|| {
-        let (mesh, cb) = (mesh_ref(mesh, "mesh")?, codebook_ref(codebook, "codebook")?);
-        // SAFETY: the caller promises n_points ids and a params struct.
-        let (ids, p) = unsafe {
-            (
-                working_ids(mesh, points, n_points, "points", "feature point")?,
-                read_params(params, default_lgabof_params())?,
-            )
-        };
-        let lp = lgabof_params(&p)?;
-        let len = bof_out_len(n_points, cb)?;
-        // SAFETY: the caller promises n_points * bof_len writable floats.
-        let out = unsafe { slice_mut(out, len, "out")? };
-        let sink = progress_sink(p.progress, p.progress_user_data);
-        out.copy_from_slice(&cb.lgabof(mesh, &ids, &lp, sink.as_ref())?);
+        // SAFETY: the caller's promises, passed on.
+        let r = unsafe { bag_request(mesh, codebook, points, n_points, params, out)? };
+        let sink = progress_sink(r.params.progress, r.params.progress_user_data);
+        r.out
+            .copy_from_slice(&r.cb.lgabof(r.mesh, &r.ids, &r.lgabof, sink.as_ref())?);
         Ok(())
     })
 }
@@ -518,30 +509,65 @@ pub unsafe extern "C" fn ldf_mesh_lgabof_descriptors(
     out: *mut f32,
 ) -> LdfStatus {
     guard(|| {
-        let (mesh, cb) = (mesh_ref(mesh, "mesh")?, codebook_ref(codebook, "codebook")?);
-        let dim = cb.dim();
-        let n_in = mesh.input_vertex_count();
-        let in_len = n_in
+        // SAFETY: the caller's promises, passed on.
+        let r = unsafe { bag_request(mesh, codebook, points, n_points, params, out)? };
+        let dim = r.cb.dim();
+        let in_len = r
+            .mesh
+            .input_vertex_count()
             .checked_mul(dim)
             .ok_or_else(|| Error::TooLarge("descriptor size overflows".into()))?;
-        // SAFETY: the caller promises the documented lengths and a params struct.
-        let (input, ids, p) = unsafe {
-            (
-                slice(descriptors, in_len, "descriptors")?,
-                working_ids(mesh, points, n_points, "points", "feature point")?,
-                read_params(params, default_lgabof_params())?,
-            )
-        };
-        let lp = lgabof_params(&p)?;
-        let mut working = Vec::with_capacity(mesh.vertex_count() * dim);
-        for &v in mesh.to_input() {
+        // SAFETY: the caller promises one row of `dim` values per input vertex.
+        let input = unsafe { slice(descriptors, in_len, "descriptors")? };
+        let mut working = Vec::with_capacity(r.mesh.vertex_count() * dim);
+        for &v in r.mesh.to_input() {
             working.extend_from_slice(&input[v as usize * dim..(v as usize + 1) * dim]);
         }
-        let len = bof_out_len(n_points, cb)?;
-        // SAFETY: the caller promises n_points * bof_len writable floats.
-        let out = unsafe { slice_mut(out, len, "out")? };
-        out.copy_from_slice(&cb.lgabof_of_descriptors(mesh, &working, &ids, &lp)?);
+        r.out.copy_from_slice(
+            &r.cb
+                .lgabof_of_descriptors(r.mesh, &working, &r.ids, &r.lgabof)?,
+        );
         Ok(())
+    })
+}
+
+/// The checked arguments of an LGA-BoF call.
+struct BagRequest<'a> {
+    mesh: &'a crate::Mesh,
+    cb: &'a Codebook,
+    ids: Vec<u32>,
+    params: LdfLgaBofParams,
+    lgabof: LgaBofParams,
+    out: &'a mut [f32],
+}
+
+unsafe fn bag_request<'a>(
+    mesh: *const LdfMesh,
+    codebook: *const LdfCodebook,
+    points: *const u32,
+    n_points: usize,
+    params: *const LdfLgaBofParams,
+    out: *mut f32,
+) -> Result<BagRequest<'a>> {
+    let (mesh, cb) = (mesh_ref(mesh, "mesh")?, codebook_ref(codebook, "codebook")?);
+    // SAFETY: the caller promises n_points ids, a params struct and n_points * bof_len
+    // writable floats.
+    let (ids, params) = unsafe {
+        (
+            working_ids(mesh, points, n_points, "points", "feature point")?,
+            read_params(params, default_lgabof_params())?,
+        )
+    };
+    let lgabof = lgabof_params(&params)?;
+    let len = bof_out_len(n_points, cb)?;
+    let out = unsafe { slice_mut(out, len, "out")? };
+    Ok(BagRequest {
+        mesh,
+        cb,
+        ids,
+        params,
+        lgabof,
+        out,
     })
 }
 
