@@ -7,8 +7,12 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 
-/// The default `k_BoF`: see [`crate::codebook::train::CodebookParams::k_bof`] for the
-/// measurement behind it.
+/// The default `k_BoF` (the paper names none), by measurement
+/// (`cargo run --release --example codebook_study`: a K = 100 codebook from SCAPE
+/// mesh000-004, raw LGA-BoF matching of 400 FPS points on three test pairs, fraction
+/// within 0.08 D strict / mirror-tolerant): 0.25: 47.2% / 85.2%, 0.5: 48.4% / 85.8%,
+/// **1: 49.4% / 87.5%**, 2: 48.5% / 87.7%, 4: 47.1% / 87.7%, 8: 46.6% / 89.0%. At 1 a
+/// vertex effectively uses 1.9 words (exp of the entropy of `theta`).
 pub const DEFAULT_K_BOF: f64 = 1.0;
 
 /// Exponents beyond this give a zero share (see [`soft_assign`]).
