@@ -27,6 +27,8 @@ pub mod lgabof;
 #[deny(unsafe_code)]
 pub mod linalg;
 #[deny(unsafe_code)]
+pub mod matching;
+#[deny(unsafe_code)]
 pub mod mesh;
 #[deny(unsafe_code)]
 pub mod operators;

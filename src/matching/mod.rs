@@ -1,0 +1,148 @@
+//! Correspondence between the feature points of two shapes, and symmetry on one
+//! (method.md §5): [`raw`] (nearest feature, optionally mutual), [`spectral`]
+//! (Leordeanu & Hebert's spectral matching with geodesic consistency), [`symmetry`]
+//! (mutual second-best matches on one shape).
+//!
+//! Inputs are plain matrices, so any per-point feature works (LDF, LGA-BoF, SI-HKS):
+//! `features` row-major `n x dim` `f32`, and for the geometric terms the `n x n`
+//! geodesic distances between a shape's feature points with the shape's diameter, so
+//! every parameter is scale-free (in units of `D`).
+
+pub mod raw;
+pub mod spectral;
+pub mod symmetry;
+
+use crate::error::{Error, Result};
+
+/// One correspondence: feature point `source` of the first shape (an index into its
+/// points) to `target` of the second, with a confidence in `[0, 1]` (see each method).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Match {
+    pub source: u32,
+    pub target: u32,
+    pub confidence: f64,
+}
+
+/// The feature points of one shape as matching sees them.
+#[derive(Clone, Copy, Debug)]
+pub struct PointSet<'a> {
+    /// `n x dim`, row-major.
+    pub features: &'a [f32],
+    pub dim: usize,
+    /// `n x n` geodesic distances between the points (symmetric), or empty when only
+    /// feature-space methods are used.
+    pub distances: &'a [f64],
+    /// The shape's geodesic diameter (the unit of the geometric parameters).
+    pub diameter: f64,
+}
+
+impl PointSet<'_> {
+    pub fn len(&self) -> usize {
+        self.features.len() / self.dim.max(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn row(&self, i: usize) -> &[f32] {
+        &self.features[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// Geodesic distance between points `i` and `j` in units of the diameter.
+    fn g(&self, i: usize, j: usize) -> f64 {
+        self.distances[i * self.len() + j] / self.diameter
+    }
+
+    fn validate(&self, what: &str, geometric: bool) -> Result<()> {
+        if self.dim == 0 || self.features.is_empty() || self.features.len() % self.dim != 0 {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: {} feature values are not rows of {} (and at least one row)",
+                self.features.len(),
+                self.dim
+            )));
+        }
+        if let Some(x) = self.features.iter().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: feature value {x} is not finite"
+            )));
+        }
+        if geometric {
+            let n = self.len();
+            if self.distances.len() != n * n {
+                return Err(Error::InvalidArgument(format!(
+                    "{what}: {} distances for {n} points (need n x n)",
+                    self.distances.len()
+                )));
+            }
+            if !(self.diameter.is_finite() && self.diameter > 0.0) {
+                return Err(Error::InvalidArgument(format!(
+                    "{what}: diameter {} must be positive",
+                    self.diameter
+                )));
+            }
+            if let Some(x) = self
+                .distances
+                .iter()
+                .find(|x| !(x.is_finite() && **x >= 0.0))
+            {
+                return Err(Error::InvalidArgument(format!(
+                    "{what}: distance {x} is not finite and non-negative"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn same_dim(a: &PointSet, b: &PointSet) -> Result<()> {
+    if a.dim != b.dim {
+        return Err(Error::InvalidArgument(format!(
+            "the shapes' features have {} and {} columns",
+            a.dim, b.dim
+        )));
+    }
+    Ok(())
+}
+
+/// Squared L2 distance of two feature rows, accumulated in f64.
+fn dist2(x: &[f32], y: &[f32]) -> f64 {
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| {
+            let d = (*a - *b) as f64;
+            d * d
+        })
+        .sum()
+}
+
+/// For every row of `a`, the `k` nearest rows of `b` (ascending distance, ties to the
+/// lower index) with their squared distances. Parallel over rows of `a`.
+fn nearest(
+    a: &PointSet,
+    b: &PointSet,
+    k: usize,
+    skip: impl Fn(usize, usize) -> bool + Sync,
+) -> Vec<Vec<(u32, f64)>> {
+    use rayon::prelude::*;
+    (0..a.len())
+        .into_par_iter()
+        .map(|i| {
+            let q = a.row(i);
+            let mut best: Vec<(u32, f64)> = Vec::with_capacity(k + 1);
+            for j in 0..b.len() {
+                if skip(i, j) {
+                    continue;
+                }
+                let d = dist2(q, b.row(j));
+                if best.len() == k && d >= best[k - 1].1 {
+                    continue;
+                }
+                let pos = best.partition_point(|&(_, e)| e <= d);
+                best.insert(pos, (j as u32, d));
+                best.truncate(k);
+            }
+            best
+        })
+        .collect()
+}
