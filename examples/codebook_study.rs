@@ -6,12 +6,16 @@
 //! `symmetry.txt`). Prints the fraction of matches within 0.08 D for several `k_BoF`,
 //! and the mean number of words a vertex effectively uses (exp of the entropy of theta).
 //!
-//!     cargo run --release --example codebook_study [-- ../shared/data/scape]
+//!     cargo run --release --example codebook_study [-- ../shared/data/scape] [--spectral]
+//!
+//! `--spectral`: the default `k_BoF` only, with spectral matching next to raw.
 
 use std::time::Instant;
 
 use ldf::codebook::{Codebook, CodebookParams};
 use ldf::lgabof::LgaBofParams;
+use ldf::matching::spectral::{spectral_matches, SpectralParams};
+use ldf::matching::PointSet;
 use ldf::progress::NoProgress;
 use ldf::Mesh;
 
@@ -41,7 +45,10 @@ fn main() {
     );
     let pairs = [(10usize, 20usize), (30, 45), (60, 12)];
     let tests: Vec<(Mesh, Mesh)> = pairs.iter().map(|&(a, b)| (read(a), read(b))).collect();
-    for k_bof in [0.25, 0.5, 1.0, 2.0, 4.0, 8.0] {
+    let only_default = std::env::args().any(|a| a == "--spectral");
+    let widths: &[f64] = if only_default { &[1.0] } else { &[0.25, 0.5, 1.0, 2.0, 4.0, 8.0] };
+    for &k_bof in widths {
+        let (mut s_strict, mut s_tolerant) = (0usize, 0usize);
         let cbk = Codebook {
             k_bof,
             ..cb.clone()
@@ -96,6 +103,31 @@ fn main() {
                 tolerant += (err.min(err_m) <= 0.08) as usize;
                 total += 1;
             }
+            if only_default {
+                let sample_matrix = |f: &ldf::geodesic::sampling::Fps, n: usize| -> Vec<f64> {
+                    let fields = f.fields.as_ref().unwrap();
+                    let k = f.samples.len();
+                    let mut d = vec![0.0; k * k];
+                    for i in 0..k {
+                        for j in 0..k {
+                            let dij = fields[i * n + f.samples[j] as usize] as f64;
+                            let dji = fields[j * n + f.samples[i] as usize] as f64;
+                            d[i * k + j] = if i == j { 0.0 } else { 0.5 * (dij + dji) };
+                        }
+                    }
+                    d
+                };
+                let (da, db) = (sample_matrix(&fa, a.vertex_count()), sample_matrix(&fb, n));
+                let pa = PointSet { features: &ba, dim: len, distances: &da, diameter: fa.diameter };
+                let pb = PointSet { features: &bb, dim: len, distances: &db, diameter: fb.diameter };
+                for m in spectral_matches(&pa, &pb, &SpectralParams::default()).unwrap() {
+                    let truth = fa.samples[m.source as usize] as usize;
+                    let err = fields[m.target as usize * n + truth] as f64 / fb.diameter;
+                    let err_m = fields[m.target as usize * n + symmetry[truth]] as f64 / fb.diameter;
+                    s_strict += (err <= 0.08) as usize;
+                    s_tolerant += (err.min(err_m) <= 0.08) as usize;
+                }
+            }
         }
         println!(
             "k_BoF {k_bof:5}: {:.1} words per vertex; raw LGA-BoF matches within 0.08 D: {:.1}% strict, {:.1}% mirror-tolerant ({total} matches)",
@@ -103,5 +135,12 @@ fn main() {
             100.0 * strict as f64 / total as f64,
             100.0 * tolerant as f64 / total as f64
         );
+        if only_default {
+            println!(
+                "            spectral LGA-BoF matches within 0.08 D: {:.1}% strict, {:.1}% mirror-tolerant",
+                100.0 * s_strict as f64 / total as f64,
+                100.0 * s_tolerant as f64 / total as f64
+            );
+        }
     }
 }

@@ -1,6 +1,6 @@
-//! The per-vertex low-level descriptor that words are made of: the paper's SI-HKS (6)
-//! + modified AGD (1) by default, or another signature the mesh computes, or columns
-//! the caller supplies (any per-vertex descriptor can feed the framework).
+//! The per-vertex low-level descriptor that words are made of: by default the paper's
+//! SI-HKS (6 columns) and modified AGD (1), or another signature the mesh computes, or
+//! columns the caller supplies (any per-vertex descriptor can feed the framework).
 
 use crate::error::{Error, Result};
 use crate::geodesic::DEFAULT_SAMPLES;

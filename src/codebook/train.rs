@@ -149,7 +149,7 @@ impl Codebook {
     /// training scaling, then quantized. Non-finite values are refused.
     pub fn assign(&self, descriptors: &[f64]) -> Result<Vec<f64>> {
         let dim = self.dim();
-        if descriptors.len() % dim != 0 {
+        if !descriptors.len().is_multiple_of(dim) {
             return Err(Error::InvalidArgument(format!(
                 "{} descriptor values are not rows of {dim}",
                 descriptors.len()

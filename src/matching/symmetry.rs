@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 /// candidates.
 pub fn symmetric_pairs(shape: &PointSet, exclusion: f64) -> Result<Vec<Match>> {
     shape.validate("shape", true)?;
-    if !(exclusion.is_finite() && exclusion >= 0.0 && exclusion < 1.0) {
+    if !(0.0..1.0).contains(&exclusion) {
         return Err(Error::InvalidArgument(format!(
             "exclusion radius {exclusion} must lie in [0, 1) (a fraction of the diameter)"
         )));
