@@ -21,7 +21,8 @@ use ldf::Mesh;
 
 fn main() {
     let dir = std::env::args()
-        .nth(1)
+        .skip(1)
+        .find(|a| !a.starts_with("--"))
         .unwrap_or_else(|| "../shared/data/scape".into());
     let read = |i: usize| Mesh::read(format!("{dir}/meshes/mesh{i:03}.ply")).expect("mesh");
     let symmetry: Vec<usize> = std::fs::read_to_string(format!("{dir}/symmetry.txt"))
