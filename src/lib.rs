@@ -14,6 +14,8 @@
 
 // The compiler holds every module but `ffi` to safe code.
 #[deny(unsafe_code)]
+pub mod codebook;
+#[deny(unsafe_code)]
 pub mod container;
 #[deny(unsafe_code)]
 pub mod error;
