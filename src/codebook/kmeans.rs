@@ -504,77 +504,119 @@ fn imwk_seeds(
     }
     let have = order.len();
     if have < k {
-        // Greedy k-means++-style top-up on all points: candidates drawn proportionally
-        // to the weighted distance to the nearest seed; equal weights for the new seeds.
-        let equal = vec![1.0 / dim as f64; dim];
-        let coef = |w: &[f64]| -> Vec<f64> { w.iter().map(|&x| pow_beta(x, beta)).collect() };
-        let a_equal = coef(&equal);
-        let mut closest = vec![f64::INFINITY; n];
-        with_pow!(beta, |p| {
-            for j in 0..have {
-                let a = coef(&weights[j * dim..(j + 1) * dim]);
-                fold_closest(
-                    p,
-                    data,
-                    dim,
-                    &mut closest,
-                    &centres[j * dim..(j + 1) * dim],
-                    &a,
-                );
-            }
-        });
-        for j in have..k {
-            progress.report(INIT_SHARE * (0.8 + 0.2 * j as f64 / k as f64));
-            progress.check("the iMWK-means initialisation")?;
-            let pick = if j == 0 {
-                let i = rng.below(n);
-                with_pow!(beta, |p| fold_closest(
-                    p,
-                    data,
-                    dim,
-                    &mut closest,
-                    &data[i * dim..(i + 1) * dim],
-                    &a_equal
-                ));
-                Some(i)
-            } else {
-                with_pow!(beta, |p| greedy_draw(
-                    p,
-                    data,
-                    dim,
-                    &mut closest,
-                    &a_equal,
-                    trials(k),
-                    rng
-                ))
-            };
-            let pick = match pick {
-                Some(i) => i,
-                None => {
-                    // Every point sits on a seed under the seeds' weights (beta = 1
-                    // weights can ignore features): fall back to Euclidean distances.
-                    let ones = vec![1.0; dim];
-                    let mut eu = vec![f64::INFINITY; n];
-                    for c in centres.chunks_exact(dim) {
-                        fold_closest(Sq, data, dim, &mut eu, c, &ones);
-                    }
-                    let i = draw_proportional(&eu, rng).expect("at least k distinct points");
-                    with_pow!(beta, |p| fold_closest(
-                        p,
-                        data,
-                        dim,
-                        &mut closest,
-                        &data[i * dim..(i + 1) * dim],
-                        &a_equal
-                    ));
-                    i
-                }
-            };
-            centres.extend_from_slice(&data[pick * dim..(pick + 1) * dim]);
-            weights.extend_from_slice(&equal);
+        // The top-up runs on the initialisation's points, or on all when those have too
+        // few distinct points left.
+        let sub: Vec<f64>;
+        let (pts, m) = if rows.len() < n {
+            sub = rows
+                .iter()
+                .flat_map(|&i| &data[i * dim..(i + 1) * dim])
+                .copied()
+                .collect();
+            (&sub[..], rows.len())
+        } else {
+            (data, n)
+        };
+        if !top_up(
+            pts,
+            m,
+            dim,
+            beta,
+            k,
+            &mut centres,
+            &mut weights,
+            rng,
+            progress,
+        )? {
+            centres.truncate(have * dim);
+            weights.truncate(have * dim);
+            let done = top_up(
+                data,
+                n,
+                dim,
+                beta,
+                k,
+                &mut centres,
+                &mut weights,
+                rng,
+                progress,
+            )?;
+            debug_assert!(done, "at least k distinct points");
         }
     }
     Ok((centres, weights, count))
+}
+
+/// Greedy k-means++-style top-up of the seeds to `k`, drawing from the `m` points `pts`:
+/// of `2 + ln k` candidates drawn with probability proportional to the weighted distance
+/// to the nearest seed (each seed with its own weights), the one that lowers the total
+/// most; the new seeds get equal weights. `false` when the points ran out of positive
+/// distances (too few distinct points among them).
+#[allow(clippy::too_many_arguments)]
+fn top_up(
+    pts: &[f64],
+    m: usize,
+    dim: usize,
+    beta: f64,
+    k: usize,
+    centres: &mut Vec<f64>,
+    weights: &mut Vec<f64>,
+    rng: &mut SplitMix64,
+    progress: &Tracker,
+) -> Result<bool> {
+    let have = centres.len() / dim;
+    let equal = vec![1.0 / dim as f64; dim];
+    let coef = |w: &[f64]| -> Vec<f64> { w.iter().map(|&x| pow_beta(x, beta)).collect() };
+    let a_equal = coef(&equal);
+    let ones = vec![1.0; dim];
+    let mut closest = vec![f64::INFINITY; m];
+    let mut euclid = vec![f64::INFINITY; m];
+    for j in 0..have {
+        let (c, a) = (
+            &centres[j * dim..(j + 1) * dim],
+            coef(&weights[j * dim..(j + 1) * dim]),
+        );
+        with_pow!(beta, |p| fold_closest(p, pts, dim, &mut closest, c, &a));
+        fold_closest(Sq, pts, dim, &mut euclid, c, &ones);
+    }
+    for j in have..k {
+        progress.report(INIT_SHARE * (0.8 + 0.2 * j as f64 / k as f64));
+        progress.check("the iMWK-means initialisation")?;
+        let pick = if j == 0 {
+            Some(rng.below(m))
+        } else {
+            match with_pow!(beta, |p| greedy_draw(
+                p,
+                pts,
+                dim,
+                &mut closest,
+                &a_equal,
+                trials(k),
+                rng
+            )) {
+                Some(i) => Some(i),
+                // Every point sits on a seed under the seeds' weights (beta = 1 weights
+                // can ignore features): draw by Euclidean distance instead.
+                None => draw_proportional(&euclid, rng),
+            }
+        };
+        let Some(i) = pick else {
+            return Ok(false);
+        };
+        let c = &pts[i * dim..(i + 1) * dim];
+        with_pow!(beta, |p| fold_closest(
+            p,
+            pts,
+            dim,
+            &mut closest,
+            c,
+            &a_equal
+        ));
+        fold_closest(Sq, pts, dim, &mut euclid, c, &ones);
+        centres.extend_from_slice(c);
+        weights.extend_from_slice(&equal);
+    }
+    Ok(true)
 }
 
 /// The iteration's state: centres and weights of the `k` clusters.
@@ -813,7 +855,7 @@ fn assign_block<P: PowFn>(
         .zip(previous)
     {
         let (mut best, mut bd) = (0usize, f64::INFINITY);
-        for j0 in (0..kp).step_by(LANES) {
+        for j0 in (0..k).step_by(LANES) {
             let mut acc = [0.0f64; LANES];
             for (v, &yv) in y.iter().enumerate() {
                 let cr: &[f64; LANES] = ct[v * kp + j0..v * kp + j0 + LANES].try_into().unwrap();
@@ -822,10 +864,14 @@ fn assign_block<P: PowFn>(
                     acc[t] += ar[t] * p.pow(yv - cr[t]);
                 }
             }
-            for (t, &d) in acc.iter().enumerate().take(k.saturating_sub(j0)) {
-                if d < bd {
-                    (best, bd) = (j0 + t, d);
-                }
+            let valid = &acc[..LANES.min(k - j0)];
+            // A vector minimum first; the (first) index only when it improves.
+            let m = valid
+                .iter()
+                .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+            if m < bd {
+                bd = m;
+                best = j0 + valid.iter().position(|&d| d == m).unwrap_or(0);
             }
         }
         *l = best as u32;

@@ -267,6 +267,7 @@ fn centre_of(data: &[f64], dim: usize, members: &[usize], beta: f64) -> Vec<f64>
 /// 0.01), until the centre or the membership stops changing (or `max_inner` rounds). The
 /// cluster is recorded if it has at least `theta` points, its points are removed, and the
 /// search repeats until no point is left.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn anomalous_clusters(
     data: &[f64],
     dim: usize,
@@ -405,7 +406,7 @@ mod tests {
         }
         let mut d = vec![1.0, 2.0, 4.0];
         weights_from_dispersion(&mut d, 3, 1.5, Regularise::Constant(0.01)).unwrap();
-        let r = [1.01, 2.01, 4.01];
+        let r = [1.01f64, 2.01, 4.01];
         for v in 0..3 {
             let want = 1.0 / (0..3).map(|u| (r[v] / r[u]).powi(2)).sum::<f64>();
             assert!((d[v] - want).abs() < 1e-15);
