@@ -44,6 +44,8 @@
 
 use std::collections::HashSet;
 
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 use rayon::prelude::*;
 
 use super::minkowski::{
@@ -702,6 +704,9 @@ impl State<'_> {
                 };
             }
         }
+        if beta == 2.0 {
+            return self.assign_squared(labels, previous, contrib);
+        }
         let partials: Vec<(f64, usize)> = with_pow!(beta, |p| labels
             .par_chunks_mut(BLOCK)
             .zip(contrib.par_chunks_mut(BLOCK))
@@ -711,6 +716,95 @@ impl State<'_> {
                 assign_block(p, rows, dim, k, &ct, &at, lab, con, prev)
             })
             .collect());
+        let mut criterion = 0.0;
+        let mut changed = 0;
+        for (c, m) in partials {
+            criterion += c;
+            changed += m;
+        }
+        (criterion, changed)
+    }
+
+    /// [`Self::assign`] for `beta = 2`: `sum_v a_kv (y_v - c_kv)^2 = sum_v a_kv y_v^2 -
+    /// 2 sum_v a_kv c_kv y_v + sum_v a_kv c_kv^2`, the first two terms for a sub-block of
+    /// points as one matrix product (faer's, sequential, SIMD chosen at run time), as
+    /// scikit-learn does; the chosen cluster's distance is then recomputed directly, so
+    /// the contributions and the criterion carry no cancellation error. Only labels at a
+    /// near-tie (within rounding) can differ from the direct kernel.
+    fn assign_squared(
+        &self,
+        labels: &mut [u32],
+        previous: &[u32],
+        contrib: &mut [f64],
+    ) -> (f64, usize) {
+        let (k, dim) = (self.k, self.dim);
+        let coef: Vec<f64> = if self.unit_coefficients {
+            vec![1.0; k * dim]
+        } else {
+            self.weights.iter().map(|&w| w * w).collect()
+        };
+        // K x (2dim + 1), column-major: [a | -2 a c | sum_v a c^2], against
+        // [y^2; y; 1] per point.
+        let depth = 2 * dim + 1;
+        let mut wt = vec![0.0; k * depth];
+        for j in 0..k {
+            for v in 0..dim {
+                let (a, c) = (coef[j * dim + v], self.centres[j * dim + v]);
+                wt[v * k + j] = a;
+                wt[(dim + v) * k + j] = -2.0 * a * c;
+                wt[2 * dim * k + j] += a * c * c;
+            }
+        }
+        let wt = MatRef::from_column_major_slice(&wt, k, depth);
+        let centres = &self.centres;
+        let partials: Vec<(f64, usize)> = labels
+            .par_chunks_mut(BLOCK)
+            .zip(contrib.par_chunks_mut(BLOCK))
+            .zip(self.data.par_chunks(BLOCK * dim))
+            .zip(previous.par_chunks(BLOCK))
+            .map(|(((lab, con), rows), prev)| {
+                let mut yt = vec![1.0; SUB * depth];
+                let mut dst = vec![0.0; k * SUB];
+                let (mut sum, mut changed) = (0.0, 0usize);
+                for (((rows, lab), con), prev) in rows
+                    .chunks(SUB * dim)
+                    .zip(lab.chunks_mut(SUB))
+                    .zip(con.chunks_mut(SUB))
+                    .zip(prev.chunks(SUB))
+                {
+                    let r = lab.len();
+                    for (col, y) in yt.chunks_exact_mut(depth).zip(rows.chunks_exact(dim)) {
+                        for v in 0..dim {
+                            col[v] = y[v] * y[v];
+                            col[dim + v] = y[v];
+                        }
+                    }
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut dst[..k * r], k, r),
+                        Accum::Replace,
+                        wt,
+                        MatRef::from_column_major_slice(&yt[..depth * r], depth, r),
+                        1.0,
+                        Par::Seq,
+                    );
+                    for (i, d) in dst[..k * r].chunks_exact(k).enumerate() {
+                        let best = first_min(d);
+                        let y = &rows[i * dim..(i + 1) * dim];
+                        let exact = wdist(
+                            Sq,
+                            y,
+                            &centres[best * dim..(best + 1) * dim],
+                            &coef[best * dim..(best + 1) * dim],
+                        );
+                        lab[i] = best as u32;
+                        con[i] = exact;
+                        sum += exact;
+                        changed += (best as u32 != prev[i]) as usize;
+                    }
+                }
+                (sum, changed)
+            })
+            .collect();
         let mut criterion = 0.0;
         let mut changed = 0;
         for (c, m) in partials {
@@ -825,6 +919,42 @@ impl State<'_> {
     }
 }
 
+/// The index of the first smallest value (`d` non-empty, no NaN): a minimum and its
+/// index per lane, then the lowest index among the lanes holding the minimum.
+#[inline(always)]
+fn first_min(d: &[f64]) -> usize {
+    let mut mins = [f64::INFINITY; LANES];
+    let mut idx = [usize::MAX; LANES];
+    let mut chunks = d.chunks_exact(LANES);
+    for (c, chunk) in chunks.by_ref().enumerate() {
+        for t in 0..LANES {
+            if chunk[t] < mins[t] {
+                mins[t] = chunk[t];
+                idx[t] = c * LANES + t;
+            }
+        }
+    }
+    let base = d.len() - chunks.remainder().len();
+    for (t, &x) in chunks.remainder().iter().enumerate() {
+        if x < mins[t] {
+            mins[t] = x;
+            idx[t] = base + t;
+        }
+    }
+    let m = mins
+        .iter()
+        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+    let mut best = usize::MAX;
+    for t in 0..LANES {
+        if mins[t] == m && idx[t] < best {
+            best = idx[t];
+        }
+    }
+    best.min(d.len() - 1)
+}
+
+/// Points per matrix product in the `beta = 2` assignment.
+const SUB: usize = 256;
 /// Clusters per register block of the assignment kernel.
 const LANES: usize = 8;
 
