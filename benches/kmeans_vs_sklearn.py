@@ -7,11 +7,13 @@ since real scaled SI-HKS + AGD descriptors are not produced by libldf yet. It is
 to a temporary raw float64 file that `target/release/examples/kmeans_bench` reads, so
 both sides cluster the same bits.
 
+Timings: wall-clock of the fit alone (data generation and loading excluded); with
+--reps R, the three runs are interleaved R times and the minimum and median are given.
+
 Threads: scikit-learn's Lloyd runs on OpenMP threads, set with threadpoolctl
 (`threadpool_limits(THREADS)`) and OMP_NUM_THREADS / OPENBLAS_NUM_THREADS set before
 numpy is imported; libldf on a rayon pool of THREADS (`--threads`, which sets the global
-pool). Timings are wall-clock, one run each after nothing else (no warm-up: each is
-seconds long), data loading excluded.
+pool).
 
 Prints one line per run and the ratios libldf / scikit-learn. Never fails on a time.
 """
@@ -30,6 +32,7 @@ ap.add_argument("--threads", type=int, default=2)
 ap.add_argument("--seed", type=int, default=0)
 ap.add_argument("--bin", default=None, help="kmeans_bench binary")
 ap.add_argument("--extra", default="", help="extra arguments for the MWK-means run")
+ap.add_argument("--reps", type=int, default=1, help="interleaved repetitions (min, median)")
 args = ap.parse_args()
 
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -64,22 +67,18 @@ with tempfile.TemporaryDirectory() as tmp:
     path = os.path.join(tmp, "points.f64")
     data.astype("<f8").tofile(path)
 
-    with threadpool_limits(args.threads):
-        km = KMeans(
-            n_clusters=args.k,
-            n_init=1,
-            init="k-means++",
-            algorithm="lloyd",
-            random_state=args.seed,
-        )
-        t = time.perf_counter()
-        km.fit(data)
-        sk = time.perf_counter() - t
-    sk_conv = km.n_iter_ < km.max_iter
-    print(
-        f"scikit-learn KMeans (lloyd, k-means++, n_init=1, tol=1e-4, max_iter=300): "
-        f"{sk:.3f} s, iterations {km.n_iter_}, converged {sk_conv}, inertia {km.inertia_:.6e}"
-    )
+    def sklearn_run():
+        with threadpool_limits(args.threads):
+            km = KMeans(
+                n_clusters=args.k,
+                n_init=1,
+                init="k-means++",
+                algorithm="lloyd",
+                random_state=args.seed,
+            )
+            t = time.perf_counter()
+            km.fit(data)
+            return time.perf_counter() - t, km
 
     def ours(method, extra=""):
         cmd = [
@@ -90,16 +89,39 @@ with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, RAYON_NUM_THREADS=str(args.threads))
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
         line = out.strip().splitlines()[-1]
-        kv = dict(f.split("=", 1) for f in line.split())
-        return kv
+        return dict(f.split("=", 1) for f in line.split())
 
     runs = [("MWK-means (defaults)", "mwk", args.extra), ("k-means++ / Lloyd", "kpp", "")]
+    times = {"sk": [], "mwk": [], "kpp": []}
+    last = {}
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    for rep in range(args.reps):
+        secs, km = sklearn_run()
+        times["sk"].append(secs)
+        for name, method, extra in runs:
+            kv = ours(method, extra)
+            times[method].append(float(kv["seconds"]))
+            last[method] = kv
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+
+    def stat(v):
+        v = sorted(v)
+        return v[0], v[len(v) // 2]
+
+    sk_min, sk_med = stat(times["sk"])
+    sk_conv = km.n_iter_ < km.max_iter
+    print(
+        f"scikit-learn KMeans (lloyd, k-means++, n_init=1, tol=1e-4, max_iter=300): "
+        f"min {sk_min:.3f} s, median {sk_med:.3f} s over {args.reps}, iterations {km.n_iter_}, "
+        f"converged {sk_conv}, inertia {km.inertia_:.6e}"
+    )
     for name, method, extra in runs:
-        kv = ours(method, extra)
-        secs = float(kv["seconds"])
+        kv = last[method]
+        mn, md = stat(times[method])
         print(
-            f"libldf {name}: {secs:.3f} s ({secs / sk:.2f}x scikit-learn), iterations "
-            f"{kv['iterations']}, converged {kv['converged']}, criterion {kv['criterion']}"
+            f"libldf {name}: min {mn:.3f} s ({mn / sk_min:.2f}x scikit-learn), median {md:.3f} s "
+            f"({md / sk_med:.2f}x), iterations {kv['iterations']}, converged {kv['converged']}, "
+            f"criterion {kv['criterion']}"
             + (f", anomalous clusters {kv['anomalous']}" if method == "mwk" else "")
             + f", re-seeded {kv['reseeded']}, non-empty {kv['nonempty']}"
         )

@@ -1011,3 +1011,82 @@ fn assign_block<P: PowFn>(
     }
     (sum, changed)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The matrix-product kernel (beta = 2) and the direct one give the same labels and
+    /// the same contributions (both recomputed directly) on random data and weights.
+    #[test]
+    fn squared_kernel_matches_the_direct_kernel() {
+        let (n, dim, k) = (3000, 7, 37);
+        let mut rng = SplitMix64::new(3);
+        let data: Vec<f64> = (0..n * dim).map(|_| 2.0 * rng.unit() - 1.0).collect();
+        let centres: Vec<f64> = (0..k * dim).map(|_| 2.0 * rng.unit() - 1.0).collect();
+        let mut weights: Vec<f64> = (0..k * dim).map(|_| rng.unit() + 0.01).collect();
+        for row in weights.chunks_mut(dim) {
+            let s: f64 = row.iter().sum();
+            row.iter_mut().for_each(|w| *w /= s);
+        }
+        let state = State {
+            data: &data,
+            n,
+            dim,
+            k,
+            beta: 2.0,
+            centres: centres.clone(),
+            weights: weights.clone(),
+            update_weights: true,
+            unit_coefficients: false,
+        };
+        let previous = vec![u32::MAX; n];
+        let (mut l1, mut c1) = (vec![0; n], vec![0.0; n]);
+        let (crit, changed) = state.assign_squared(&mut l1, &previous, &mut c1);
+        assert_eq!(changed, n);
+        // The direct kernel on the same padded layout as `assign` builds.
+        let kp = k.div_ceil(LANES) * LANES;
+        let (mut ct, mut at) = (vec![0.0; dim * kp], vec![0.0; dim * kp]);
+        for j in 0..k {
+            for v in 0..dim {
+                ct[v * kp + j] = centres[j * dim + v];
+                at[v * kp + j] = weights[j * dim + v].powi(2);
+            }
+        }
+        let (mut l2, mut c2) = (vec![0; n], vec![0.0; n]);
+        let (crit2, _) = assign_block(Sq, &data, dim, k, &ct, &at, &mut l2, &mut c2, &previous);
+        assert_eq!(l1, l2);
+        for (a, b) in c1.iter().zip(&c2) {
+            assert!((a - b).abs() <= 1e-15 * b.max(1e-300), "{a} {b}");
+        }
+        assert!((crit - crit2).abs() <= 1e-12 * crit2);
+    }
+
+    #[test]
+    fn first_min_is_the_first_smallest() {
+        let mut rng = SplitMix64::new(5);
+        for len in 1..40 {
+            let d: Vec<f64> = (0..len).map(|_| (rng.unit() * 4.0).floor()).collect();
+            let want = (0..len).fold(0, |b, j| if d[j] < d[b] { j } else { b });
+            assert_eq!(first_min(&d), want, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn proportional_draws_follow_the_masses() {
+        let mut rng = SplitMix64::new(1);
+        let mut mass = vec![0.0; 3 * BLOCK + 5];
+        mass[7] = 1.0;
+        mass[2 * BLOCK + 1] = 3.0;
+        let mut hits = [0usize; 2];
+        for _ in 0..4000 {
+            match draw_proportional(&mass, &mut rng) {
+                Some(7) => hits[0] += 1,
+                Some(i) if i == 2 * BLOCK + 1 => hits[1] += 1,
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!((hits[1] as f64 / 4000.0 - 0.75).abs() < 0.03, "{hits:?}");
+        assert_eq!(draw_proportional(&[0.0; 10], &mut rng), None);
+    }
+}
