@@ -382,6 +382,20 @@ fn duplicate_points_constant_features_and_one_cluster() {
             "{e}"
         );
     }
+    // Every anomalous cluster dropped (theta above n): the seeds all come from the
+    // k-means++-style top-up.
+    let c = run(
+        &data,
+        3,
+        &ClusterParams {
+            k: 5,
+            anomalous_min_size: usize::MAX,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    check_weights(&c);
+    assert_eq!(c.criterion, 0.0);
     // k = 1: one cluster whose centre is the mean (beta 2) or the median (beta 1).
     let (data, _) = planted(&[300], 2, 1, 0.2, 8);
     for (beta, method) in [

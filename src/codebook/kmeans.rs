@@ -82,10 +82,11 @@ pub struct ClusterParams {
     /// Seed of the subsample and of the k-means++ draws. Default 0.
     pub seed: u64,
     /// The iMWK initialisation searches its anomalous clusters on a seeded subsample of
-    /// this many points when there are more (0: always on all points). Default 20,000:
-    /// on 0.5 M points the full search costs far more than the MWK-means run itself (see
-    /// the README), while a 20,000-point sample still finds the large anomalous patterns
-    /// that seed the run.
+    /// this many points when there are more (0: always on all points), and so does the
+    /// k-means++-style top-up. Default 20,000: on 0.5 M x 7 points the initialisation
+    /// then takes about 0.2 s instead of about 6 s, with no loss in the final criterion
+    /// measured (README, "Geometric words: MWK-means"); the largest anomalous patterns,
+    /// the ones that seed the run, are found in the sample too.
     pub init_sample: usize,
     /// The reference's `theta`: anomalous clusters with fewer points are dropped before the
     /// `k` largest are chosen. Default 0 (keep all, as the reference).
