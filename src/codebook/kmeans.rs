@@ -690,6 +690,9 @@ impl State<'_> {
     /// differ from `previous`.
     fn assign(&self, labels: &mut [u32], previous: &[u32], contrib: &mut [f64]) -> (f64, usize) {
         let (k, dim, beta) = (self.k, self.dim, self.beta);
+        if beta == 2.0 {
+            return self.assign_squared(labels, previous, contrib);
+        }
         // Transposed (dim x kp) centres and coefficients, padded with zero coefficients:
         // the inner loop runs over clusters.
         let kp = k.div_ceil(LANES) * LANES;
@@ -704,9 +707,6 @@ impl State<'_> {
                     pow_beta(self.weights[j * dim + v], beta)
                 };
             }
-        }
-        if beta == 2.0 {
-            return self.assign_squared(labels, previous, contrib);
         }
         let partials: Vec<(f64, usize)> = with_pow!(beta, |p| labels
             .par_chunks_mut(BLOCK)
