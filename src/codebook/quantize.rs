@@ -9,10 +9,14 @@ use crate::error::{Error, Result};
 
 /// The default `k_BoF` (the paper names none), by measurement
 /// (`cargo run --release --example codebook_study`: a K = 100 codebook from SCAPE
-/// mesh000-004, raw LGA-BoF matching of 400 FPS points on three test pairs, fraction
-/// within 0.08 D strict / mirror-tolerant): 0.25: 47.2% / 85.2%, 0.5: 48.4% / 85.8%,
-/// **1: 49.4% / 87.5%**, 2: 48.5% / 87.7%, 4: 47.1% / 87.7%, 8: 46.6% / 89.0%. At 1 a
-/// vertex effectively uses 1.9 words (exp of the entropy of `theta`).
+/// mesh000-004, raw LGA-BoF matching of 400 FPS points on three test pairs, 1200
+/// matches, fraction within 0.08 D strict / mirror-tolerant): 0.25: 49.5% / 86.7%,
+/// 0.5: 49.2% / 86.2%, **1: 49.0% / 85.9%**, 2: 46.4% / 84.8%, 4: 47.1% / 88.0%,
+/// 8: 46.8% / 89.7%. 0.25 to 1 tie within the noise (about 1.4 points at 1200
+/// matches); wider loses strict accuracy. 1 is kept: a vertex then effectively uses 2.1
+/// words (exp of the entropy of `theta`), so `theta` varies smoothly across word
+/// boundaries instead of being nearly hard. Spectral matching on the same bags: 52.8% /
+/// 88.4%.
 pub const DEFAULT_K_BOF: f64 = 1.0;
 
 /// Exponents beyond this give a zero share (see [`soft_assign`]).
