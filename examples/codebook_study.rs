@@ -47,7 +47,11 @@ fn main() {
     let pairs = [(10usize, 20usize), (30, 45), (60, 12)];
     let tests: Vec<(Mesh, Mesh)> = pairs.iter().map(|&(a, b)| (read(a), read(b))).collect();
     let only_default = std::env::args().any(|a| a == "--spectral");
-    let widths: &[f64] = if only_default { &[1.0] } else { &[0.25, 0.5, 1.0, 2.0, 4.0, 8.0] };
+    let widths: &[f64] = if only_default {
+        &[1.0]
+    } else {
+        &[0.25, 0.5, 1.0, 2.0, 4.0, 8.0]
+    };
     for &k_bof in widths {
         let (mut s_strict, mut s_tolerant) = (0usize, 0usize);
         let cbk = Codebook {
@@ -119,12 +123,23 @@ fn main() {
                     d
                 };
                 let (da, db) = (sample_matrix(&fa, a.vertex_count()), sample_matrix(&fb, n));
-                let pa = PointSet { features: &ba, dim: len, distances: &da, diameter: fa.diameter };
-                let pb = PointSet { features: &bb, dim: len, distances: &db, diameter: fb.diameter };
+                let pa = PointSet {
+                    features: &ba,
+                    dim: len,
+                    distances: &da,
+                    diameter: fa.diameter,
+                };
+                let pb = PointSet {
+                    features: &bb,
+                    dim: len,
+                    distances: &db,
+                    diameter: fb.diameter,
+                };
                 for m in spectral_matches(&pa, &pb, &SpectralParams::default()).unwrap() {
                     let truth = fa.samples[m.source as usize] as usize;
                     let err = fields[m.target as usize * n + truth] as f64 / fb.diameter;
-                    let err_m = fields[m.target as usize * n + symmetry[truth]] as f64 / fb.diameter;
+                    let err_m =
+                        fields[m.target as usize * n + symmetry[truth]] as f64 / fb.diameter;
                     s_strict += (err <= 0.08) as usize;
                     s_tolerant += (err.min(err_m) <= 0.08) as usize;
                 }

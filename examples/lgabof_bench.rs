@@ -42,6 +42,9 @@ fn main() {
         rayon::current_num_threads()
     );
     let points = &fps.samples[..];
+    let nnz = theta.iter().filter(|&&x| x > 0.0).count() as f64 / mesh.vertex_count() as f64;
+    let big = theta.iter().filter(|&&x| x > 1e-6).count() as f64 / mesh.vertex_count() as f64;
+    println!("soft assignments: {nnz:.1} non-zero shares per vertex, {big:.1} above 1e-6");
     let study = std::env::args().any(|a| a == "--study");
     {
         let cap = ldf::lgabof::DEFAULT_NODES_PER_BALL;
@@ -62,7 +65,11 @@ fn main() {
         );
         let mut warm = f64::INFINITY;
         let c0 = cpu_seconds();
-        for _ in 0..3 {
+        let reps: usize = std::env::var("LDF_BENCH_REPS")
+            .ok()
+            .and_then(|r| r.parse().ok())
+            .unwrap_or(3);
+        for _ in 0..reps {
             let t = Instant::now();
             lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();
             warm = warm.min(t.elapsed().as_secs_f64());
@@ -70,7 +77,7 @@ fn main() {
         println!(
             "LGA-BoF, 400 points, defaults (nodes_per_ball {cap}, area-weighted): first call {cold:.3} s \
              (anchor marches included); with the anchor marches cached {warm:.3} s (best of 3; {:.3} s CPU per run)",
-            (cpu_seconds() - c0) / 3.0
+            (cpu_seconds() - c0) / reps as f64
         );
         if !study {
             return;

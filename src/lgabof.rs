@@ -21,11 +21,13 @@
 //! V ~ sum_i sum_c w_i theta_i exp(-k_gd g(i, c) / sigma_gd) Phi_c^T = (E A)^T Phi
 //! ```
 //!
-//! symmetrized as `(V + V^T) / 2`. Only one end of each pair moves, by at most an
+//! symmetrized as `(V + V^T) / 2`, computed as `G Phi` with `G = (E A)^T` gathered
+//! from each vertex's non-zero shares (about two of the `K`). Only one end of each pair moves, by at most an
 //! anchor cell's radius, and every vertex's mass stays in the sum (dropping vertices to
 //! a subsample would lose it). With every vertex an anchor (`nodes_per_ball = None`) it
 //! is the exact sum, up to the symmetrization of the kernel rather than the distance.
-//! Two GEMM-shaped products per ball: `E A` (`q x m` by `m x K`) and `(E A)^T Phi`
+//! Per ball, `G = (E A)^T` costs `m q` per non-zero share (the soft assignments are
+//! sparse: a vertex uses about two words) and `V = G Phi` is one GEMM-shaped product
 //! (`K x q` by `q x K`). Distances are the surface's geodesics (the marches are not
 //! restricted to the ball).
 //!
@@ -116,8 +118,11 @@ struct Scratch {
     /// Per anchor: its cell index in the current ball, or `u32::MAX`.
     cell: Vec<u32>,
     cells: Vec<u32>,
+    /// `G`, `k x q`.
     a: Vec<f64>,
+    /// `E`, `m x q`.
     e: Vec<f64>,
+    /// `Phi`, `q x k`.
     phi: Vec<f64>,
 }
 
@@ -180,6 +185,7 @@ pub fn lgabof(
     };
     let mass = &mesh.operators().mass;
     let geo = mesh.local_geodesics();
+    let sparse = SparseTheta::new(theta, k);
     let rows: Vec<Vec<f32>> = points
         .par_iter()
         .map_init(
@@ -194,7 +200,7 @@ pub fn lgabof(
             },
             |s, &p| {
                 geo.march(&mut s.ws, &[(p, 0.0)], radius)?;
-                Ok(ball_bof(&ball, theta, k, mass, params.weighting, s))
+                Ok(ball_bof(&ball, &sparse, k, mass, params.weighting, s))
             },
         )
         .collect::<Result<_>>()?;
@@ -210,10 +216,43 @@ struct BallGeometry<'a> {
     anchor_bound: f64,
 }
 
+/// The non-zero shares of each vertex's soft assignment (compressed rows): a vertex
+/// effectively uses about two words, so the per-ball products skip the other 98.
+struct SparseTheta {
+    offsets: Vec<usize>,
+    words: Vec<u32>,
+    shares: Vec<f64>,
+}
+
+impl SparseTheta {
+    fn new(theta: &[f64], k: usize) -> SparseTheta {
+        let mut t = SparseTheta {
+            offsets: vec![0],
+            words: Vec::new(),
+            shares: Vec::new(),
+        };
+        for row in theta.chunks_exact(k) {
+            for (c, &x) in row.iter().enumerate() {
+                if x != 0.0 {
+                    t.words.push(c as u32);
+                    t.shares.push(x);
+                }
+            }
+            t.offsets.push(t.words.len());
+        }
+        t
+    }
+
+    fn row(&self, v: u32) -> (&[u32], &[f64]) {
+        let (a, b) = (self.offsets[v as usize], self.offsets[v as usize + 1]);
+        (&self.words[a..b], &self.shares[a..b])
+    }
+}
+
 /// The LGA-BoF of the ball that `s.ws` holds (its last march).
 fn ball_bof(
     geometry: &BallGeometry,
-    theta: &[f64],
+    theta: &SparseTheta,
     k: usize,
     mass: &[f64],
     weighting: BofWeighting,
@@ -233,32 +272,13 @@ fn ball_bof(
         }
     }
     let q = s.cells.len();
-
-    // A (m x k): weighted assignments; Phi (q x k): their sums per anchor cell.
-    s.a.clear();
-    s.phi.clear();
-    s.phi.resize(q * k, 0.0);
-    for &v in verts {
-        let w = match weighting {
-            BofWeighting::Area => mass[v as usize],
-            BofWeighting::Plain => 1.0,
-        };
-        let t = &theta[v as usize * k..(v as usize + 1) * k];
-        let cell = s.cell[owner[v as usize] as usize] as usize * k;
-        for (c, &x) in t.iter().enumerate() {
-            let wx = w * x;
-            s.a.push(wx);
-            s.phi[cell + c] += wx;
-        }
-    }
-    // E (q x m): the kernel of each cell's anchor march at the ball's vertices (every
+    // E (m x q): the kernel of each cell's anchor march at the ball's vertices (every
     // one is within the march's reach; see AnchorMarches). A march lists vertices
     // nearest first, and a ball vertex is within d(anchor, centre) + r of the anchor,
     // so each march is read only that far.
     s.e.clear();
-    s.e.resize(q * m, 0.0);
+    s.e.resize(m * q, 0.0);
     for (c, &a) in s.cells.iter().enumerate() {
-        let row = &mut s.e[c * m..(c + 1) * m];
         let to_centre = s.ws.distance(marches.fps.samples[a as usize]);
         let bound = (to_centre.min(geometry.anchor_bound) + geometry.reach_past_centre) as f32;
         let (entries, first) = marches.march_of(a).expect("cells near a ball are marched");
@@ -268,7 +288,30 @@ fn ball_bof(
             }
             let j = s.local[v as usize];
             if j != u32::MAX {
-                row[j as usize] = kv as f64;
+                s.e[j as usize * q + c] = kv as f64;
+            }
+        }
+    }
+    // G (k x q) = sum_i w_i theta_i E(i, .), Phi (q x k): the weighted shares summed
+    // per anchor cell; both from the non-zero shares only.
+    s.a.clear();
+    s.a.resize(k * q, 0.0);
+    s.phi.clear();
+    s.phi.resize(q * k, 0.0);
+    for (j, &v) in verts.iter().enumerate() {
+        let w = match weighting {
+            BofWeighting::Area => mass[v as usize],
+            BofWeighting::Plain => 1.0,
+        };
+        let cell = s.cell[owner[v as usize] as usize] as usize * k;
+        let e_row = &s.e[j * q..(j + 1) * q];
+        let (words, shares) = theta.row(v);
+        for (&c, &x) in words.iter().zip(shares) {
+            let wx = w * x;
+            s.phi[cell + c as usize] += wx;
+            let g_row = &mut s.a[c as usize * q..(c as usize + 1) * q];
+            for (g, &e) in g_row.iter_mut().zip(e_row) {
+                *g += wx * e;
             }
         }
     }
@@ -278,20 +321,10 @@ fn ball_bof(
     for &a in &s.cells {
         s.cell[a as usize] = u32::MAX;
     }
-    let a = MatRef::from_row_major_slice(&s.a, m, k);
-    let e = MatRef::from_row_major_slice(&s.e, q, m);
+    let g = MatRef::from_row_major_slice(&s.a, k, q);
     let phi = MatRef::from_row_major_slice(&s.phi, q, k);
-    let mut ea = Mat::<f64>::zeros(q, k);
-    matmul(ea.as_mut(), Accum::Replace, e, a, 1.0, Par::Seq);
     let mut v = Mat::<f64>::zeros(k, k);
-    matmul(
-        v.as_mut(),
-        Accum::Replace,
-        ea.as_ref().transpose(),
-        phi,
-        1.0,
-        Par::Seq,
-    );
+    matmul(v.as_mut(), Accum::Replace, g, phi, 1.0, Par::Seq);
     let mut out = Vec::with_capacity(bof_len(k));
     let mut largest = 0.0f64;
     for r in 0..k {

@@ -55,7 +55,10 @@ impl PointSet<'_> {
     }
 
     fn validate(&self, what: &str, geometric: bool) -> Result<()> {
-        if self.dim == 0 || self.features.is_empty() || !self.features.len().is_multiple_of(self.dim) {
+        if self.dim == 0
+            || self.features.is_empty()
+            || !self.features.len().is_multiple_of(self.dim)
+        {
             return Err(Error::InvalidArgument(format!(
                 "{what}: {} feature values are not rows of {} (and at least one row)",
                 self.features.len(),
