@@ -16,6 +16,8 @@
 #[deny(unsafe_code)]
 pub mod container;
 #[deny(unsafe_code)]
+pub mod dbn;
+#[deny(unsafe_code)]
 pub mod error;
 pub mod ffi;
 #[deny(unsafe_code)]

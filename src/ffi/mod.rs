@@ -10,6 +10,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 mod args;
+pub mod dbn;
 pub mod geodesic;
 pub mod mesh;
 pub mod progress;
@@ -19,6 +20,7 @@ pub mod status;
 pub mod threads;
 pub mod version;
 
+pub use dbn::*;
 pub use geodesic::*;
 pub use mesh::*;
 pub use progress::LdfProgressFn;
