@@ -105,6 +105,50 @@ fn main() {
     println!("threads {}", rayon::current_num_threads());
     match args[0].as_str() {
         "peak" => println!("faer_peak_gflops {:.1}", peak()),
+        "step" => {
+            // One CD-1 step on a batch: best of 30 (robust to other load on the machine).
+            let (b, v, h): (usize, usize, usize) = (
+                args[1].parse().unwrap(),
+                args[2].parse().unwrap(),
+                args[3].parse().unwrap(),
+            );
+            let s = ldf::dbn::rng::Stream::new(1, &[1]);
+            let batch: Vec<f32> = (0..b * v).map(|k| s.uniform(k as u64)).collect();
+            let w: Vec<f32> = (0..v * h)
+                .map(|k| 0.01 * s.normal(k as u64) as f32)
+                .collect();
+            let mut rbm = ldf::dbn::Rbm::from_parts(
+                ldf::dbn::VisibleUnits::Bernoulli,
+                v,
+                h,
+                w,
+                vec![0.0; v],
+                vec![0.0; h],
+            )
+            .unwrap();
+            let mut st = ldf::dbn::CdState::new(v, h, b).unwrap();
+            let hy = ldf::dbn::CdHyper {
+                learning_rate: 0.1,
+                momentum: 0.9,
+                weight_decay: 2e-4,
+                cd_k: 1,
+            };
+            let mut best = f64::INFINITY;
+            for i in 0..30 {
+                let t = Instant::now();
+                rbm.cd_step(
+                    &mut st,
+                    &batch,
+                    b,
+                    &hy,
+                    ldf::dbn::Draws::Seeded(ldf::dbn::rng::Stream::new(0, &[i])),
+                )
+                .unwrap();
+                best = best.min(t.elapsed().as_secs_f64());
+            }
+            let flops = 10.0 * (b * v * h) as f64;
+            println!("step_ms {:.2} gflops {:.1}", best * 1e3, flops / best / 1e9);
+        }
         mode @ ("rbm" | "dbn") => {
             let rows: usize = args[2].parse().unwrap();
             let cols: usize = args[3].parse().unwrap();

@@ -2,20 +2,20 @@
 //!
 //! # Layout and blocking
 //!
-//! A mini-batch of `b` rows lives in two stacked buffers, each stored unit-major (all
-//! the batch's values of one unit are contiguous):
+//! A mini-batch of `b` rows lives in two stacked row-major buffers: `v_stack` holds the
+//! data `v0` (rows `0..b`) over the reconstruction `v1` (rows `b..2b`), `h_stack` holds
+//! `p(h | v0)` over `-p(h | v1)`, so the weight gradient `v0' p(h|v0) - v1' p(h|v1)` is
+//! one product `[v0; v1]' [p0; -p1]` with inner dimension `2b`. Row-major everything
+//! is the layout faer's kernels run fastest on for these shapes (measured, one thread,
+//! b = 100, 5050 x 1000: `v0 W` 115 GFLOP/s against 76 with unit-major batches).
 //!
-//! * `v_stack`: `n_visible` columns of `2b` values, the data `v0` (rows `0..b`) over
-//!   the reconstruction `v1` (rows `b..2b`);
-//! * `h_stack`: `n_hidden` columns of `2b` values, `p(h | v0)` over `-p(h | v1)`.
-//!
-//! so the weight gradient `v0' p(h|v0) - v1' p(h|v1)` is one product
-//! `[v0; v1]' [p0; -p1]` with inner dimension `2b`, and every parallel output block
-//! (a range of hidden units, of visible units, or of weight rows) is one contiguous
-//! chunk. Each block is one single-threaded faer GEMM followed, while the block is hot
-//! in cache, by its fused elementwise pass (bias, logistic, sampling, error, momentum
-//! and weight update). Blocks have fixed sizes and every sum runs inside one block in
-//! a fixed order, so the result bits do not depend on the thread count.
+//! Each product is split into fixed blocks of output columns (hidden units, visible
+//! units) or weight rows, each block one single-threaded faer GEMM, the blocks in
+//! parallel on the current rayon pool. The elementwise work (bias, logistic, sampling,
+//! errors) follows in a parallel pass over rows, the bias gradients in a pass over
+//! fixed column blocks, and the momentum and weight update is fused into the gradient
+//! product's blocks while they are hot in cache. Every sum runs inside one block in a
+//! fixed order, so the result bits do not depend on the thread count.
 //!
 //! # Sampling convention (Hinton, *A practical guide to training RBMs*, 2010, §3)
 //!
@@ -39,11 +39,30 @@ pub(crate) const HIDDEN_BLOCK: usize = 128;
 /// Visible units per output block of the reconstruction `h W'`.
 pub(crate) const VISIBLE_BLOCK: usize = 256;
 /// Weight rows per output block of the gradient product and the update.
-pub(crate) const WEIGHT_BLOCK: usize = 128;
+pub(crate) const WEIGHT_BLOCK: usize = 256;
 /// Rows per block of the inference products (next layer's data, forward pass).
 pub(crate) const ROW_BLOCK: usize = 512;
-/// Visible units per block when a batch is gathered into `v_stack`.
-const GATHER_BLOCK: usize = 64;
+
+/// Runs `f(first column, block)` on the fixed blocks of `width` columns of `m`, in
+/// parallel (a recursive split, so no allocation).
+fn par_col_blocks<F>(m: MatMut<'_, f32>, j0: usize, width: usize, f: &F)
+where
+    F: Fn(usize, MatMut<'_, f32>) + Sync,
+{
+    let n = m.ncols();
+    if n <= width {
+        if n > 0 {
+            f(j0, m);
+        }
+        return;
+    }
+    let half = n.div_ceil(width) / 2 * width;
+    let (l, r) = m.split_at_col_mut(half);
+    rayon::join(
+        || par_col_blocks(l, j0, width, f),
+        || par_col_blocks(r, j0 + half, width, f),
+    );
+}
 
 /// A trained (or being trained) RBM: `n_visible x n_hidden` weights, row-major, and the
 /// two bias vectors. `p(h_j = 1 | v) = sigmoid(sum_i v_i W_ij + c_j)`.
@@ -103,7 +122,7 @@ pub struct CdState {
     inc_c: Vec<f32>,
     grad_a: Vec<f32>,
     grad_c: Vec<f32>,
-    err_parts: Vec<f64>,
+    row_err: Vec<f64>,
 }
 
 fn product(a: usize, b: usize, what: &str) -> Result<usize> {
@@ -138,7 +157,7 @@ impl CdState {
             inc_c: vec![0.0; n_hidden],
             grad_a: vec![0.0; n_visible],
             grad_c: vec![0.0; n_hidden],
-            err_parts: vec![0.0; n_visible.div_ceil(VISIBLE_BLOCK)],
+            row_err: vec![0.0; max_batch],
         })
     }
 
@@ -360,8 +379,7 @@ impl Rbm {
         err
     }
 
-    /// `h_stack[part] = sigmoid(v_stack[part] W + c)` over fixed blocks of hidden
-    /// units, then what `mode` says.
+    /// `h_stack[part] = sigmoid(v_stack[part] W + c)`, then what `mode` says.
     fn hidden_pass(
         &self,
         st: &mut CdState,
@@ -371,73 +389,85 @@ impl Rbm {
         draws: &Draws<'_>,
     ) {
         let (v, h) = (self.n_visible, self.n_hidden);
-        let s = 2 * b;
-        let vmat = MatRef::from_column_major_slice_with_stride(&st.v_stack[..v * s], s, v, s)
-            .subrows(part * b, b);
+        let vpart =
+            MatRef::from_row_major_slice(&st.v_stack[part * b * v..(part + 1) * b * v], b, v);
         let wmat = MatRef::from_row_major_slice(&self.weights, v, h);
         let c = &self.hidden_bias;
-        st.h_stack[..h * s]
-            .par_chunks_mut(HIDDEN_BLOCK * s)
-            .zip(st.h_sample[..h * b].par_chunks_mut(HIDDEN_BLOCK * b))
-            .zip(st.grad_c.par_chunks_mut(HIDDEN_BLOCK))
-            .enumerate()
-            .for_each(|(blk, ((hc, hs), gc))| {
-                let j0 = blk * HIDDEN_BLOCK;
-                let nj = gc.len();
-                let dst = MatMut::from_column_major_slice_with_stride_mut(hc, s, nj, s)
-                    .subrows_mut(part * b, b);
-                gemm(dst, Accum::Replace, vmat, wmat.subcols(j0, nj), 1.0);
-                for jj in 0..nj {
-                    let j = j0 + jj;
-                    let cj = c[j];
-                    let col = &mut hc[jj * s..(jj + 1) * s];
-                    for x in col[part * b..(part + 1) * b].iter_mut() {
+        let (top, bottom) = st.h_stack[..2 * b * h].split_at_mut(b * h);
+        let hpart = if part == 0 { top } else { &mut *bottom };
+        par_col_blocks(
+            MatMut::from_row_major_slice_mut(hpart, b, h),
+            0,
+            HIDDEN_BLOCK,
+            &|j0, dst| {
+                let nj = dst.ncols();
+                gemm(dst, Accum::Replace, vpart, wmat.subcols(j0, nj), 1.0);
+            },
+        );
+        let samples = &mut st.h_sample[..b * h];
+        match mode {
+            HiddenMode::Sample(step) => hpart
+                .par_chunks_mut(h)
+                .zip(samples.par_chunks_mut(h))
+                .enumerate()
+                .for_each(|(r, (p, out))| {
+                    let base = (step * b + r) * h;
+                    for (j, ((x, o), cj)) in p.iter_mut().zip(out.iter_mut()).zip(c).enumerate() {
                         *x = sigmoid(*x + cj);
+                        *o = if draws.at(base + j) < *x { 1.0 } else { 0.0 };
                     }
-                    let out = &mut hs[jj * b..(jj + 1) * b];
-                    match mode {
-                        HiddenMode::Sample(step) => {
-                            let p = &col[part * b..(part + 1) * b];
-                            let base = step * b * h + j;
-                            for (r, (o, &q)) in out.iter_mut().zip(p).enumerate() {
-                                *o = if draws.at(base + r * h) < q { 1.0 } else { 0.0 };
+                }),
+            HiddenMode::Copy => hpart
+                .par_chunks_mut(h)
+                .zip(samples.par_chunks_mut(h))
+                .for_each(|(p, out)| {
+                    for ((x, o), cj) in p.iter_mut().zip(out.iter_mut()).zip(c) {
+                        *x = sigmoid(*x + cj);
+                        *o = *x;
+                    }
+                }),
+            HiddenMode::Final => {
+                hpart.par_chunks_mut(h).for_each(|p| {
+                    for (x, cj) in p.iter_mut().zip(c) {
+                        *x = -sigmoid(*x + cj);
+                    }
+                });
+                // sum_r p0 - p1, in row order per unit, over fixed blocks of units.
+                let (top, bottom) = st.h_stack[..2 * b * h].split_at(b * h);
+                st.grad_c
+                    .par_chunks_mut(HIDDEN_BLOCK)
+                    .enumerate()
+                    .for_each(|(blk, g)| {
+                        let j0 = blk * HIDDEN_BLOCK;
+                        g.fill(0.0);
+                        for r in 0..b {
+                            let p0 = &top[r * h + j0..r * h + j0 + g.len()];
+                            let p1 = &bottom[r * h + j0..r * h + j0 + g.len()];
+                            for ((g, x0), x1) in g.iter_mut().zip(p0).zip(p1) {
+                                *g += x0 + x1;
                             }
                         }
-                        HiddenMode::Copy => out.copy_from_slice(&col[part * b..(part + 1) * b]),
-                        HiddenMode::Final => {
-                            let (p0, p1) = col.split_at_mut(b);
-                            let mut g = 0.0f32;
-                            for (x0, x1) in p0.iter().zip(p1.iter_mut()) {
-                                g += *x0 - *x1;
-                                *x1 = -*x1;
-                            }
-                            gc[jj] = g;
-                        }
-                    }
-                }
-            });
+                    });
+            }
+        }
     }
 
-    /// `v_stack[1] = reconstruction(h_sample W' + a)` over fixed blocks of visible
-    /// units; returns the squared error against `v_stack[0]` when `first`, and stores
-    /// the visible bias gradient when `last`.
+    /// `v_stack[1] = reconstruction(h_sample W' + a)`; returns the squared error
+    /// against `v_stack[0]` when `first`, and stores the visible bias gradient when
+    /// `last`.
     fn visible_pass(&self, st: &mut CdState, b: usize, first: bool, last: bool) -> f64 {
         let (v, h) = (self.n_visible, self.n_hidden);
-        let s = 2 * b;
-        let hmat = MatRef::from_column_major_slice_with_stride(&st.h_sample[..h * b], b, h, b);
+        let hmat = MatRef::from_row_major_slice(&st.h_sample[..b * h], b, h);
         let wmat = MatRef::from_row_major_slice(&self.weights, v, h);
         let a = &self.visible_bias;
         let visible = self.visible;
-        st.v_stack[..v * s]
-            .par_chunks_mut(VISIBLE_BLOCK * s)
-            .zip(st.grad_a.par_chunks_mut(VISIBLE_BLOCK))
-            .zip(st.err_parts.par_iter_mut())
-            .enumerate()
-            .for_each(|(blk, ((vc, ga), err))| {
-                let i0 = blk * VISIBLE_BLOCK;
-                let ni = ga.len();
-                let dst =
-                    MatMut::from_column_major_slice_with_stride_mut(vc, s, ni, s).subrows_mut(b, b);
+        let (v0, v1) = st.v_stack[..2 * b * v].split_at_mut(b * v);
+        par_col_blocks(
+            MatMut::from_row_major_slice_mut(v1, b, v),
+            0,
+            VISIBLE_BLOCK,
+            &|i0, dst| {
+                let ni = dst.ncols();
                 gemm(
                     dst,
                     Accum::Replace,
@@ -445,54 +475,68 @@ impl Rbm {
                     wmat.subrows(i0, ni).transpose(),
                     1.0,
                 );
-                let mut e = 0.0f64;
-                for ii in 0..ni {
-                    let ai = a[i0 + ii];
-                    let (v0, v1) = vc[ii * s..(ii + 1) * s].split_at_mut(b);
-                    match visible {
-                        VisibleUnits::Bernoulli => {
-                            for x in v1.iter_mut() {
-                                *x = sigmoid(*x + ai);
-                            }
-                        }
-                        VisibleUnits::Gaussian => {
-                            for x in v1.iter_mut() {
-                                *x += ai;
-                            }
+            },
+        );
+        v1.par_chunks_mut(v)
+            .zip(v0.par_chunks(v))
+            .zip(st.row_err[..b].par_iter_mut())
+            .for_each(|((x1, x0), e)| {
+                match visible {
+                    VisibleUnits::Bernoulli => {
+                        for (x, ai) in x1.iter_mut().zip(a) {
+                            *x = sigmoid(*x + ai);
                         }
                     }
-                    if first {
-                        let mut se = 0.0f32;
-                        for (x0, x1) in v0.iter().zip(v1.iter()) {
-                            let d = x0 - x1;
-                            se += d * d;
+                    VisibleUnits::Gaussian => {
+                        for (x, ai) in x1.iter_mut().zip(a) {
+                            *x += ai;
                         }
-                        e += se as f64;
-                    }
-                    if last {
-                        let mut g = 0.0f32;
-                        for (x0, x1) in v0.iter().zip(v1.iter()) {
-                            g += x0 - x1;
-                        }
-                        ga[ii] = g;
                     }
                 }
-                *err = e;
+                if first {
+                    let mut se = 0.0f64;
+                    for (p, q) in x0.iter().zip(x1.iter()) {
+                        let d = (p - q) as f64;
+                        se += d * d;
+                    }
+                    *e = se;
+                }
             });
-        st.err_parts.iter().sum()
+        if last {
+            let (v0, v1) = (&*v0, &*v1);
+            st.grad_a
+                .par_chunks_mut(VISIBLE_BLOCK)
+                .enumerate()
+                .for_each(|(blk, g)| {
+                    let i0 = blk * VISIBLE_BLOCK;
+                    g.fill(0.0);
+                    for r in 0..b {
+                        let p = &v0[r * v + i0..r * v + i0 + g.len()];
+                        let q = &v1[r * v + i0..r * v + i0 + g.len()];
+                        for ((g, x0), x1) in g.iter_mut().zip(p).zip(q) {
+                            *g += x0 - x1;
+                        }
+                    }
+                });
+        }
+        if first {
+            st.row_err[..b].iter().sum()
+        } else {
+            0.0
+        }
     }
 
     /// Over fixed blocks of weight rows: `inc = m inc - lr wd W`, then
     /// `inc += alpha [v0; v1]' [p0; -p1]`, then `W += inc`.
     fn weight_pass(&mut self, st: &mut CdState, b: usize, alpha: f32, m: f32, decay: f32) {
         let (v, h) = (self.n_visible, self.n_hidden);
-        let s = 2 * b;
-        let hmat = MatRef::from_column_major_slice_with_stride(&st.h_stack[..h * s], s, h, s);
+        let vmat = MatRef::from_row_major_slice(&st.v_stack[..2 * b * v], 2 * b, v);
+        let hmat = MatRef::from_row_major_slice(&st.h_stack[..2 * b * h], 2 * b, h);
         self.weights
             .par_chunks_mut(WEIGHT_BLOCK * h)
             .zip(st.inc_w.par_chunks_mut(WEIGHT_BLOCK * h))
-            .zip(st.v_stack[..v * s].par_chunks(WEIGHT_BLOCK * s))
-            .for_each(|((wc, ic), vc)| {
+            .enumerate()
+            .for_each(|(blk, (wc, ic))| {
                 let ni = wc.len() / h;
                 for (i, x) in ic.iter_mut().zip(wc.iter()) {
                     *i = m * *i - decay * *x;
@@ -500,7 +544,7 @@ impl Rbm {
                 gemm(
                     MatMut::from_row_major_slice_mut(ic, ni, h),
                     Accum::Add,
-                    MatRef::from_row_major_slice(vc, ni, s),
+                    vmat.subcols(blk * WEIGHT_BLOCK, ni).transpose(),
                     hmat,
                     alpha,
                 );
@@ -558,21 +602,11 @@ impl Rbm {
     }
 }
 
-/// Copies `rows` of the row-major `data` (`n_visible` columns) into the top half of the
-/// unit-major `v_stack` (a blocked transpose, parallel over visible units).
+/// Copies `rows` of the row-major `data` (`n_visible` columns) into the top half of
+/// `v_stack`.
 pub(crate) fn gather(data: &[f32], n_visible: usize, rows: &[usize], v_stack: &mut [f32]) {
-    let s = 2 * rows.len();
-    v_stack[..n_visible * s]
-        .par_chunks_mut(GATHER_BLOCK * s)
-        .enumerate()
-        .for_each(|(blk, vc)| {
-            let i0 = blk * GATHER_BLOCK;
-            let ni = vc.len() / s;
-            for (r, &row) in rows.iter().enumerate() {
-                let src = &data[row * n_visible + i0..row * n_visible + i0 + ni];
-                for (ii, &x) in src.iter().enumerate() {
-                    vc[ii * s + r] = x;
-                }
-            }
-        });
+    v_stack[..rows.len() * n_visible]
+        .par_chunks_mut(n_visible)
+        .zip(rows.par_iter())
+        .for_each(|(dst, &r)| dst.copy_from_slice(&data[r * n_visible..(r + 1) * n_visible]));
 }
