@@ -34,6 +34,18 @@
 #define LDF_ABI_VERSION 1
 
 
+// The format version this build writes and the newest it reads.
+#define FORMAT_VERSION 1
+
+// The most hidden layers `LdfDbnParams` holds.
+#define LDF_DBN_MAX_LAYERS 8
+
+// First-layer visible units: values in `[0, 1]` taken as probabilities (the default).
+#define LDF_DBN_BERNOULLI 0
+
+// First-layer visible units: real values of unit variance (standardize the columns).
+#define LDF_DBN_GAUSSIAN 1
+
 // The vertex was kept: per-vertex outputs are defined for it.
 #define LDF_VERTEX_KEPT 0
 
@@ -137,6 +149,11 @@
 // and the descriptor would shift with `k`.
 #define DEFAULT_REFERENCE_AREA 2e4
 
+// A trained deep belief network (a `Box` around the Rust `Dbn`): immutable, so any
+// number of threads may run `ldf_dbn_forward`, `ldf_dbn_save` and the queries on one
+// network at once; only `ldf_dbn_free` must not race with them.
+typedef struct LdfDbn LdfDbn;
+
 // An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
 //
 // Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
@@ -155,6 +172,74 @@ typedef int32_t LdfStatus;
 // nothing. It is called from a libldf worker thread (not necessarily the caller's),
 // never from two threads at once, at most about 1000 times per solve.
 typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
+
+// What one epoch of one layer did, passed to `LdfDbnEpochFn`.
+typedef struct LdfDbnEpochReport {
+  // The layer being trained, 0-based from the bottom.
+  size_t layer;
+  // Hidden layers in the network.
+  size_t n_layers;
+  // The epoch just finished, 1-based.
+  size_t epoch;
+  // The most epochs the layer runs (early stopping may end it sooner).
+  size_t epochs;
+  // Mean squared error per value of the epoch's training reconstructions.
+  double train_error;
+  // Mean squared error per value of the mean-field reconstruction of the held-out
+  // rows; NaN without a hold-out (`holdout_fraction == 0`).
+  double holdout_error;
+} LdfDbnEpochReport;
+
+// Called after each epoch of each layer, from a libldf worker thread, never from two
+// threads at once. Return 0 to go on, anything else to cancel (`LDF_ERR_CANCELLED`,
+// no network).
+typedef int32_t (*LdfDbnEpochFn)(const struct LdfDbnEpochReport *report, void *user_data);
+
+// How to train a DBN. Fill with `ldf_dbn_params_default` and change what you need;
+// `params == NULL` means the defaults.
+typedef struct LdfDbnParams {
+  // Hidden layers used from `layer_sizes`, 1 ..= `LDF_DBN_MAX_LAYERS`. Default 3.
+  size_t n_layers;
+  // Hidden layer sizes, bottom up; the input size is `n_cols`. Default 1000, 800,
+  // 400 (the paper's net). Entries from `n_layers` on are ignored.
+  size_t layer_sizes[LDF_DBN_MAX_LAYERS];
+  // `LDF_DBN_BERNOULLI` (default) or `LDF_DBN_GAUSSIAN`: the first layer's visible units.
+  int32_t visible;
+  // Step on the mean mini-batch gradient, > 0. Default 0.1.
+  float learning_rate;
+  // Momentum of each layer's first `momentum_epochs` epochs, in `[0, 1)`. Default 0.5.
+  float initial_momentum;
+  // Momentum afterwards, in `[0, 1)`. Default 0.9.
+  float final_momentum;
+  // Epochs at `initial_momentum`. Default 5.
+  size_t momentum_epochs;
+  // L2 weight decay on the weights, >= 0. Default 2e-4.
+  float weight_decay;
+  // Standard deviation of the initial weights, >= 0. Default 0.01.
+  float init_scale;
+  // Rows per mini-batch, >= 1. Default 100.
+  size_t batch_size;
+  // Epochs per layer (at most), >= 1. Default 30.
+  size_t epochs;
+  // Gibbs steps of contrastive divergence (CD-k), >= 1. Default 1.
+  size_t cd_k;
+  // Fraction of rows held out for early stopping, in `[0, 1)`; 0 = off. Default 0.05.
+  double holdout_fraction;
+  // Epochs without a new best held-out error before a layer stops (keeping its
+  // best weights), >= 1. Default 5.
+  size_t patience;
+  // Seeds everything random in training. Default 0.
+  uint64_t seed;
+  // Progress fraction, about once per mini-batch (rate-limited); nonzero cancels.
+  // NULL = no reports.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+  // Per-layer, per-epoch report; nonzero cancels. NULL = no reports.
+  LdfDbnEpochFn on_epoch;
+  // Passed back to `on_epoch` unchanged.
+  void *on_epoch_user_data;
+} LdfDbnParams;
 
 // Sampling-based geodesic queries: how many farthest point samples, from which seed,
 // and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
@@ -291,6 +376,65 @@ typedef struct LdfSihksParams {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;
+// learning rate 0.1; momentum 0.5 for 5 epochs, then 0.9; weight decay 2e-4; initial
+// weights 0.01 N(0, 1); batches of 100; 30 epochs per layer; CD-1; 5% held out for
+// early stopping with patience 5; seed 0; no callbacks. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_dbn_params_default(struct LdfDbnParams *out);
+
+// Trains a DBN on `data`, `n_rows x n_cols` row-major floats (values in `[0, 1]`
+// for Bernoulli visible units, finite for Gaussian ones), greedily layer by layer
+// by contrastive divergence, and stores the new network in `*out`. `params == NULL`:
+// the defaults. Deterministic for a seed, whatever the thread count. Memory: the
+// caller's data is not copied; training holds about three `v x h` float arrays for
+// the layer in training and `n_rows x (h_l + h_(l+1))` floats of activations.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows or columns, a NaN or
+// infinite value, a value outside `[0, 1]` for Bernoulli units, a layer size 0,
+// parameters outside their domains); `LDF_ERR_TOO_LARGE` (sizes that overflow,
+// memory that cannot be had); `LDF_ERR_NUMERICAL` (training diverged: lower the
+// learning rate); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+LdfStatus ldf_dbn_train(const float *data,
+                        size_t n_rows,
+                        size_t n_cols,
+                        const struct LdfDbnParams *params,
+                        struct LdfDbn **out);
+
+// The features of `n_rows` rows of `data` (`n_rows x n_cols` row-major floats,
+// `n_cols == ldf_dbn_input_dim(dbn)`): `out` receives `n_rows x
+// ldf_dbn_output_dim(dbn)` floats, row-major, the top layer's hidden probabilities.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows, `n_cols` other than the
+// network's input, a NaN or infinite value, a value outside `[0, 1]` for a Bernoulli
+// network); `LDF_ERR_TOO_LARGE`. Nothing is written on failure. Thread-safe.
+LdfStatus ldf_dbn_forward(const struct LdfDbn *dbn,
+                          const float *data,
+                          size_t n_rows,
+                          size_t n_cols,
+                          float *out);
+
+// The features per row `ldf_dbn_forward` writes (the top layer's size); 0 for NULL
+// or a handle that is not a live network. Thread-safe.
+size_t ldf_dbn_output_dim(const struct LdfDbn *dbn);
+
+// The columns the network takes (`n_cols` of `ldf_dbn_forward`); 0 for NULL or a
+// handle that is not a live network. Thread-safe.
+size_t ldf_dbn_input_dim(const struct LdfDbn *dbn);
+
+// Writes the network to the file `path` (libldf's safetensors container, kind
+// `dbn`, format version 1: weights and biases as named f32 tensors, layer sizes and
+// every training parameter as metadata), atomically (a temporary sibling, then a
+// rename). Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8),
+// `LDF_ERR_IO`. Thread-safe.
+LdfStatus ldf_dbn_save(const struct LdfDbn *dbn, const char *path);
+
+// Reads a network written by `ldf_dbn_save` into a new `*out`. Errors:
+// `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated,
+// corrupted, not a libldf dbn file, or inconsistent sizes); `LDF_ERR_UNSUPPORTED_VERSION`
+// (written by a newer libldf). `*out` is written only on success.
+LdfStatus ldf_dbn_load(const char *path, struct LdfDbn **out);
+
+// Releases a network; NULL is a no-op.
+void ldf_dbn_free(struct LdfDbn *dbn);
 
 // Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
 // NULL `out`: `LDF_ERR_NULL`.

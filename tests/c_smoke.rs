@@ -39,6 +39,9 @@ const NATIVE_STATIC_LIBS: &[&str] = &[
     "-lc",
 ];
 
+/// The other C files of the smoke test, compiled with tests/c/smoke.c.
+const SMOKE_PARTS: &[&str] = &["tests/c/smoke_dbn.c"];
+
 fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> String {
     let libs = artifact_dir();
     let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
@@ -51,6 +54,11 @@ fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> S
     cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(source))
         .arg("-o")
         .arg(&exe);
+    if source == "tests/c/smoke.c" {
+        for part in SMOKE_PARTS {
+            cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(part));
+        }
+    }
     if statically {
         cmd.arg(libs.join("libldf.a")).args(NATIVE_STATIC_LIBS);
     } else {

@@ -11,31 +11,25 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int failures = 0;
-static int checks = 0;
+#include "smoke.h"
 
-#define CHECK(cond)                                                              \
-    do {                                                                         \
-        ++checks;                                                                \
-        if (!(cond)) {                                                           \
-            ++failures;                                                          \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
-        }                                                                        \
-    } while (0)
+int failures = 0;
+int checks = 0;
 
-/* The status must be `want`, and the thread's message must mention `word`. */
-#define EXPECT_ERR(call, want, word) expect_err((call), (want), (word), __LINE__, #call)
-
-static void expect_err(LdfStatus got, LdfStatus want, const char *word, int line, const char *text) {
+void expect_err(LdfStatus got, LdfStatus want, const char *word, const char *file, int line,
+                const char *text) {
     char msg[512];
     size_t need = ldf_last_error(msg, sizeof msg);
     ++checks;
     if (got != want || need <= 1 || (word && !strstr(msg, word))) {
         ++failures;
-        fprintf(stderr, "smoke.c:%d: %s\n  got %s (want %s), message \"%s\" (want \"%s\")\n", line,
+        fprintf(stderr, "%s:%d: %s\n  got %s (want %s), message \"%s\" (want \"%s\")\n", file, line,
                 text, ldf_status_name(got), ldf_status_name(want), msg, word ? word : "");
     }
 }
+
+/* In other files of the smoke test. */
+void test_dbn(const char *dir);
 
 /* A regular octahedron with unit-distance vertices: area 4 * sqrt(3). */
 static const double OCTA_XYZ[] = {1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1};
@@ -670,6 +664,7 @@ int main(int argc, char **argv) {
     test_spectrum();
     test_signatures();
     test_geodesics();
+    test_dbn(dir);
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }
