@@ -106,6 +106,12 @@ target_link_libraries(test_errors PRIVATE Threads::Threads)
 target_compile_options(test_errors PRIVATE -Werror)
 add_test(NAME errors COMMAND test_errors)
 
+# ---- the deep belief network on synthetic data (no mesh library needed) -------------
+ldf_add_test_exe(test_dbn ldf::ldf test_dbn.cpp)
+target_link_libraries(test_dbn PRIVATE Threads::Threads)
+target_compile_options(test_dbn PRIVATE -Werror)
+add_test(NAME dbn COMMAND test_dbn)
+
 # ---- versions and ldf.h in several translation units (C++ and C), shared and static --
 foreach(kind shared static)
   if(kind STREQUAL "shared")

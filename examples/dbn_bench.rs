@@ -3,6 +3,8 @@
 //!     cargo run --release --example dbn_bench -- peak
 //!     cargo run --release --example dbn_bench -- rbm  <data.f32> <rows> <cols> <hidden> <epochs> <batch>
 //!     cargo run --release --example dbn_bench -- dbn  <data.f32> <rows> <cols> <h1,h2,..> <epochs> <batch>
+//!     cargo run --release --example dbn_bench -- defaults <data.f32> <rows> <cols>
+//!     cargo run --release --example dbn_bench -- step <batch> <visible> <hidden>
 //!
 //! `<data.f32>`: raw little-endian `f32`, row-major. Prints one `key value` line per
 //! figure. Threads: the rayon default (`RAYON_NUM_THREADS`, else one per core).
@@ -149,20 +151,22 @@ fn main() {
             let flops = 10.0 * (b * v * h) as f64;
             println!("step_ms {:.2} gflops {:.1}", best * 1e3, flops / best / 1e9);
         }
-        mode @ ("rbm" | "dbn") => {
+        mode @ ("rbm" | "dbn" | "defaults") => {
             let rows: usize = args[2].parse().unwrap();
             let cols: usize = args[3].parse().unwrap();
-            let hidden: Vec<usize> = args[4].split(',').map(|s| s.parse().unwrap()).collect();
-            let epochs: usize = args[5].parse().unwrap();
-            let batch: usize = args[6].parse().unwrap();
             let data = read(&args[1], rows * cols);
-            let params = DbnParams {
-                hidden: hidden.clone(),
-                epochs,
-                batch_size: batch,
-                holdout_fraction: 0.0,
-                ..DbnParams::default()
+            let params = if mode == "defaults" {
+                DbnParams::default()
+            } else {
+                DbnParams {
+                    hidden: args[4].split(',').map(|s| s.parse().unwrap()).collect(),
+                    epochs: args[5].parse().unwrap(),
+                    batch_size: args[6].parse().unwrap(),
+                    holdout_fraction: 0.0,
+                    ..DbnParams::default()
+                }
             };
+            let hidden = params.hidden.clone();
             let timer = Timer {
                 start: Instant::now(),
                 last: std::sync::Mutex::new(Instant::now()),

@@ -292,9 +292,9 @@ fn latent_classes(classes: usize, n_per: usize, dim: usize, seed: u64) -> (Vec<f
     let mut labels = Vec::new();
     for r in 0..classes * n_per {
         let c = r % classes;
-        for i in 0..dim {
+        for (i, &p) in protos[c].iter().enumerate() {
             let u = s.uniform(1_000_000 + (r * dim + i) as u64);
-            data.push(if u < protos[c][i] { 1.0 } else { 0.0 });
+            data.push(if u < p { 1.0 } else { 0.0 });
         }
         labels.push(c);
     }

@@ -28,7 +28,7 @@ const ROUND: f32 = 12_582_912.0;
 /// the libm call behind `f32::exp`.
 #[inline(always)]
 pub(crate) fn exp(x: f32) -> f32 {
-    let x = x.max(-87.0).min(88.0);
+    let x = x.clamp(-87.0, 88.0);
     let s = x * LOG2E + ROUND;
     let n = s - ROUND;
     let k = (s.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
@@ -38,7 +38,7 @@ pub(crate) fn exp(x: f32) -> f32 {
     p = p * r + 8.333_452e-3;
     p = p * r + 4.166_579_6e-2;
     p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
+    p = p * r + 0.5;
     let y = p * r * r + r + 1.0;
     y * f32::from_bits(((k + 127) as u32) << 23)
 }
