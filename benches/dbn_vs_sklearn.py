@@ -22,9 +22,13 @@ COLS = 5050
 HIDDEN = 1000
 BATCH = 100
 EPOCHS = int(os.environ.get("EPOCHS", 5))
-SK_EPOCHS = int(os.environ.get("SK_EPOCHS", EPOCHS))
+# scikit-learn takes minutes per epoch here: time fewer of its epochs (each does the
+# same work), on the same float32 data and, once, on float64 (its own default dtype).
+SK_EPOCHS = int(os.environ.get("SK_EPOCHS", 2))
+SK64_EPOCHS = int(os.environ.get("SK64_EPOCHS", 1))
 DBN_ROWS = int(os.environ.get("DBN_ROWS", 80000))
-DBN_EPOCHS = int(os.environ.get("DBN_EPOCHS", 1))
+# Two epochs per layer: the second one's time is free of set-up and propagation.
+DBN_EPOCHS = int(os.environ.get("DBN_EPOCHS", 2))
 SEED = 2014
 
 
@@ -93,15 +97,21 @@ def main():
         ours_gflops = 10 * ROWS * COLS * HIDDEN / ours_epoch / 1e9
 
         x = read_data(data, ROWS, COLS)
-        rbm = BernoulliRBM(n_components=HIDDEN, learning_rate=0.1, batch_size=BATCH,
-                           n_iter=SK_EPOCHS, random_state=0, verbose=0)
-        t = time.perf_counter()
-        rbm.fit(x)
-        sk_total = time.perf_counter() - t
-        sk_epoch = sk_total / SK_EPOCHS
-        print(f"sklearn_fit_seconds {sk_total:.2f} over {SK_EPOCHS} epochs "
-              f"(components dtype {rbm.components_.dtype})")
-        del x, rbm
+        sk = {}
+        for dtype, epochs in ((np.float32, SK_EPOCHS), (np.float64, SK64_EPOCHS)):
+            if epochs == 0:
+                continue
+            xd = x.astype(dtype)
+            rbm = BernoulliRBM(n_components=HIDDEN, learning_rate=0.1, batch_size=BATCH,
+                               n_iter=epochs, random_state=0, verbose=0)
+            t = time.perf_counter()
+            rbm.fit(xd)
+            total = time.perf_counter() - t
+            sk[np.dtype(dtype).name] = (total / epochs, epochs)
+            print(f"sklearn_fit_seconds {total:.2f} over {epochs} epochs "
+                  f"(data {xd.dtype}, components {rbm.components_.dtype})", flush=True)
+            del xd, rbm
+        del x
 
         dbn_data = os.path.join(tmp, "dbn.f32")
         write_data(dbn_data, DBN_ROWS, COLS, SEED + 1)
@@ -116,9 +126,10 @@ def main():
     print(f"RBM {COLS} -> {HIDDEN}, {ROWS} rows, batch {BATCH}:")
     print(f"  libldf      {ours_epoch:8.2f} s/epoch (mean of epochs 2..{EPOCHS}; epoch 1 {ours[0]:.2f} s "
           f"with set-up), threads: {ours_threads}")
-    print(f"  sklearn     {sk_epoch:8.2f} s/epoch (total fit / {SK_EPOCHS} epochs), "
-          f"BLAS threads: {[b[1] for b in blas]}")
-    print(f"  ratio       {sk_epoch / ours_epoch:8.2f}x faster (target >= 5x)")
+    for name, (sk_epoch, epochs) in sk.items():
+        print(f"  sklearn     {sk_epoch:8.2f} s/epoch on {name} data (total fit / {epochs} "
+              f"epoch(s)), BLAS threads: {[b[1] for b in blas]}; libldf "
+              f"{sk_epoch / ours_epoch:.2f}x faster (target >= 5x)")
     print(f"  libldf      {ours_gflops:8.1f} GFLOP/s (10 b v h flops per batch: v0 W, h W', v1 W, "
           f"and the stacked gradient)")
     print(f"  peak        numpy 2048^3 {np_peak:.1f} GFLOP/s, faer 2048^3 {faer_peak:.1f} GFLOP/s")

@@ -34,12 +34,20 @@ use super::rng::{self, Stream};
 use super::VisibleUnits;
 use crate::error::{try_zeroed, Error, Result};
 
-/// Hidden units per output block of the two `v W` products.
-pub(crate) const HIDDEN_BLOCK: usize = 128;
-/// Visible units per output block of the reconstruction `h W'`.
-pub(crate) const VISIBLE_BLOCK: usize = 256;
-/// Weight rows per output block of the gradient product and the update.
-pub(crate) const WEIGHT_BLOCK: usize = 256;
+/// The most hidden units per output block of the two `v W` products.
+const HIDDEN_BLOCK: usize = 128;
+/// The most visible units per output block of the reconstruction `h W'`.
+const VISIBLE_BLOCK: usize = 256;
+/// The most weight rows per output block of the gradient product and the update.
+const WEIGHT_BLOCK: usize = 256;
+
+/// The block width for a dimension of `n` units: about an eighth of it (so small
+/// layers still give every core work), a multiple of 16, between 32 and `max` (wide
+/// enough for the GEMM kernels to run near their peak). A function of the shape alone,
+/// never of the thread count, so the arithmetic is the same on any pool.
+fn block_width(n: usize, max: usize) -> usize {
+    n.div_ceil(8).next_multiple_of(16).clamp(32, max)
+}
 /// Rows per block of the inference products (next layer's data, forward pass).
 pub(crate) const ROW_BLOCK: usize = 512;
 
@@ -395,10 +403,11 @@ impl Rbm {
         let c = &self.hidden_bias;
         let (top, bottom) = st.h_stack[..2 * b * h].split_at_mut(b * h);
         let hpart = if part == 0 { top } else { &mut *bottom };
+        let hb = block_width(h, HIDDEN_BLOCK);
         par_col_blocks(
             MatMut::from_row_major_slice_mut(hpart, b, h),
             0,
-            HIDDEN_BLOCK,
+            hb,
             &|j0, dst| {
                 let nj = dst.ncols();
                 gemm(dst, Accum::Replace, vpart, wmat.subcols(j0, nj), 1.0);
@@ -435,10 +444,10 @@ impl Rbm {
                 // sum_r p0 - p1, in row order per unit, over fixed blocks of units.
                 let (top, bottom) = st.h_stack[..2 * b * h].split_at(b * h);
                 st.grad_c
-                    .par_chunks_mut(HIDDEN_BLOCK)
+                    .par_chunks_mut(hb)
                     .enumerate()
                     .for_each(|(blk, g)| {
-                        let j0 = blk * HIDDEN_BLOCK;
+                        let j0 = blk * hb;
                         g.fill(0.0);
                         for r in 0..b {
                             let p0 = &top[r * h + j0..r * h + j0 + g.len()];
@@ -462,10 +471,11 @@ impl Rbm {
         let a = &self.visible_bias;
         let visible = self.visible;
         let (v0, v1) = st.v_stack[..2 * b * v].split_at_mut(b * v);
+        let vb = block_width(v, VISIBLE_BLOCK);
         par_col_blocks(
             MatMut::from_row_major_slice_mut(v1, b, v),
             0,
-            VISIBLE_BLOCK,
+            vb,
             &|i0, dst| {
                 let ni = dst.ncols();
                 gemm(
@@ -505,10 +515,10 @@ impl Rbm {
         if last {
             let (v0, v1) = (&*v0, &*v1);
             st.grad_a
-                .par_chunks_mut(VISIBLE_BLOCK)
+                .par_chunks_mut(vb)
                 .enumerate()
                 .for_each(|(blk, g)| {
-                    let i0 = blk * VISIBLE_BLOCK;
+                    let i0 = blk * vb;
                     g.fill(0.0);
                     for r in 0..b {
                         let p = &v0[r * v + i0..r * v + i0 + g.len()];
@@ -532,9 +542,10 @@ impl Rbm {
         let (v, h) = (self.n_visible, self.n_hidden);
         let vmat = MatRef::from_row_major_slice(&st.v_stack[..2 * b * v], 2 * b, v);
         let hmat = MatRef::from_row_major_slice(&st.h_stack[..2 * b * h], 2 * b, h);
+        let wb = block_width(v, WEIGHT_BLOCK);
         self.weights
-            .par_chunks_mut(WEIGHT_BLOCK * h)
-            .zip(st.inc_w.par_chunks_mut(WEIGHT_BLOCK * h))
+            .par_chunks_mut(wb * h)
+            .zip(st.inc_w.par_chunks_mut(wb * h))
             .enumerate()
             .for_each(|(blk, (wc, ic))| {
                 let ni = wc.len() / h;
@@ -544,7 +555,7 @@ impl Rbm {
                 gemm(
                     MatMut::from_row_major_slice_mut(ic, ni, h),
                     Accum::Add,
-                    vmat.subcols(blk * WEIGHT_BLOCK, ni).transpose(),
+                    vmat.subcols(blk * wb, ni).transpose(),
                     hmat,
                     alpha,
                 );
