@@ -94,7 +94,13 @@ def main():
         out = run([BENCH, "rbm", data, str(ROWS), str(COLS), str(HIDDEN), str(EPOCHS), str(BATCH)])
         ours = our_epochs(out, 0)
         ours_epoch = steady(ours)
+        ours_best = min(ours[1:] or ours)
         ours_gflops = 10 * ROWS * COLS * HIDDEN / ours_epoch / 1e9
+        # The peaks again, right after: on a shared machine the load moves in minutes.
+        np_peak2 = numpy_peak()
+        print(f"numpy_peak_gflops {np_peak2:.1f} (after)")
+        faer_peak2 = float(re.search(r"faer_peak_gflops ([0-9.]+)", run([BENCH, "peak"])).group(1))
+        np_peak, faer_peak = max(np_peak, np_peak2), max(faer_peak, faer_peak2)
 
         x = read_data(data, ROWS, COLS)
         sk = {}
@@ -113,33 +119,38 @@ def main():
             del xd, rbm
         del x
 
-        dbn_data = os.path.join(tmp, "dbn.f32")
-        write_data(dbn_data, DBN_ROWS, COLS, SEED + 1)
-        out = run([BENCH, "dbn", dbn_data, str(DBN_ROWS), str(COLS), "1000,800,400",
-                   str(DBN_EPOCHS), str(BATCH)])
-        layer_epochs = [our_epochs(out, l) for l in range(3)]
-        dbn_total = float(re.search(r"dbn_total_seconds ([0-9.]+)", out).group(1))
+        if DBN_ROWS > 0:
+            dbn_data = os.path.join(tmp, "dbn.f32")
+            write_data(dbn_data, DBN_ROWS, COLS, SEED + 1)
+            out = run([BENCH, "dbn", dbn_data, str(DBN_ROWS), str(COLS), "1000,800,400",
+                       str(DBN_EPOCHS), str(BATCH)])
+            layer_epochs = [our_epochs(out, l) for l in range(3)]
+            dbn_total = float(re.search(r"dbn_total_seconds ([0-9.]+)", out).group(1))
 
     peak = max(np_peak, faer_peak)
     print()
     print("=== summary ===")
     print(f"RBM {COLS} -> {HIDDEN}, {ROWS} rows, batch {BATCH}:")
     print(f"  libldf      {ours_epoch:8.2f} s/epoch (mean of epochs 2..{EPOCHS}; epoch 1 {ours[0]:.2f} s "
-          f"with set-up), threads: {ours_threads}")
+          f"with set-up; best {ours_best:.2f} s), threads: {ours_threads}")
     for name, (sk_epoch, epochs) in sk.items():
         print(f"  sklearn     {sk_epoch:8.2f} s/epoch on {name} data (total fit / {epochs} "
               f"epoch(s)), BLAS threads: {[b[1] for b in blas]}; libldf "
               f"{sk_epoch / ours_epoch:.2f}x faster (target >= 5x)")
     print(f"  libldf      {ours_gflops:8.1f} GFLOP/s (10 b v h flops per batch: v0 W, h W', v1 W, "
           f"and the stacked gradient)")
-    print(f"  peak        numpy 2048^3 {np_peak:.1f} GFLOP/s, faer 2048^3 {faer_peak:.1f} GFLOP/s")
+    print(f"  best epoch  {10 * ROWS * COLS * HIDDEN / ours_best / 1e9:8.1f} GFLOP/s")
+    print(f"  peak        numpy 2048^3 {np_peak:.1f} GFLOP/s, faer 2048^3 {faer_peak:.1f} GFLOP/s "
+          f"(the better of before and after)")
     print(f"  efficiency  {100 * ours_gflops / peak:8.1f}% of the higher peak (target >= 70%); "
           f"{100 * ours_gflops / np_peak:.1f}% of numpy's, {100 * ours_gflops / faer_peak:.1f}% of faer's")
-    print(f"DBN 5050-1000-800-400, {DBN_ROWS} rows, batch {BATCH}, {DBN_EPOCHS} epoch(s) per layer:")
-    for l, t in enumerate(layer_epochs):
-        print(f"  layer {l}   {steady(t):8.2f} s/epoch")
-    print(f"  total       {dbn_total:8.2f} s (training of every layer and the propagation "
-          f"between them)")
+    if DBN_ROWS > 0:
+        print(f"DBN 5050-1000-800-400, {DBN_ROWS} rows, batch {BATCH}, {DBN_EPOCHS} epoch(s) "
+              f"per layer:")
+        for l, t in enumerate(layer_epochs):
+            print(f"  layer {l}   {steady(t):8.2f} s/epoch")
+        print(f"  total       {dbn_total:8.2f} s (training of every layer and the propagation "
+              f"between them)")
     print(f"load average after: {os.getloadavg()}")
 
 

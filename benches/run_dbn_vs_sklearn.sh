@@ -7,7 +7,7 @@
 #   benches/run_dbn_vs_sklearn.sh
 #
 # Environment: ROWS, EPOCHS, SK_EPOCHS (sklearn's epochs, default EPOCHS), DBN_ROWS,
-# DBN_EPOCHS; RAYON_NUM_THREADS / OPENBLAS_NUM_THREADS to pin threads (default: both
+# DBN_EPOCHS (DBN_ROWS=0 skips the DBN); RAYON_NUM_THREADS / OPENBLAS_NUM_THREADS to pin threads (default: both
 # sides use every core). Needs about 3 GB of RAM and 2 GB of /tmp. Makes its own venv
 # (benches/.venv-dbn) with numpy and scikit-learn from PyPI. Never fails on a time.
 set -euo pipefail

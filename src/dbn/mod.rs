@@ -241,43 +241,54 @@ fn check_data(data: &[f32], n_rows: usize, n_cols: usize, visible: VisibleUnits)
             data.len()
         )));
     }
-    let at = |i: usize| format!("row {}, column {}", i / n_cols, i % n_cols);
-    if let Some(i) = data.par_iter().position_first(|x| !x.is_finite()) {
-        return Err(invalid(format!(
-            "the data value at {} is {}: every value must be finite",
-            at(i),
-            data[i]
-        )));
-    }
-    if visible == VisibleUnits::Bernoulli {
-        if let Some(i) = data.par_iter().position_first(|x| !(0.0..=1.0).contains(x)) {
-            return Err(invalid(format!(
-                "the data value at {} is {}: Bernoulli visible units take values in [0, 1] \
-                 (scale the data, or use Gaussian visible units)",
-                at(i),
-                data[i]
-            )));
-        }
+    // One pass over rows in parallel; the first bad row (in row order) is then searched
+    // for its column.
+    let bernoulli = visible == VisibleUnits::Bernoulli;
+    let ok = |x: &f32| x.is_finite() && (!bernoulli || (0.0..=1.0).contains(x));
+    if let Some(r) = data
+        .par_chunks(n_cols)
+        .position_first(|row| !row.iter().fold(true, |good, x| good & ok(x)))
+    {
+        let row = &data[r * n_cols..(r + 1) * n_cols];
+        let c = row.iter().position(|x| !ok(x)).unwrap_or(0);
+        let x = row[c];
+        return Err(invalid(if x.is_finite() {
+            format!(
+                "the data value at row {r}, column {c} is {x}: Bernoulli visible units take \
+                 values in [0, 1] (scale the data, or use Gaussian visible units)"
+            )
+        } else {
+            format!("the data value at row {r}, column {c} is {x}: every value must be finite")
+        }));
     }
     Ok(())
 }
 
-/// Column means of `rows` of the row-major `data`, summed in row order per column.
+/// Column means of `rows` of the row-major `data`: partial sums over fixed chunks of
+/// rows (in row order, in parallel), then the chunks' sums in chunk order.
 fn column_means(data: &[f32], n_cols: usize, rows: &[usize]) -> Vec<f64> {
-    const COLS: usize = 256;
-    let mut means = vec![0.0f64; n_cols];
-    means.par_chunks_mut(COLS).enumerate().for_each(|(blk, m)| {
-        let i0 = blk * COLS;
-        for &r in rows {
-            let src = &data[r * n_cols + i0..r * n_cols + i0 + m.len()];
-            for (acc, &x) in m.iter_mut().zip(src) {
-                *acc += x as f64;
+    const ROWS: usize = 256;
+    let partial: Vec<Vec<f64>> = rows
+        .par_chunks(ROWS)
+        .map(|chunk| {
+            let mut acc = vec![0.0f64; n_cols];
+            for &r in chunk {
+                for (a, &x) in acc.iter_mut().zip(&data[r * n_cols..(r + 1) * n_cols]) {
+                    *a += x as f64;
+                }
             }
+            acc
+        })
+        .collect();
+    let mut means = vec![0.0f64; n_cols];
+    for p in &partial {
+        for (m, x) in means.iter_mut().zip(p) {
+            *m += x;
         }
-        for acc in m.iter_mut() {
-            *acc /= rows.len() as f64;
-        }
-    });
+    }
+    for m in means.iter_mut() {
+        *m /= rows.len() as f64;
+    }
     means
 }
 
