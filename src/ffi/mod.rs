@@ -11,6 +11,7 @@
 
 mod args;
 pub mod codebook;
+pub mod dbn;
 pub mod geodesic;
 pub mod mesh;
 pub mod progress;
@@ -21,6 +22,7 @@ pub mod threads;
 pub mod version;
 
 pub use codebook::*;
+pub use dbn::*;
 pub use geodesic::*;
 pub use mesh::*;
 pub use progress::LdfProgressFn;
