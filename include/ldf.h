@@ -34,21 +34,6 @@
 #define LDF_ABI_VERSION 1
 
 
-// The codebook format this build writes and the newest it reads.
-#define FORMAT_VERSION 1
-
-// The default `k_BoF` (the paper names none), by measurement
-// (`cargo run --release --example codebook_study`: a K = 100 codebook from SCAPE
-// mesh000-004, raw LGA-BoF matching of 400 FPS points on three test pairs, 1200
-// matches, fraction within 0.08 D strict / mirror-tolerant): 0.25: 49.5% / 86.7%,
-// 0.5: 49.2% / 86.2%, **1: 49.0% / 85.9%**, 2: 46.4% / 84.8%, 4: 47.1% / 88.0%,
-// 8: 46.8% / 89.7%. 0.25 to 1 tie within the noise (about 1.4 points at 1200
-// matches); wider loses strict accuracy. 1 is kept: a vertex then effectively uses 2.1
-// words (exp of the entropy of `theta`), so `theta` varies smoothly across word
-// boundaries instead of being nearly hard. Spectral matching on the same bags: 52.8% /
-// 88.4%.
-#define DEFAULT_K_BOF 1.0
-
 // Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
 #define LDF_DESCRIPTOR_SIHKS_AGD 0
 
@@ -115,88 +100,6 @@
 
 // The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
-
-// The default number of samples: the paper's 400, or every vertex of a smaller mesh.
-#define DEFAULT_SAMPLES 400
-
-// Fields per block. CPU time per field, 400 sources, one thread (SCAPE 12.5k / TOSCA
-// david0 52k vertices): 4 lanes 0.45 / 4.6 ms, 8 lanes 0.33 / 2.9 ms, 16 lanes
-// 0.29 / 2.0 ms, 32 lanes 0.30 / 2.6 ms. Wider blocks also mean fewer blocks to share
-// among threads, so 16.
-#define LANES 16
-
-// How many triangles the obtuse-corner unfolding may cross before it gives up (and the
-// corner keeps its real, guarded, triangle update). Kimmel & Sethian show a short strip
-// suffices for meshes without extreme angles; SCAPE and TOSCA need at most a few.
-#define MAX_UNFOLD 8
-
-// The default anchor density of the in-ball estimate; see
-// [`LgaBofParams::nodes_per_ball`] and the README's LGA-BoF section for the error and
-// time it was chosen by.
-#define DEFAULT_NODES_PER_BALL 24
-
-// The most candidate assignments the dense affinity may hold (8 bytes each, squared:
-// 288 MB at the cap).
-#define MAX_ASSIGNMENTS 6000
-
-// Reports closer together than this are dropped (1000 calls at most per run).
-#define Tracker_MIN_STEP 1e-3
-
-// Eigenvalues with `|lambda| <= ZERO_EIGENVALUE_RTOL * max_k |lambda_k|` are set to exactly 0
-// (the constant mode, which a solver returns as `+-1e-13` or so); eigenvalues below
-// `-ZERO_EIGENVALUE_RTOL * max_k |lambda_k|` are rejected. (With `k = 1` the scale is
-// `|lambda_0|` itself, so a negative `lambda_0` is rejected: pass it as 0.)
-#define ZERO_EIGENVALUE_RTOL 1e-8
-
-// The most `tau` samples [`sihks`] accepts (the default grid has 96).
-#define MAX_TAU_SAMPLES (1 << 16)
-
-// The reference area of [`SihksParams::default`]: eigenvalues are rescaled to a mesh of
-// this area before the window `t = 2^1 .. 2^20` is sampled.
-//
-// **Why the window needs it.** `method.md` §1: the `|DFT|` cancels a scale only while
-// the whole decay of `h`, from `~1/lambda_max` to `~1/lambda_1`, stays inside the window.
-// After rescaling to area `A`, where the decay falls depends on the shape alone, through
-// the scale-free `c_j = lambda_j * area`: it spans `t = A / c_99 .. A / c_1` (`k = 100`,
-// index 99 the last pair, `lambda_0 = 0` included). Measured (libldf operators, `k = 100`):
-//
-// | shape | area | `c_1` | `c_99` |
-// |---|---|---|---|
-// | sphere (icosphere, 642 vertices; exact `8 pi = 25.1`, `360 pi = 1131`) | any | 25.0 | 1000 |
-// | SCAPE `mesh000`, `mesh030` | 2.0 | 4.7, 4.9 | 1221, 1233 |
-// | FAUST `tr_reg_000` | 1.0 | 4.3 | 1140 |
-// | TOSCA cat, centaur, david, dog, gorilla, horse, michael, victoria, wolf (pose 0/1) | 1.6e4 - 6.9e4 | 4.0 - 6.7 | 1153 - 1267 |
-//
-// In raw units the unit-area sphere's decay lies wholly below `t = 2` (`1/lambda_1 =
-// 2^-4.6`), SCAPE's too (`2^-9.2 .. 2^-1.2`), TOSCA's inside (`2^3.8 .. 2^13.4`): the
-// paper's window fits TOSCA only. With `A = 2e4` every shape above has `1/lambda_99` at
-// `2^4.0 .. 2^4.3` and `1/lambda_1` at `2^9.6` (sphere) or `2^11.5 .. 2^12.3` (bodies):
-// 3 octaves of margin below, where the signal `|d log h / d tau|` has fallen to at most
-// `0.093 ln(alpha)` (vertex mean `0.05 - 0.06 ln(alpha)`; it is `ln(alpha)` where
-// `h ~ 1/(4 pi t)`), and at least 7.7 octaves above, where it falls like
-// `exp(-lambda_1 t)` and is below `1e-87` at `t = 2^20`. That headroom also takes a
-// larger `k` (Weyl: `c_299 ~ 3800`, `1/lambda_299 ~ 2^2.4`) and shapes far more
-// elongated than these (`c_1 = 0.1` still puts `1/lambda_1` at `2^17.6`).
-//
-// **Measured.** Raw nearest-neighbour matching on the 6 SI-HKS values (min-max scaled
-// over the two shapes; 300 random vertices per pair; Dijkstra geodesics / diameter),
-// strict fraction within 0.08 D on 10 SCAPE pairs and within 0.125 D on 12 TOSCA pairs
-// (cat, centaur, dog, gorilla, horse, wolf), analytic derivative, no DC:
-//
-// | `A` | raw units | 2e3 | **2e4** | 2e5 | 2e6 |
-// |---|---|---|---|---|---|
-// | SCAPE | 20.1% | 54.5% | 53.3% | 53.2% | 54.7% |
-// | TOSCA | 66.1% | 66.8% | 66.0% | 66.0% | 66.0% |
-//
-// Rescaling is what matters (SCAPE: 20% in raw units, near the paper's 20.1% SI-HKS
-// baseline; `method.md` §8 saw the same, and no difference within 2e4 - 2e6); within
-// 2e3 - 2e6 the spread is 1.5 points. `2e4` is chosen because it covers the decay with margins on both sides and is
-// TOSCA's own scale (areas 1.6e4 - 6.9e4; 66.0% against 66.1% raw), so on TOSCA the
-// default reproduces the paper's setting. `2e3` scored 0.8 - 1.2 points higher on both
-// sets but puts `1/lambda_99` at `2^0.7`, below the window's start, so the window opens
-// inside the resolved decay (the signal at `t = 2` is already `0.5 - 0.8 ln(alpha)`)
-// and the descriptor would shift with `k`.
-#define DEFAULT_REFERENCE_AREA 2e4
 
 // A trained vocabulary of geometric words: descriptor parameters, scaling, words and
 // their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,

@@ -47,7 +47,7 @@ pub struct Tracker<'a> {
 
 impl<'a> Tracker<'a> {
     /// Reports closer together than this are dropped (1000 calls at most per run).
-    pub const MIN_STEP: f64 = 1e-3;
+    pub(crate) const MIN_STEP: f64 = 1e-3;
 
     pub fn new(sink: &'a dyn Progress) -> Tracker<'a> {
         Tracker {

@@ -111,3 +111,29 @@ fn unsafe_and_extern_c_live_only_in_ffi() {
         }
     }
 }
+
+/// Every name the header defines belongs to the C API: `LDF_*` macros, `ldf_*`
+/// functions, `Ldf*` types (cbindgen reads the whole crate; Rust-side constants must be
+/// excluded in cbindgen.toml).
+#[test]
+fn the_header_defines_only_prefixed_names() {
+    let header =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("include/ldf.h")).unwrap();
+    let mut bad = Vec::new();
+    for line in header.lines() {
+        let line = line.trim_start();
+        if let Some(rest) = line.strip_prefix("#define ") {
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            if !name.starts_with("LDF_") {
+                bad.push(name);
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "names in include/ldf.h outside the C API: {bad:?}"
+    );
+}

@@ -24,7 +24,7 @@ use crate::spectrum::signatures::{SihksDerivative, SihksParams};
 
 pub const KIND: &str = "codebook";
 /// The codebook format this build writes and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const CODEBOOK_FORMAT_VERSION: u32 = 1;
 
 fn derivative_name(d: SihksDerivative) -> &'static str {
     match d {
@@ -36,7 +36,7 @@ fn derivative_name(d: SihksDerivative) -> &'static str {
 impl Codebook {
     pub fn to_file(&self) -> TensorFile {
         let (k, dim) = (self.size(), self.dim());
-        let mut f = TensorFile::new(KIND, FORMAT_VERSION);
+        let mut f = TensorFile::new(KIND, CODEBOOK_FORMAT_VERSION);
         f.put("words", &[k, dim], TensorData::F64(self.words.clone()));
         f.put("weights", &[k, dim], TensorData::F64(self.weights.clone()));
         f.put(
@@ -208,11 +208,11 @@ impl Codebook {
     /// Reads a codebook file; truncated, corrupted, foreign or inconsistent files give
     /// `Error::Format`, files of a newer format `Error::Unsupported`.
     pub fn load(path: impl AsRef<Path>) -> Result<Codebook> {
-        Codebook::from_file(&TensorFile::load(path.as_ref(), KIND, FORMAT_VERSION)?)
+        Codebook::from_file(&TensorFile::load(path.as_ref(), KIND, CODEBOOK_FORMAT_VERSION)?)
     }
 
     /// [`Codebook::load`] from bytes in memory.
     pub fn from_bytes(bytes: &[u8]) -> Result<Codebook> {
-        Codebook::from_file(&TensorFile::from_bytes(bytes, KIND, FORMAT_VERSION)?)
+        Codebook::from_file(&TensorFile::from_bytes(bytes, KIND, CODEBOOK_FORMAT_VERSION)?)
     }
 }

@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 /// The kind in the container's metadata.
 pub const KIND: &str = "dbn";
 /// The format version this build writes and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const DBN_FORMAT_VERSION: u32 = 1;
 
 fn list(v: &[usize]) -> String {
     v.iter().map(usize::to_string).collect::<Vec<_>>().join(",")
@@ -50,7 +50,7 @@ fn visible_name(v: VisibleUnits) -> &'static str {
 impl Dbn {
     /// The network as a container file.
     pub fn to_file(&self) -> TensorFile {
-        let mut f = TensorFile::new(KIND, FORMAT_VERSION);
+        let mut f = TensorFile::new(KIND, DBN_FORMAT_VERSION);
         let mut sizes = vec![self.input_dim()];
         sizes.extend(self.layers.iter().map(Rbm::n_hidden));
         let p = &self.params;
@@ -171,7 +171,7 @@ impl Dbn {
     /// Reads a network written by [`Dbn::save`]; refuses truncated, corrupted, foreign,
     /// newer-version and inconsistent files (`Format`, `Unsupported`, `Io`).
     pub fn load(path: &Path) -> Result<Dbn> {
-        let f = TensorFile::load(path, KIND, FORMAT_VERSION)?;
+        let f = TensorFile::load(path, KIND, DBN_FORMAT_VERSION)?;
         Dbn::from_file(&f).map_err(|e| match e {
             Error::Format(m) => Error::Format(format!("{}: {m}", path.display())),
             other => other,
@@ -183,6 +183,6 @@ impl Dbn {
     }
 
     pub fn from_bytes(bytes: &[u8]) -> Result<Dbn> {
-        Dbn::from_file(&TensorFile::from_bytes(bytes, KIND, FORMAT_VERSION)?)
+        Dbn::from_file(&TensorFile::from_bytes(bytes, KIND, DBN_FORMAT_VERSION)?)
     }
 }
