@@ -16,11 +16,11 @@
 //! reads (`Error::Unsupported`). Saving writes a sibling temporary file and renames it,
 //! so an interrupted save never leaves a half-written file under the final name.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::str::FromStr;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::{Dtype, SafeTensors};
 
 use crate::error::{Error, Result};
 
@@ -288,32 +288,48 @@ impl TensorFile {
         h.finalize()
     }
 
+    /// The file's bytes: the safetensors layout (8-byte little-endian header length,
+    /// JSON header padded with spaces to a multiple of 8, then the tensors' bytes),
+    /// written here rather than by the safetensors crate so that keys come in sorted
+    /// order and the same content always gives the same bytes (the crate's writer
+    /// takes a `HashMap`). The reader is the crate's.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let mut meta: HashMap<String, String> = self.meta.clone().into_iter().collect();
+        let mut meta = self.meta.clone();
         meta.insert(KEY_FORMAT.into(), FORMAT.into());
         meta.insert(KEY_KIND.into(), self.kind.clone());
         meta.insert(KEY_VERSION.into(), self.version.to_string());
         meta.insert(KEY_CHECKSUM.into(), format!("{:08x}", self.checksum()));
-        let bytes: Vec<(String, Vec<u8>, Dtype, Vec<usize>)> = self
-            .tensors
-            .iter()
-            .map(|(n, t)| {
-                (
-                    n.clone(),
-                    t.data.to_le_bytes(),
-                    t.data.dtype(),
-                    t.shape.clone(),
-                )
-            })
-            .collect();
-        let mut views = Vec::with_capacity(bytes.len());
-        for (name, data, dtype, shape) in &bytes {
-            let view = TensorView::new(*dtype, shape.clone(), data)
-                .map_err(|e| Error::Format(format!("tensor {name}: {e}")))?;
-            views.push((name.clone(), view));
+        let mut header = String::from("{\"__metadata__\":{");
+        for (i, (k, v)) in meta.iter().enumerate() {
+            if i > 0 {
+                header.push(',');
+            }
+            header.push_str(&format!("{}:{}", json_string(k), json_string(v)));
         }
-        safetensors::tensor::serialize(views, Some(meta))
-            .map_err(|e| Error::Format(format!("{} file: {e}", self.kind)))
+        header.push('}');
+        let mut data = Vec::new();
+        for (name, t) in &self.tensors {
+            let bytes = t.data.to_le_bytes();
+            let shape: Vec<String> = t.shape.iter().map(|d| d.to_string()).collect();
+            header.push_str(&format!(
+                ",{}:{{\"dtype\":\"{:?}\",\"shape\":[{}],\"data_offsets\":[{},{}]}}",
+                json_string(name),
+                t.data.dtype(),
+                shape.join(","),
+                data.len(),
+                data.len() + bytes.len()
+            ));
+            data.extend_from_slice(&bytes);
+        }
+        header.push('}');
+        while header.len() % 8 != 0 {
+            header.push(' ');
+        }
+        let mut out = Vec::with_capacity(8 + header.len() + data.len());
+        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        out.extend_from_slice(header.as_bytes());
+        out.extend_from_slice(&data);
+        Ok(out)
     }
 
     /// Parses a file of `kind` written with a format version up to `max_version`.
@@ -417,6 +433,22 @@ impl TensorFile {
     }
 }
 
+/// `s` as a JSON string literal.
+fn json_string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
 fn check_identity(
     kind: Option<&str>,
     version: Option<&str>,
@@ -448,6 +480,29 @@ fn check_identity(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use safetensors::tensor::TensorView;
+
+    #[test]
+    fn same_content_same_bytes_and_any_text_round_trips() {
+        let mut a = sample();
+        a.set_meta("note", "quote \" backslash \\ newline \n tab \t é");
+        let mut b = TensorFile::new("codebook", 1);
+        b.put("w32", &[1, 2], TensorData::F32(vec![0.5, -0.25]));
+        b.set_meta("note", "quote \" backslash \\ newline \n tab \t é");
+        b.put("ids", &[2], TensorData::U32(vec![3, 9]));
+        b.set_meta("k_bof", 0.1f64 + 0.2);
+        b.put(
+            "words",
+            &[2, 3],
+            TensorData::F64(vec![1.0, -2.5, 3.0, f64::MIN_POSITIVE, 0.0, 7.0]),
+        );
+        b.set_meta("beta", 2.0f64);
+        assert_eq!(a, b);
+        let bytes = a.to_bytes().unwrap();
+        assert_eq!(bytes, b.to_bytes().unwrap());
+        assert_eq!(bytes.len() % 8, 0);
+        assert_eq!(TensorFile::from_bytes(&bytes, "codebook", 1).unwrap(), a);
+    }
 
     fn sample() -> TensorFile {
         let mut f = TensorFile::new("codebook", 1);

@@ -208,11 +208,19 @@ impl Codebook {
     /// Reads a codebook file; truncated, corrupted, foreign or inconsistent files give
     /// `Error::Format`, files of a newer format `Error::Unsupported`.
     pub fn load(path: impl AsRef<Path>) -> Result<Codebook> {
-        Codebook::from_file(&TensorFile::load(path.as_ref(), KIND, CODEBOOK_FORMAT_VERSION)?)
+        Codebook::from_file(&TensorFile::load(
+            path.as_ref(),
+            KIND,
+            CODEBOOK_FORMAT_VERSION,
+        )?)
     }
 
     /// [`Codebook::load`] from bytes in memory.
     pub fn from_bytes(bytes: &[u8]) -> Result<Codebook> {
-        Codebook::from_file(&TensorFile::from_bytes(bytes, KIND, CODEBOOK_FORMAT_VERSION)?)
+        Codebook::from_file(&TensorFile::from_bytes(
+            bytes,
+            KIND,
+            CODEBOOK_FORMAT_VERSION,
+        )?)
     }
 }
