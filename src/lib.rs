@@ -33,6 +33,8 @@ pub mod matching;
 #[deny(unsafe_code)]
 pub mod mesh;
 #[deny(unsafe_code)]
+pub mod model;
+#[deny(unsafe_code)]
 pub mod operators;
 #[deny(unsafe_code)]
 pub mod progress;
