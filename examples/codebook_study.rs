@@ -5,6 +5,7 @@
 //! is the identity; "mirror-tolerant" also accepts the left-right image from
 //! `symmetry.txt`). Prints the fraction of matches within 0.08 D for several `k_BoF`,
 //! and the mean number of words a vertex effectively uses (exp of the entropy of theta).
+//! Spectral matching, and the LDF next to the LGA-BoF: `examples/model_study.rs`.
 //!
 //!     cargo run --release --example codebook_study [-- ../shared/data/scape] [--spectral]
 //!
@@ -21,8 +22,7 @@ use ldf::Mesh;
 
 fn main() {
     let dir = std::env::args()
-        .skip(1)
-        .find(|a| !a.starts_with("--"))
+        .nth(1)
         .unwrap_or_else(|| "../shared/data/scape".into());
     let read = |i: usize| Mesh::read(format!("{dir}/meshes/mesh{i:03}.ply")).expect("mesh");
     let symmetry: Vec<usize> = std::fs::read_to_string(format!("{dir}/symmetry.txt"))

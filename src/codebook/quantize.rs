@@ -15,7 +15,8 @@ use crate::error::{Error, Result};
 /// 8: 46.8% / 89.7%. 0.25 to 1 tie within the noise (about 1.4 points at 1200
 /// matches); wider loses strict accuracy. 1 is kept: a vertex then effectively uses 2.1
 /// words (exp of the entropy of `theta`), so `theta` varies smoothly across word
-/// boundaries instead of being nearly hard. Spectral matching on the same bags: 52.8% /
+/// boundaries instead of being nearly hard. Spectral matching on the same bags
+/// (`examples/model_study.rs`): 52.8% /
 /// 88.4%.
 pub const DEFAULT_K_BOF: f64 = 1.0;
 
