@@ -48,9 +48,8 @@ fn main() {
     let study = std::env::args().any(|a| a == "--study");
     {
         let cap = ldf::lgabof::DEFAULT_NODES_PER_BALL;
-        let q = cap as f64;
-        let r = 0.08 * diameter;
-        let na = (q * mesh.total_area() / (std::f64::consts::PI * r * r)).ceil() as usize;
+        let r = LgaBofParams::default().radius * diameter;
+        let na = ldf::lgabof::anchor_count(&mesh, &LgaBofParams::default(), diameter);
         let params = LgaBofParams::default();
         let t = Instant::now();
         lgabof(&mesh, &theta, 100, diameter, points, &params).unwrap();

@@ -110,6 +110,20 @@ pub fn bof_len(k: usize) -> usize {
     k * (k + 1) / 2
 }
 
+/// How many anchors `mesh` gets for balls of `params.radius * diameter`:
+/// `ceil(nodes_per_ball * area / (pi r^2))`, or every vertex for the exact sum.
+pub fn anchor_count(mesh: &Mesh, params: &LgaBofParams, diameter: f64) -> usize {
+    let n = mesh.vertex_count();
+    match params.nodes_per_ball {
+        None => n,
+        Some(q) => {
+            let r = params.radius * diameter;
+            let ball_area = std::f64::consts::PI * r * r;
+            ((q as f64 * mesh.total_area() / ball_area).ceil() as usize).clamp(1, n)
+        }
+    }
+}
+
 /// Per-thread scratch of the per-ball products.
 struct Scratch {
     ws: Workspace,
@@ -159,13 +173,7 @@ pub fn lgabof(
         return Ok(Vec::new());
     }
     let radius = params.radius * diameter;
-    let anchors = match params.nodes_per_ball {
-        None => n,
-        Some(q) => {
-            let ball_area = std::f64::consts::PI * radius * radius;
-            ((q as f64 * mesh.total_area() / ball_area).ceil() as usize).clamp(1, n)
-        }
-    };
+    let anchors = anchor_count(mesh, params, diameter);
     let marches = mesh.anchor_marches(anchors, points, radius)?;
     let decay = params.k_gd / diameter;
     // The kernel of every march value, once (balls share the anchors).

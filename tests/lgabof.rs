@@ -143,6 +143,40 @@ fn default_anchor_estimate_is_close_to_the_exact_sum() {
     assert!(worst < 0.05, "{worst}");
 }
 
+#[test]
+fn cached_anchor_marches_are_extended_for_new_balls() {
+    // A first call on a few points marches only the anchors near them; a later call on
+    // points elsewhere must extend the cached marches and give the bags a fresh mesh
+    // gives.
+    let (k, params) = (6, LgaBofParams::default());
+    let used = mesh_of(bumpy(4));
+    let n = used.vertex_count();
+    let theta = synthetic_theta(n, k);
+    let diameter = used.geodesic_diameter(&NoProgress).unwrap();
+    let (first, later) = ([0u32, 3], [1500u32, 2000, 2561]);
+    let anchors = ldf::lgabof::anchor_count(&used, &params, diameter);
+    lgabof(&used, &theta, k, diameter, &first, &params).unwrap();
+    let before = used
+        .anchor_marches(anchors, &first, params.radius * diameter)
+        .unwrap()
+        .marched()
+        .0;
+    let got = lgabof(&used, &theta, k, diameter, &later, &params).unwrap();
+    let after = used
+        .anchor_marches(anchors, &later, params.radius * diameter)
+        .unwrap()
+        .marched()
+        .0;
+    assert!(
+        before < anchors && after > before,
+        "{before} then {after} of {anchors}"
+    );
+    let fresh = mesh_of(bumpy(4));
+    let want = lgabof(&fresh, &theta, k, diameter, &later, &params).unwrap();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&got), bits(&want));
+}
+
 fn small_params(k: usize) -> CodebookParams {
     CodebookParams {
         clustering: ClusterParams {
