@@ -33,14 +33,14 @@
 //!
 //! [`AnchorMarches`]: crate::geodesic::anchors::AnchorMarches
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatRef};
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::geodesic::anchors::AnchorMarches;
 use crate::geodesic::local::Workspace;
+use crate::linalg::gemm;
 use crate::Mesh;
 
 /// How the terms of the sum are weighted.
@@ -332,7 +332,7 @@ fn ball_bof(
     let g = MatRef::from_row_major_slice(&s.a, k, q);
     let phi = MatRef::from_row_major_slice(&s.phi, q, k);
     let mut v = Mat::<f64>::zeros(k, k);
-    matmul(v.as_mut(), Accum::Replace, g, phi, 1.0, Par::Seq);
+    gemm(v.as_mut(), Accum::Replace, g, phi, 1.0);
     let mut out = Vec::with_capacity(bof_len(k));
     let mut largest = 0.0f64;
     for r in 0..k {

@@ -44,8 +44,9 @@
 
 use std::collections::HashSet;
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, MatMut, MatRef, Par};
+use faer::{Accum, MatMut, MatRef};
+
+use crate::linalg::gemm;
 use rayon::prelude::*;
 
 use super::minkowski::{
@@ -780,13 +781,12 @@ impl State<'_> {
                             col[dim + v] = y[v];
                         }
                     }
-                    matmul(
+                    gemm(
                         MatMut::from_column_major_slice_mut(&mut dst[..k * r], k, r),
                         Accum::Replace,
                         wt,
                         MatRef::from_column_major_slice(&yt[..depth * r], depth, r),
                         1.0,
-                        Par::Seq,
                     );
                     for (i, d) in dst[..k * r].chunks_exact(k).enumerate() {
                         let best = first_min(d);

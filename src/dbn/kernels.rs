@@ -2,20 +2,7 @@
 //! output block (the blocks, not the threads, decide the arithmetic, so results are
 //! the same bits whatever the thread count), and a vectorizable logistic function.
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, MatMut, MatRef, Par};
-
-/// `dst = beta * dst + alpha * lhs * rhs` on the calling thread.
-#[inline]
-pub(crate) fn gemm(
-    dst: MatMut<'_, f32>,
-    accum: Accum,
-    lhs: MatRef<'_, f32>,
-    rhs: MatRef<'_, f32>,
-    alpha: f32,
-) {
-    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
-}
+pub(crate) use crate::linalg::gemm;
 
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 const LN2_HI: f32 = 0.693_359_4;

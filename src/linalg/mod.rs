@@ -1,3 +1,21 @@
-//! Shared sparse linear algebra kernels.
+//! Shared linear algebra kernels: the sparse Cholesky and the one sequential dense product.
 
 pub mod cholesky;
+
+use faer::linalg::matmul::matmul;
+use faer::traits::ComplexField;
+use faer::{Accum, MatMut, MatRef, Par};
+
+/// `dst (+)= alpha * lhs * rhs` on the calling thread. Every dense product in libldf
+/// goes through here: callers parallelize over fixed blocks themselves, so a result's
+/// bits never depend on the thread count (faer's own parallel split would make them).
+#[inline]
+pub(crate) fn gemm<T: ComplexField>(
+    dst: MatMut<'_, T>,
+    accum: Accum,
+    lhs: MatRef<'_, T>,
+    rhs: MatRef<'_, T>,
+    alpha: T,
+) {
+    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
+}

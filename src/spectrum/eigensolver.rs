@@ -38,10 +38,10 @@
 //!   |lambda| max M) ||phi||)` is checked against the tolerance; a pair that fails is an
 //!   `Error::Numerical`, never a silent wrong answer.
 
-use faer::linalg::matmul::matmul;
+use crate::linalg::gemm;
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use faer::{Accum, Mat, MatMut, MatRef, Side};
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -136,17 +136,6 @@ impl SolveMeter<'_> {
 
 fn cancelled() -> Error {
     Error::Cancelled("the eigen-solve was cancelled".into())
-}
-
-/// `dst (+)= lhs * rhs`, sequential: the bits must not depend on the thread count.
-fn gemm(
-    dst: MatMut<'_, f64>,
-    accum: Accum,
-    lhs: MatRef<'_, f64>,
-    rhs: MatRef<'_, f64>,
-    alpha: f64,
-) {
-    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
 }
 
 impl ShiftInvert<'_> {
