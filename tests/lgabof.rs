@@ -177,6 +177,32 @@ fn cached_anchor_marches_are_extended_for_new_balls() {
     assert_eq!(bits(&got), bits(&want));
 }
 
+#[test]
+fn bags_use_the_diameter_of_the_descriptors_own_sampling() {
+    // With a non-default AGD seed the codebook's bags take D from that sampling (the one
+    // the mesh already holds for the AGD), not from a second, default one.
+    let mesh = mesh_of(bumpy(3));
+    let mut params = small_params(6);
+    params.descriptor.agd_seed = 3;
+    params.descriptor.agd_samples = 20;
+    let cb = Codebook::train(&[&mesh], &params, &NoProgress).unwrap();
+    let d3 = mesh.sampling(20, 3, &NoProgress).unwrap().diameter;
+    let default_d = mesh.geodesic_diameter(&NoProgress).unwrap();
+    assert_ne!(
+        d3, default_d,
+        "the test needs samplings whose diameter estimates differ"
+    );
+    let points = [2u32, 300, 600];
+    let got = cb
+        .lgabof(&mesh, &points, &LgaBofParams::default(), &NoProgress)
+        .unwrap();
+    let theta = cb
+        .assign(&cb.descriptor.compute(&mesh, &NoProgress).unwrap())
+        .unwrap();
+    let want = lgabof(&mesh, &theta, 6, d3, &points, &LgaBofParams::default()).unwrap();
+    assert_eq!(got, want);
+}
+
 fn small_params(k: usize) -> CodebookParams {
     CodebookParams {
         clustering: ClusterParams {

@@ -172,7 +172,8 @@ impl Codebook {
 
     /// The LGA-BoFs (`points.len() x K(K+1)/2`, `f32`) of `points` (working vertex ids)
     /// of `mesh`, from the descriptor this codebook was trained on (computed and cached
-    /// on the mesh) and the mesh's geodesic diameter.
+    /// on the mesh) and the mesh's geodesic diameter (from the descriptor's AGD
+    /// sampling: `agd_samples`, `agd_seed`).
     pub fn lgabof(
         &self,
         mesh: &Mesh,
@@ -203,7 +204,12 @@ impl Codebook {
         }
         params.validate()?;
         let theta = self.assign(descriptors)?;
-        let diameter = mesh.geodesic_diameter(&NoProgress)?;
+        // The diameter from the sampling the AGD uses, so the mesh computes (and caches)
+        // one sampling, not two that evict each other.
+        let d = &self.descriptor;
+        let diameter = mesh
+            .sampling(d.agd_samples.min(n), d.agd_seed, &NoProgress)?
+            .diameter;
         lgabof(mesh, &theta, self.size(), diameter, points, params)
     }
 }
