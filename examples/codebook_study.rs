@@ -123,18 +123,8 @@ fn main() {
                     d
                 };
                 let (da, db) = (sample_matrix(&fa, a.vertex_count()), sample_matrix(&fb, n));
-                let pa = PointSet {
-                    features: &ba,
-                    dim: len,
-                    distances: &da,
-                    diameter: fa.diameter,
-                };
-                let pb = PointSet {
-                    features: &bb,
-                    dim: len,
-                    distances: &db,
-                    diameter: fb.diameter,
-                };
+                let pa = PointSet::new(&ba, len).with_distances(&da, fa.diameter);
+                let pb = PointSet::new(&bb, len).with_distances(&db, fb.diameter);
                 for m in spectral_matches(&pa, &pb, &SpectralParams::default()).unwrap() {
                     let truth = fa.samples[m.source as usize] as usize;
                     let err = fields[m.target as usize * n + truth] as f64 / fb.diameter;

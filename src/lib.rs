@@ -21,6 +21,8 @@ pub mod container;
 pub mod dbn;
 #[deny(unsafe_code)]
 pub mod error;
+#[deny(unsafe_code)]
+pub mod extract;
 pub mod ffi;
 #[deny(unsafe_code)]
 pub mod geodesic;

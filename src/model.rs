@@ -3,7 +3,7 @@
 //! of meshes as the paper does (method.md §2-4) and saved as one file of kind `model`
 //! holding the two parts (`codebook.*`, `dbn.*`).
 //!
-//! Rust only for now; the C ABI (`ldf_model_*`, `ldf_extract`) is issue 7's.
+//! Extraction with a model is in [`crate::extract`].
 
 use std::path::Path;
 
@@ -42,16 +42,6 @@ impl Default for ModelParams {
             lgabof: LgaBofParams::default(),
         }
     }
-}
-
-/// Local deep features of some vertices of a mesh.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Features {
-    /// The feature points (working vertex ids).
-    pub vertices: Vec<u32>,
-    pub dim: usize,
-    /// `vertices.len() x dim`, row-major.
-    pub data: Vec<f32>,
 }
 
 /// A codebook and a network that runs on its bags.
@@ -134,31 +124,6 @@ impl Model {
             samples,
             seed,
             lgabof,
-        })
-    }
-
-    /// The local deep features of `points` (working ids), or of the model's farthest
-    /// point samples of `mesh` when `None`.
-    pub fn extract(
-        &self,
-        mesh: &Mesh,
-        points: Option<&[u32]>,
-        progress: &dyn Progress,
-    ) -> Result<Features> {
-        let vertices = match points {
-            Some(p) => p.to_vec(),
-            None => mesh.farthest_points(self.samples.min(mesh.vertex_count()), self.seed)?,
-        };
-        let bags = self
-            .codebook
-            .lgabof(mesh, &vertices, &self.lgabof, progress)?;
-        let data = self
-            .dbn
-            .forward(&bags, vertices.len(), bof_len(self.codebook.size()))?;
-        Ok(Features {
-            dim: self.dbn.output_dim(),
-            vertices,
-            data,
         })
     }
 

@@ -86,12 +86,7 @@ fn accuracy(matches: &[ldf::matching::Match], perm: &[usize]) -> f64 {
 }
 
 fn set<'a>(f: &'a [f32], d: &'a [f64]) -> PointSet<'a> {
-    PointSet {
-        features: f,
-        dim: 3,
-        distances: d,
-        diameter: 2f64.sqrt(),
-    }
+    PointSet::new(f, 3).with_distances(d, 2f64.sqrt())
 }
 
 #[test]

@@ -1,18 +1,23 @@
 //! Correspondence between the feature points of two shapes, and symmetry on one
 //! (method.md §5): [`raw`] (nearest feature, optionally mutual), [`spectral`]
 //! (Leordeanu & Hebert's spectral matching with geodesic consistency), [`symmetry`]
-//! (mutual second-best matches on one shape).
+//! (mutual second-best matches on one shape), and [`orient`] (a refinement that breaks
+//! the left-right ambiguity by the surfaces' orientation). [`match_points`] runs the
+//! method [`MatchParams`] names.
 //!
 //! Inputs are plain matrices, so any per-point feature works (LDF, LGA-BoF, SI-HKS):
 //! `features` row-major `n x dim` `f32`, and for the geometric terms the `n x n`
 //! geodesic distances between a shape's feature points with the shape's diameter, so
 //! every parameter is scale-free (in units of `D`).
 
+pub mod orient;
 pub mod raw;
 pub mod spectral;
 pub mod symmetry;
 
 use crate::error::{Error, Result};
+pub use orient::OrientParams;
+pub use spectral::SpectralParams;
 
 /// One correspondence: feature point `source` of the first shape (an index into its
 /// points) to `target` of the second, with a confidence in `[0, 1]` (see each method).
@@ -34,9 +39,43 @@ pub struct PointSet<'a> {
     pub distances: &'a [f64],
     /// The shape's geodesic diameter (the unit of the geometric parameters).
     pub diameter: f64,
+    /// The points' positions and unit outward normals, or empty when the orientation
+    /// test is not used.
+    pub positions: &'a [[f64; 3]],
+    pub normals: &'a [[f64; 3]],
 }
 
-impl PointSet<'_> {
+impl<'a> PointSet<'a> {
+    /// Features alone (raw and mutual matching only).
+    pub fn new(features: &'a [f32], dim: usize) -> PointSet<'a> {
+        PointSet {
+            features,
+            dim,
+            distances: &[],
+            diameter: 0.0,
+            positions: &[],
+            normals: &[],
+        }
+    }
+
+    /// With the points' `n x n` geodesic distances and the shape's diameter.
+    pub fn with_distances(self, distances: &'a [f64], diameter: f64) -> PointSet<'a> {
+        PointSet {
+            distances,
+            diameter,
+            ..self
+        }
+    }
+
+    /// With the points' positions and outward normals.
+    pub fn with_frames(self, positions: &'a [[f64; 3]], normals: &'a [[f64; 3]]) -> PointSet<'a> {
+        PointSet {
+            positions,
+            normals,
+            ..self
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.features.len() / self.dim.max(1)
     }
@@ -95,6 +134,74 @@ impl PointSet<'_> {
             }
         }
         Ok(())
+    }
+
+    fn validate_frames(&self, what: &str) -> Result<()> {
+        let n = self.len();
+        if self.positions.len() != n || self.normals.len() != n {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: {} positions and {} normals for {n} points (the orientation test \
+                 needs both)",
+                self.positions.len(),
+                self.normals.len()
+            )));
+        }
+        if self
+            .positions
+            .iter()
+            .chain(self.normals)
+            .flatten()
+            .any(|x| !x.is_finite())
+        {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: a position or normal is not finite"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// How two shapes' points are put in correspondence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatchMethod {
+    /// Nearest feature ([`raw::raw_matches`]).
+    Raw,
+    /// Pairs that are each other's nearest feature.
+    Mutual,
+    /// Leordeanu–Hebert with geodesic consistency ([`spectral::spectral_matches`]).
+    Spectral,
+}
+
+/// What [`match_points`] does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchParams {
+    pub method: MatchMethod,
+    pub spectral: SpectralParams,
+    /// Refine the method's matches with the orientation test ([`orient::refine`]);
+    /// `None` leaves them as they are. Needs the points' geometry.
+    pub orient: Option<OrientParams>,
+}
+
+impl Default for MatchParams {
+    fn default() -> Self {
+        MatchParams {
+            method: MatchMethod::Spectral,
+            spectral: SpectralParams::default(),
+            orient: None,
+        }
+    }
+}
+
+/// The matches of `a`'s points on `b` by `params.method`, refined when asked.
+pub fn match_points(a: &PointSet, b: &PointSet, params: &MatchParams) -> Result<Vec<Match>> {
+    let matches = match params.method {
+        MatchMethod::Raw => raw::raw_matches(a, b, false)?,
+        MatchMethod::Mutual => raw::raw_matches(a, b, true)?,
+        MatchMethod::Spectral => spectral::spectral_matches(a, b, &params.spectral)?,
+    };
+    match &params.orient {
+        Some(o) => orient::refine(a, b, &matches, o),
+        None => Ok(matches),
     }
 }
 

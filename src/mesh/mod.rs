@@ -208,6 +208,54 @@ impl Mesh {
     pub fn face_normals(&self) -> &[[f64; 3]] {
         &self.geometry.face_normals
     }
+    /// The volume the triangles enclose, signed by their corner order: positive when
+    /// the right-hand-rule normals point outward (for an open mesh, of the surface
+    /// closed by cones to the vertices' centroid; still a fair guess at the orientation).
+    pub fn signed_volume(&self) -> f64 {
+        let p = self.positions();
+        let mut o = [0.0f64; 3];
+        for q in p {
+            (0..3).for_each(|c| o[c] += q[c] / p.len().max(1) as f64);
+        }
+        let at = |v: u32| {
+            let q = p[v as usize];
+            [q[0] - o[0], q[1] - o[1], q[2] - o[2]]
+        };
+        self.triangles()
+            .iter()
+            .map(|t| {
+                let (a, b, c) = (at(t[0]), at(t[1]), at(t[2]));
+                a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0])
+            })
+            .sum::<f64>()
+            / 6.0
+    }
+
+    /// Unit vertex normals: the area-weighted mean of the incident faces' normals (a
+    /// vertex whose faces cancel, which a manifold mesh does not have, gets zero).
+    pub fn vertex_normals(&self) -> Vec<[f64; 3]> {
+        let mut acc = vec![[0.0f64; 3]; self.vertex_count()];
+        for ((t, n), a) in self
+            .triangles()
+            .iter()
+            .zip(self.face_normals())
+            .zip(self.face_areas())
+        {
+            for &v in t {
+                for c in 0..3 {
+                    acc[v as usize][c] += a * n[c];
+                }
+            }
+        }
+        for n in &mut acc {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if len > 0.0 {
+                n.iter_mut().for_each(|x| *x /= len);
+            }
+        }
+        acc
+    }
     /// Lengths of [`Mesh::edges`].
     pub fn edge_lengths(&self) -> &[f64] {
         &self.geometry.edge_lengths

@@ -1,0 +1,257 @@
+//! Feature extraction with a trained [`Model`]: for a mesh's feature points (the model's
+//! farthest point samples, or the caller's vertices) the local deep features, or one of
+//! the paper's baselines through the same path (the LGA-BoF alone, SI-HKS alone), with
+//! what matching needs besides the features: the points' geodesic distances to each
+//! other, the mesh's diameter, and the points' positions and normals (for the
+//! orientation test of [`crate::matching::orient`]).
+
+use crate::error::{Error, Result};
+use crate::lgabof::bof_len;
+use crate::matching::PointSet;
+use crate::model::Model;
+use crate::progress::{NoProgress, Progress, Span, Tracker};
+use crate::Mesh;
+
+/// Which vector describes each feature point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FeatureKind {
+    /// The network's output on the point's LGA-BoF (the default).
+    Ldf,
+    /// The LGA-BoF itself (`K(K+1)/2` values), the network's input.
+    LgaBof,
+    /// The SI-HKS of the point with the codebook's descriptor parameters (the paper's
+    /// low-level baseline).
+    Sihks,
+}
+
+/// How [`Model::extract_with`] works.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExtractParams {
+    pub kind: FeatureKind,
+    /// Also compute the points' pairwise geodesic distances, positions and normals
+    /// (needed by spectral matching, symmetry and the orientation test). Default true.
+    /// Free for the model's own sampling (its distance fields are cached on the mesh);
+    /// for other points one heat solve per point. At most [`MAX_GEOMETRY_POINTS`].
+    pub geometry: bool,
+}
+
+impl Default for ExtractParams {
+    fn default() -> Self {
+        ExtractParams {
+            kind: FeatureKind::Ldf,
+            geometry: true,
+        }
+    }
+}
+
+/// The most points whose `n x n` distance matrix extraction builds (8 bytes a value:
+/// 200 MB at the cap). Extraction at every vertex of a large mesh runs without geometry.
+pub const MAX_GEOMETRY_POINTS: usize = 5000;
+
+/// Sources solved together when distances come from the caller's points.
+const SOURCE_CHUNK: usize = 32;
+
+/// Features of some vertices of a mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Features {
+    /// The feature points (working vertex ids).
+    pub vertices: Vec<u32>,
+    pub dim: usize,
+    /// `vertices.len() x dim`, row-major.
+    pub data: Vec<f32>,
+    /// `n x n` geodesic distances between the points, symmetrized (the mean of the two
+    /// directions), zero on the diagonal; empty without geometry.
+    pub distances: Vec<f64>,
+    /// The mesh's geodesic diameter estimate; 0 without geometry.
+    pub diameter: f64,
+    /// The points' positions and unit outward normals (flipped when the mesh's corner
+    /// order encloses a negative volume); empty without geometry.
+    pub positions: Vec<[f64; 3]>,
+    pub normals: Vec<[f64; 3]>,
+}
+
+impl Features {
+    pub fn len(&self) -> usize {
+        self.vertices.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+
+    pub fn has_geometry(&self) -> bool {
+        !self.distances.is_empty()
+    }
+
+    /// The view the matchers take.
+    pub fn point_set(&self) -> PointSet<'_> {
+        PointSet {
+            features: &self.data,
+            dim: self.dim,
+            distances: &self.distances,
+            diameter: self.diameter,
+            positions: &self.positions,
+            normals: &self.normals,
+        }
+    }
+}
+
+impl Model {
+    /// The local deep features of `points` (working ids), or of the model's farthest
+    /// point samples of `mesh` when `None`, with the default [`ExtractParams`].
+    pub fn extract(
+        &self,
+        mesh: &Mesh,
+        points: Option<&[u32]>,
+        progress: &dyn Progress,
+    ) -> Result<Features> {
+        self.extract_with(mesh, points, &ExtractParams::default(), progress)
+    }
+
+    /// Features of `points` (working ids; `None`: the model's sampling) of the kind and
+    /// with the geometry `params` asks for. Progress: geometry 0-50% (when asked for),
+    /// then the features.
+    pub fn extract_with(
+        &self,
+        mesh: &Mesh,
+        points: Option<&[u32]>,
+        params: &ExtractParams,
+        progress: &dyn Progress,
+    ) -> Result<Features> {
+        let n = mesh.vertex_count();
+        let tracker = Tracker::new(progress);
+        let samples = self.samples.min(n);
+        let vertices = match points {
+            Some(p) => {
+                if p.is_empty() {
+                    return Err(Error::InvalidArgument("no feature points were given".into()));
+                }
+                if let Some(&v) = p.iter().find(|&&v| v as usize >= n) {
+                    return Err(Error::InvalidArgument(format!(
+                        "feature point {v} is out of range (the mesh has {n} vertices)"
+                    )));
+                }
+                p.to_vec()
+            }
+            None => mesh.farthest_points(samples, self.seed)?,
+        };
+        if params.geometry && vertices.len() > MAX_GEOMETRY_POINTS {
+            return Err(Error::InvalidArgument(format!(
+                "{} points: geometry (their n x n distances) is built for at most \
+                 {MAX_GEOMETRY_POINTS}; extract without geometry",
+                vertices.len()
+            )));
+        }
+        let split = if params.geometry { 0.5 } else { 0.0 };
+        let (distances, diameter, positions, normals) = if params.geometry {
+            let span = Span::new(&tracker, 0.0, split);
+            let (d, diameter) = point_distances(mesh, &vertices, points.is_none(), samples, self.seed, &span)?;
+            // Outward normals whichever way the file ordered its corners, so two
+            // meshes' orientation tests compare like with like.
+            let outward = if mesh.signed_volume() < 0.0 { -1.0 } else { 1.0 };
+            let normals: Vec<[f64; 3]> = mesh
+                .vertex_normals()
+                .into_iter()
+                .map(|n| n.map(|x| outward * x))
+                .collect();
+            (
+                d,
+                diameter,
+                vertices.iter().map(|&v| mesh.positions()[v as usize]).collect(),
+                vertices.iter().map(|&v| normals[v as usize]).collect(),
+            )
+        } else {
+            (Vec::new(), 0.0, Vec::new(), Vec::new())
+        };
+        tracker.check("feature extraction")?;
+        let rest = Span::new(&tracker, split, 1.0 - split);
+        let (dim, data) = match params.kind {
+            FeatureKind::Ldf | FeatureKind::LgaBof => {
+                let bags = self.codebook.lgabof(mesh, &vertices, &self.lgabof, &rest)?;
+                if params.kind == FeatureKind::LgaBof {
+                    (bof_len(self.codebook.size()), bags)
+                } else {
+                    tracker.check("feature extraction")?;
+                    let cols = bof_len(self.codebook.size());
+                    (
+                        self.dbn.output_dim(),
+                        self.dbn.forward(&bags, vertices.len(), cols)?,
+                    )
+                }
+            }
+            FeatureKind::Sihks => {
+                let d = &self.codebook.descriptor;
+                let cols = d.sihks.frequencies;
+                let all = mesh.sihks(d.spectrum_k.min(n), &d.sihks, &rest)?;
+                let data = vertices
+                    .iter()
+                    .flat_map(|&v| all[v as usize * cols..][..cols].iter().map(|&x| x as f32))
+                    .collect();
+                (cols, data)
+            }
+        };
+        tracker.report(1.0);
+        Ok(Features {
+            vertices,
+            dim,
+            data,
+            distances,
+            diameter,
+            positions,
+            normals,
+        })
+    }
+}
+
+/// The symmetrized `n x n` distances between `points` and the mesh's diameter: from the
+/// cached fields of the model's sampling when `points` is that sampling, else by heat
+/// solves from the points in chunks (only the columns at the points are kept).
+fn point_distances(
+    mesh: &Mesh,
+    points: &[u32],
+    own_sampling: bool,
+    samples: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<(Vec<f64>, f64)> {
+    let n = mesh.vertex_count();
+    let k = points.len();
+    let mut one_way = vec![0.0f64; k * k];
+    let diameter;
+    if own_sampling {
+        let fps = mesh.sampling(samples, seed, progress)?;
+        let fields = fps.fields.as_ref().expect("a cached sampling holds its fields");
+        for (i, row) in one_way.chunks_exact_mut(k).enumerate() {
+            for (x, &p) in row.iter_mut().zip(points) {
+                *x = fields[i * n + p as usize] as f64;
+            }
+        }
+        diameter = fps.diameter;
+    } else {
+        let tracker = Tracker::new(progress);
+        diameter = mesh.geodesic_diameter(&NoProgress)?;
+        let heat = mesh.heat_solver()?;
+        let mut buffer = vec![0.0f64; SOURCE_CHUNK.min(k) * n];
+        for (c, chunk) in points.chunks(SOURCE_CHUNK).enumerate() {
+            tracker.check("the feature points' distances")?;
+            let buf = &mut buffer[..chunk.len() * n];
+            heat.distances_from_each_into(chunk, buf)?;
+            for (r, field) in buf.chunks_exact(n).enumerate() {
+                let row = &mut one_way[(c * SOURCE_CHUNK + r) * k..][..k];
+                for (x, &p) in row.iter_mut().zip(points) {
+                    *x = field[p as usize];
+                }
+            }
+            tracker.report((c * SOURCE_CHUNK + chunk.len()) as f64 / k as f64);
+        }
+    }
+    let mut d = vec![0.0f64; k * k];
+    for i in 0..k {
+        for j in 0..k {
+            if i != j {
+                d[i * k + j] = 0.5 * (one_way[i * k + j] + one_way[j * k + i]);
+            }
+        }
+    }
+    Ok((d, diameter))
+}

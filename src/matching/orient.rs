@@ -1,0 +1,211 @@
+//! Breaking the left-right ambiguity (method.md §8.1). Intrinsic features and geodesic
+//! consistency accept a mirrored map as readily as the true one, so a matcher's output
+//! mixes the two, region by region. The mirror reverses the surface's orientation, and
+//! that is visible locally: for a match `i -> t` and two matched neighbours `j -> u`,
+//! `k -> w`, the sign of `((p_j - p_i) x (p_k - p_i)) . n_i` on the first shape and of
+//! the same triple product at `t, u, w` on the second agree for an orientation
+//! preserving map and disagree for a mirrored one. Near-isometric bending keeps these
+//! signs where the three points are close, so only neighbours within `radius` count.
+//!
+//! [`refine`] keeps the matches whose neighbourhood agrees (the *anchors*) and re-matches
+//! every point of the first shape among its nearest candidates in feature space by
+//! geodesic consistency with the anchors, `sum exp(-(g_A(i, s) - g_B(t, s'))^2 / sigma^2)`
+//! over anchors `s -> s'`: distances to an orientation-consistent set of anchors tell
+//! left from right. A few rounds of this converge. Both shapes' normals must point the
+//! same way (outward; [`crate::extract`] makes them so).
+
+use rayon::prelude::*;
+
+use super::{nearest, same_dim, Match, PointSet};
+use crate::error::{Error, Result};
+use crate::mesh::geometry::{cross, dot, norm, sub};
+
+/// Parameters of [`refine`]; distances in units of each shape's diameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrientParams {
+    /// Matched neighbours within this distance (on both shapes) enter a match's
+    /// orientation test. Default 0.15.
+    pub radius: f64,
+    /// At most this many of them, the nearest. Default 10.
+    pub neighbours: usize,
+    /// A match is an anchor when its orientation score (in `[-1, 1]`: +1 all
+    /// neighbour triples agree) exceeds this. Default 0.2.
+    pub threshold: f64,
+    /// Candidates per point in the re-matching, nearest in feature space. Default 8.
+    pub candidates: usize,
+    /// Width of the consistency term. Default 0.05.
+    pub sigma: f64,
+    /// Rounds of scoring and re-matching (fewer when the matches stop changing).
+    /// Default 3.
+    pub iterations: usize,
+}
+
+impl Default for OrientParams {
+    fn default() -> Self {
+        OrientParams {
+            radius: 0.15,
+            neighbours: 10,
+            threshold: 0.2,
+            candidates: 8,
+            sigma: 0.05,
+            iterations: 3,
+        }
+    }
+}
+
+impl OrientParams {
+    pub fn validate(&self) -> Result<()> {
+        let fraction = |x: f64| x.is_finite() && x > 0.0 && x <= 1.0;
+        if !fraction(self.radius) || !fraction(self.sigma) {
+            return Err(Error::InvalidArgument(format!(
+                "orientation radius {} and sigma {} must lie in (0, 1] (fractions of the diameter)",
+                self.radius, self.sigma
+            )));
+        }
+        if self.neighbours < 2 || self.candidates == 0 {
+            return Err(Error::InvalidArgument(format!(
+                "orientation test: neighbours = {} (at least 2) and candidates = {} (at least 1)",
+                self.neighbours, self.candidates
+            )));
+        }
+        if !(-1.0..1.0).contains(&self.threshold) {
+            return Err(Error::InvalidArgument(format!(
+                "orientation threshold {} must lie in [-1, 1)",
+                self.threshold
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Fewer anchors than this carry no orientation: the matches are returned as they are.
+const MIN_ANCHORS: usize = 3;
+
+/// Each match's orientation score in `[-1, 1]`: the magnitude-weighted agreement of the
+/// triple-product signs over pairs of its matched neighbours (0 with fewer than two).
+pub fn orientation_scores(
+    a: &PointSet,
+    b: &PointSet,
+    matches: &[Match],
+    params: &OrientParams,
+) -> Vec<f64> {
+    matches
+        .par_iter()
+        .map(|m| {
+            let (i, t) = (m.source as usize, m.target as usize);
+            let mut near: Vec<(f64, usize, usize)> = matches
+                .iter()
+                .map(|x| (x.source as usize, x.target as usize))
+                .filter(|&(j, u)| {
+                    j != i && u != t && a.g(i, j) <= params.radius && b.g(t, u) <= params.radius
+                })
+                .map(|(j, u)| (a.g(i, j), j, u))
+                .collect();
+            near.sort_by(|x, y| x.0.total_cmp(&y.0));
+            near.truncate(params.neighbours);
+            let (mut agree, mut total) = (0.0, 0.0);
+            for (p, &(_, j, u)) in near.iter().enumerate() {
+                for &(_, k, w) in &near[p + 1..] {
+                    let x = turn(a, i, j, k) * turn(b, t, u, w);
+                    agree += x;
+                    total += x.abs();
+                }
+            }
+            if total > 0.0 {
+                agree / total
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// The signed sine of the angle `j - i - k` seen along `i`'s normal.
+fn turn(s: &PointSet, i: usize, j: usize, k: usize) -> f64 {
+    let (e1, e2) = (sub(s.positions[j], s.positions[i]), sub(s.positions[k], s.positions[i]));
+    let len = norm(e1) * norm(e2);
+    if len > 0.0 {
+        dot(cross(e1, e2), s.normals[i]) / len
+    } else {
+        0.0
+    }
+}
+
+/// Every point of `a` matched again by geodesic consistency with the orientation
+/// consistent matches of `matches` (see the module). Confidence: `1 - second / best`
+/// of the consistency scores. With too few anchors the input comes back unchanged.
+pub fn refine(
+    a: &PointSet,
+    b: &PointSet,
+    matches: &[Match],
+    params: &OrientParams,
+) -> Result<Vec<Match>> {
+    params.validate()?;
+    a.validate("first shape", true)?;
+    b.validate("second shape", true)?;
+    a.validate_frames("first shape")?;
+    b.validate_frames("second shape")?;
+    same_dim(a, b)?;
+    if let Some(m) = matches
+        .iter()
+        .find(|m| m.source as usize >= a.len() || m.target as usize >= b.len())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "match {} -> {} is out of range ({} and {} points)",
+            m.source,
+            m.target,
+            a.len(),
+            b.len()
+        )));
+    }
+    let candidates = nearest(a, b, params.candidates.min(b.len()), |_, _| false);
+    let inv_s2 = 1.0 / (params.sigma * params.sigma);
+    let mut current = matches.to_vec();
+    for _ in 0..params.iterations {
+        let scores = orientation_scores(a, b, &current, params);
+        let anchors: Vec<(usize, usize)> = current
+            .iter()
+            .zip(&scores)
+            .filter(|(_, &o)| o > params.threshold)
+            .map(|(m, _)| (m.source as usize, m.target as usize))
+            .collect();
+        if anchors.len() < MIN_ANCHORS {
+            break;
+        }
+        let next: Vec<Match> = (0..a.len())
+            .into_par_iter()
+            .map(|i| {
+                let (mut best, mut second, mut target) = (-1.0f64, 0.0f64, candidates[i][0].0);
+                for &(t, _) in &candidates[i] {
+                    let score: f64 = anchors
+                        .iter()
+                        .filter(|&&(s, _)| s != i)
+                        .map(|&(s, s2)| {
+                            let d = a.g(i, s) - b.g(t as usize, s2);
+                            (-d * d * inv_s2).exp()
+                        })
+                        .sum();
+                    if score > best {
+                        second = best.max(0.0);
+                        best = score;
+                        target = t;
+                    } else if score > second {
+                        second = score;
+                    }
+                }
+                Match {
+                    source: i as u32,
+                    target,
+                    confidence: if best > 0.0 { (1.0 - second / best).clamp(0.0, 1.0) } else { 0.0 },
+                }
+            })
+            .collect();
+        let settled = next.len() == current.len()
+            && next.iter().zip(&current).all(|(x, y)| (x.source, x.target) == (y.source, y.target));
+        current = next;
+        if settled {
+            break;
+        }
+    }
+    Ok(current)
+}
