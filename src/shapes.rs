@@ -129,3 +129,163 @@ fn unit(p: [f64; 3]) -> [f64; 3] {
     let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
     [p[0] / n, p[1] / n, p[2] / n]
 }
+
+/// A bump on an [`articulated_tube_with`]: where along the tube (0 to 4) and around it
+/// (radians; 0 points away from the bend plane's centre, pi/2 along +y), its relative
+/// height and its width along the tube.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TubeBump {
+    pub along: f64,
+    pub around: f64,
+    pub height: f64,
+    pub width: f64,
+}
+
+const fn bump(along: f64, around: f64, height: f64, width: f64) -> TubeBump {
+    TubeBump {
+        along,
+        around,
+        height,
+        width,
+    }
+}
+
+/// Three bumps at different places: no two regions of the tube look alike.
+pub const ASYMMETRIC_BUMPS: [TubeBump; 3] = [
+    bump(0.7, 0.0, 0.45, 0.22),
+    bump(2.1, 2.2, 0.35, 0.3),
+    bump(3.3, 4.1, 0.55, 0.2),
+];
+
+/// Bumps in mirror pairs across the bend plane (`around` and `-around`): the tube has
+/// an intrinsic left-right symmetry, as a body does.
+pub const SYMMETRIC_BUMPS: [TubeBump; 5] = [
+    bump(0.7, 0.0, 0.45, 0.22),
+    bump(2.1, 1.2, 0.4, 0.3),
+    bump(2.1, -1.2, 0.4, 0.3),
+    bump(3.3, 2.4, 0.55, 0.2),
+    bump(3.3, -2.4, 0.55, 0.2),
+];
+
+/// [`articulated_tube_with`] and the [`ASYMMETRIC_BUMPS`].
+pub fn articulated_tube(angles: [f64; 3], rings: usize, around: usize) -> Arrays {
+    articulated_tube_with(angles, rings, around, &ASYMMETRIC_BUMPS)
+}
+
+/// An articulated tube: a closed, rounded tube of length 4 along a skeleton in the
+/// xz-plane with three joints (at a quarter, half and three quarters of its length)
+/// bent by `angles` (radians), with a radius that varies along it and `bumps`. Every
+/// pose has the same connectivity and numbering (vertex `k` is the same material point),
+/// and bending is close to isometric (the joints are wide next to the radius), so a
+/// family of poses is a near-isometric data set with known correspondence. With
+/// bumps symmetric across the xz-plane, `y -> -y` maps the tube onto itself. `rings`
+/// circles of `around` vertices plus two poles: `rings * around + 2` vertices; outward
+/// orientation.
+pub fn articulated_tube_with(
+    angles: [f64; 3],
+    rings: usize,
+    around: usize,
+    bumps: &[TubeBump],
+) -> Arrays {
+    const LENGTH: f64 = 4.0;
+    const JOINT_WIDTH: f64 = 0.6;
+    let rings = rings.max(3);
+    let around = around.max(3);
+    let joints = [LENGTH / 4.0, LENGTH / 2.0, 3.0 * LENGTH / 4.0];
+    let smooth = |x: f64| {
+        let t = x.clamp(0.0, 1.0);
+        t * t * (3.0 - 2.0 * t)
+    };
+    let heading = |s: f64| -> f64 {
+        joints
+            .iter()
+            .zip(angles)
+            .map(|(&j, a)| a * smooth((s - j) / JOINT_WIDTH + 0.5))
+            .sum()
+    };
+    // The skeleton by the midpoint rule on a fine step; `centre(s)` interpolates it.
+    let steps = 4000;
+    let h = LENGTH / steps as f64;
+    let mut skeleton = vec![[0.0f64; 2]; steps + 1];
+    for k in 0..steps {
+        let phi = heading((k as f64 + 0.5) * h);
+        skeleton[k + 1] = [skeleton[k][0] + h * phi.cos(), skeleton[k][1] + h * phi.sin()];
+    }
+    let centre = |s: f64| -> [f64; 2] {
+        let x = (s / h).clamp(0.0, steps as f64);
+        let k = (x.floor() as usize).min(steps - 1);
+        let f = x - k as f64;
+        [
+            skeleton[k][0] * (1.0 - f) + skeleton[k + 1][0] * f,
+            skeleton[k][1] * (1.0 - f) + skeleton[k + 1][1] * f,
+        ]
+    };
+    let radius = |s: f64, theta: f64| -> f64 {
+        let u = 2.0 * s / LENGTH - 1.0;
+        let profile = 0.32 + 0.06 * (1.5 * PI * s / LENGTH).sin() + 0.04 * s / LENGTH;
+        let cap = (1.0 - u.powi(8)).max(0.0).sqrt();
+        let bumps: f64 = bumps
+            .iter()
+            .map(|b| {
+                let mut d = (theta - b.around).rem_euclid(2.0 * PI);
+                if d > PI {
+                    d -= 2.0 * PI;
+                }
+                b.height * (-((s - b.along) / b.width).powi(2) - (d / 0.6).powi(2)).exp()
+            })
+            .sum();
+        profile * cap * (1.0 + bumps)
+    };
+    let point = |s: f64, theta: f64| -> [f64; 3] {
+        let c = centre(s);
+        let phi = heading(s);
+        let (t, r) = (theta, radius(s, theta));
+        // Normal in the skeleton's plane, binormal along y.
+        let n = [-phi.sin(), phi.cos()];
+        [c[0] + r * t.cos() * n[0], r * t.sin(), c[1] + r * t.cos() * n[1]]
+    };
+    let mut positions = Vec::with_capacity((rings * around + 2) * 3);
+    positions.extend(point(0.0, 0.0));
+    for i in 0..rings {
+        // Rings closer together near the rounded ends, where the surface turns fast.
+        let x = (i as f64 + 1.0) / (rings as f64 + 1.0);
+        let s = LENGTH * (0.5 - 0.5 * (PI * x).cos());
+        for j in 0..around {
+            positions.extend(point(s, 2.0 * PI * j as f64 / around as f64));
+        }
+    }
+    positions.extend(point(LENGTH, 0.0));
+    let last = (rings * around + 1) as u32;
+    let id = |i: usize, j: usize| (1 + i * around + j % around) as u32;
+    let mut triangles = Vec::with_capacity(rings * around * 6);
+    // Rings advance along the skeleton's tangent T and columns around it; T x (around)
+    // points outward, so each quad is (i, j), (i + 1, j), (i + 1, j + 1), ...
+    for j in 0..around {
+        triangles.extend([0, id(0, j), id(0, j + 1)]);
+    }
+    for i in 0..rings - 1 {
+        for j in 0..around {
+            triangles.extend([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            triangles.extend([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+        }
+    }
+    for j in 0..around {
+        triangles.extend([last, id(rings - 1, j + 1), id(rings - 1, j)]);
+    }
+    (positions, triangles)
+}
+
+/// The vertex map of `y -> -y` on an [`articulated_tube_with`] of this resolution: the
+/// left-right symmetry when its bumps are symmetric ([`SYMMETRIC_BUMPS`]).
+pub fn articulated_tube_mirror(rings: usize, around: usize) -> Vec<u32> {
+    let (rings, around) = (rings.max(3), around.max(3));
+    let mut map = Vec::with_capacity(rings * around + 2);
+    map.push(0);
+    for i in 0..rings {
+        for j in 0..around {
+            map.push((1 + i * around + (around - j) % around) as u32);
+        }
+    }
+    map.push((rings * around + 1) as u32);
+    map
+}

@@ -1,0 +1,645 @@
+//! The evaluation pipeline shared by `evaluate` and `demo`: split, train a model,
+//! extract the test shapes' features (LDF and the SI-HKS and LGA-BoF baselines), match
+//! the test pairs by every method, score them, and write the CSV, the Markdown report,
+//! the PNG curves and a coloured PLY pair.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use ldf::extract::{ExtractParams, FeatureKind, Features};
+use ldf::geodesic::sampling::Fps;
+use ldf::matching::orient::OrientParams;
+use ldf::matching::symmetry::symmetric_pairs;
+use ldf::matching::{match_points, Match, MatchMethod, MatchParams};
+use ldf::model::{Model, ModelParams};
+use ldf::progress::NoProgress;
+use ldf::Mesh;
+
+use super::dataset::{shuffle, Dataset, Split};
+use super::score::{thresholds, Key, Tally, X_MAX};
+use super::{plot, ply};
+
+pub const FEATURES: [&str; 3] = ["SI-HKS", "LGA-BoF", "LDF"];
+pub const METHODS: [&str; 4] = ["raw", "raw+orient", "spectral", "spectral+orient"];
+
+pub struct Options {
+    pub model: ModelParams,
+    pub split: Split,
+    /// Test pairs per class at most (a seeded draw); 0: all.
+    pub max_pairs: usize,
+    pub pair_seed: u64,
+    pub out: PathBuf,
+    /// Use this model instead of training one.
+    pub model_path: Option<PathBuf>,
+}
+
+/// Seconds per stage of one test shape's extraction.
+#[derive(Clone, Copy, Default, Debug)]
+pub struct StageTimes {
+    pub read: f64,
+    pub geodesics: f64,
+    pub spectrum: f64,
+    pub descriptors: f64,
+    pub lgabof: f64,
+    pub network: f64,
+}
+
+impl StageTimes {
+    pub fn extraction(&self) -> f64 {
+        self.geodesics + self.spectrum + self.descriptors + self.lgabof + self.network
+    }
+}
+
+/// What a test shape keeps after its mesh is dropped.
+struct TestShape {
+    index: usize,
+    n: usize,
+    to_input: Vec<u32>,
+    /// Input vertex -> working id, `u32::MAX` where the mesh left it out.
+    to_working: Vec<u32>,
+    fps: Arc<Fps>,
+    area: f64,
+    /// SI-HKS, LGA-BoF, LDF (as [`FEATURES`]).
+    features: [Features; 3],
+    /// FAUST: the template point each sample stands for.
+    template_of_sample: Option<Vec<u32>>,
+    times: StageTimes,
+}
+
+pub struct Report {
+    pub tally: Tally,
+    /// Feature -> (recall: correct pairs / ground-truth pairs, precision, detected).
+    pub symmetry: BTreeMap<&'static str, (f64, f64, usize)>,
+    pub train_seconds: f64,
+    pub train_shapes: usize,
+    pub test_shapes: usize,
+    pub pairs: usize,
+    pub samples: usize,
+    pub times: Vec<StageTimes>,
+    pub match_seconds: BTreeMap<&'static str, f64>,
+    pub total_seconds: f64,
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b
+}
+
+fn err(e: ldf::Error) -> String {
+    e.message().to_string()
+}
+
+pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
+    let start = Instant::now();
+    std::fs::create_dir_all(&opts.out).map_err(|e| format!("{}: {e}", opts.out.display()))?;
+    let (train, test) = ds.split(opts.split);
+    if test.len() < 2 {
+        return Err(format!("{} test shapes: need at least 2", test.len()));
+    }
+    println!(
+        "{}: {} shapes, {} train / {} test",
+        ds.name,
+        ds.shapes.len(),
+        train.len(),
+        test.len()
+    );
+    let t = Instant::now();
+    let model = match &opts.model_path {
+        Some(p) => Model::load(p).map_err(err)?,
+        None => {
+            let b = bar(train.len() as u64, "reading train shapes");
+            let meshes: Vec<Mesh> = train
+                .par_iter()
+                .map(|&i| {
+                    let m = Mesh::read(&ds.shapes[i].path)
+                        .map_err(|e| format!("{}: {}", ds.shapes[i].name, e.message()));
+                    b.inc(1);
+                    m
+                })
+                .collect::<Result<_, _>>()?;
+            b.finish();
+            let refs: Vec<&Mesh> = meshes.iter().collect();
+            let b = bar(1000, "training the model");
+            let model = Model::train(&refs, &opts.model, &|f: f64| {
+                b.set_position((1000.0 * f) as u64);
+                true
+            })
+            .map_err(err)?;
+            b.finish();
+            let path = opts.out.join("model.ldf");
+            model.save(&path).map_err(err)?;
+            println!("model saved to {}", path.display());
+            model
+        }
+    };
+    let train_seconds = t.elapsed().as_secs_f64();
+    println!(
+        "model: {} words, network {} -> {:?}, {:.1} s",
+        model.codebook.size(),
+        model.dbn.input_dim(),
+        model.dbn.params().hidden,
+        train_seconds
+    );
+
+    let b = bar(test.len() as u64, "extracting features");
+    let mut shapes = Vec::with_capacity(test.len());
+    for &i in &test {
+        shapes.push(extract(ds, i, &model)?);
+        b.inc(1);
+    }
+    b.finish();
+
+    let position: BTreeMap<usize, usize> = test.iter().enumerate().map(|(p, &i)| (i, p)).collect();
+    let mut jobs = Vec::new();
+    for (class, mut pairs) in ds.pairs(&test) {
+        shuffle(&mut pairs, opts.pair_seed);
+        if opts.max_pairs > 0 {
+            pairs.truncate(opts.max_pairs);
+        }
+        jobs.extend(
+            pairs
+                .into_iter()
+                .map(|(a, b)| (class.clone(), (position[&a], position[&b]))),
+        );
+    }
+    let b = bar(jobs.len() as u64, "matching test pairs");
+    let results: Vec<(String, Vec<(Key, Vec<f64>)>, [f64; 4])> = jobs
+        .par_iter()
+        .map(|(class, (x, y))| {
+            let r = score_pair(ds, &shapes[*x], &shapes[*y]);
+            b.inc(1);
+            r.map(|(errors, secs)| (class.clone(), errors, secs))
+        })
+        .collect::<Result<_, _>>()?;
+    b.finish();
+    let mut tally = Tally::default();
+    let mut match_seconds = BTreeMap::new();
+    for (class, errors, secs) in results {
+        for (key, e) in errors {
+            tally.add(key, &class, e);
+        }
+        for (m, s) in METHODS.iter().zip(secs) {
+            *match_seconds.entry(*m).or_insert(0.0) += s;
+        }
+    }
+    let symmetry = score_symmetry(ds, &shapes, ds.headline);
+    if let Some((_, (x, y))) = jobs.first() {
+        write_pair(ds, &shapes[*x], &shapes[*y], &opts.out)?;
+    }
+    let report = Report {
+        tally,
+        symmetry,
+        train_seconds,
+        train_shapes: train.len(),
+        test_shapes: test.len(),
+        pairs: jobs.len(),
+        samples: model.samples,
+        times: shapes.iter().map(|s| s.times).collect(),
+        match_seconds,
+        total_seconds: start.elapsed().as_secs_f64(),
+    };
+    write_outputs(ds, &report, &opts.out)?;
+    Ok(report)
+}
+
+fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, String> {
+    let shape = &ds.shapes[i];
+    let named = |e: ldf::Error| format!("{}: {}", shape.name, e.message());
+    let mut times = StageTimes::default();
+    let t = Instant::now();
+    let mesh = Mesh::read(&shape.path).map_err(named)?;
+    times.read = t.elapsed().as_secs_f64();
+    let n = mesh.vertex_count();
+    let t = Instant::now();
+    let fps = mesh
+        .sampling(model.samples.min(n), model.seed, &NoProgress)
+        .map_err(named)?;
+    times.geodesics = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let descriptor = &model.codebook.descriptor;
+    mesh.spectrum(descriptor.spectrum_k.min(n)).map_err(named)?;
+    times.spectrum = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    descriptor.compute(&mesh, &NoProgress).map_err(named)?;
+    times.descriptors = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let with = |kind| ExtractParams {
+        kind,
+        geometry: true,
+    };
+    let bof = model
+        .extract_with(&mesh, None, &with(FeatureKind::LgaBof), &NoProgress)
+        .map_err(named)?;
+    times.lgabof = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let ldf = Features {
+        dim: model.dbn.output_dim(),
+        data: model
+            .dbn
+            .forward(&bof.data, bof.len(), bof.dim)
+            .map_err(named)?,
+        ..bof.clone()
+    };
+    times.network = t.elapsed().as_secs_f64();
+    let sihks = model
+        .extract_with(&mesh, None, &with(FeatureKind::Sihks), &NoProgress)
+        .map_err(named)?;
+    let to_input = mesh.to_input().to_vec();
+    let mut to_working = vec![u32::MAX; mesh.input_vertex_count()];
+    for (w, &v) in to_input.iter().enumerate() {
+        to_working[v as usize] = w as u32;
+    }
+    let template_of_sample = shape
+        .template
+        .as_ref()
+        .map(|t| template_points(t, &to_input, &fps, n));
+    Ok(TestShape {
+        index: i,
+        n,
+        area: mesh.total_area(),
+        to_input,
+        to_working,
+        fps,
+        features: [sihks, bof, ldf],
+        template_of_sample,
+        times,
+    })
+}
+
+/// For each sample, a template point: its own where the template covers the sample's
+/// vertex, else that of the geodesically nearest covered vertex.
+fn template_points(template: &[u32], to_input: &[u32], fps: &Fps, n: usize) -> Vec<u32> {
+    let mut point_of = std::collections::HashMap::new();
+    for (k, &v) in template.iter().enumerate() {
+        point_of.entry(v).or_insert(k as u32);
+    }
+    let fields = fps.fields.as_ref().expect("sampling with fields");
+    fps.samples
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| {
+            if let Some(&k) = point_of.get(&to_input[s as usize]) {
+                return k;
+            }
+            let row = &fields[i * n..(i + 1) * n];
+            let (mut best, mut k) = (f32::INFINITY, 0);
+            for (w, &d) in row.iter().enumerate() {
+                if d < best {
+                    if let Some(&kk) = point_of.get(&to_input[w]) {
+                        best = d;
+                        k = kk;
+                    }
+                }
+            }
+            k
+        })
+        .collect()
+}
+
+/// The true image on `b` (working id) of sample `i` of `a`, and of its mirror.
+fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, Option<u32>) {
+    let input = |w: u32| b.to_working.get(w as usize).copied().filter(|&x| x != u32::MAX);
+    let ia = a.to_input[a.fps.samples[i] as usize];
+    match (&a.template_of_sample, &ds.shapes[b.index].template) {
+        (Some(ka), Some(tb)) => (input(tb[ka[i] as usize]), None),
+        _ => {
+            let mirror = ds
+                .symmetry
+                .get(&ds.shapes[b.index].class)
+                .and_then(|m| m.get(ia as usize).copied())
+                .and_then(input);
+            (input(ia), mirror)
+        }
+    }
+}
+
+fn params(method: &str) -> MatchParams {
+    MatchParams {
+        method: if method.starts_with("raw") {
+            MatchMethod::Raw
+        } else {
+            MatchMethod::Spectral
+        },
+        orient: method.ends_with("orient").then(OrientParams::default),
+        ..MatchParams::default()
+    }
+}
+
+type PairScores = (Vec<(Key, Vec<f64>)>, [f64; 4]);
+
+fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, String> {
+    let fields = b.fps.fields.as_ref().expect("sampling with fields");
+    let diameter = b.fps.diameter;
+    let root_area = b.area.sqrt();
+    let truths: Vec<_> = (0..a.fps.samples.len()).map(|i| truth(ds, a, b, i)).collect();
+    let mut out = Vec::new();
+    let mut secs = [0.0; 4];
+    for (f, feature) in FEATURES.iter().enumerate() {
+        let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
+        for (m, method) in METHODS.iter().enumerate() {
+            let t = Instant::now();
+            let matches: Vec<Match> = match_points(&pa, &pb, &params(method))
+                .map_err(|e| format!("{} -> {}: {}", ds.shapes[a.index].name, ds.shapes[b.index].name, e.message()))?;
+            secs[m] += t.elapsed().as_secs_f64();
+            let (mut strict, mut tolerant) = (Vec::new(), Vec::new());
+            for x in &matches {
+                let row = &fields[x.target as usize * b.n..][..b.n];
+                let (Some(t), mirror) = truths[x.source as usize] else {
+                    continue;
+                };
+                let e = row[t as usize] as f64;
+                strict.push(e);
+                tolerant.push(mirror.map_or(e, |m| e.min(row[m as usize] as f64)));
+            }
+            let has_mirror = truths.iter().any(|t| t.1.is_some());
+            for (unit, scale) in [("D", diameter), ("sqrtA", root_area)] {
+                let key = |mirror_tolerant| Key {
+                    feature,
+                    method,
+                    unit,
+                    mirror_tolerant,
+                };
+                out.push((key(false), strict.iter().map(|e| e / scale).collect()));
+                if has_mirror {
+                    out.push((key(true), tolerant.iter().map(|e| e / scale).collect()));
+                }
+            }
+        }
+    }
+    Ok((out, secs))
+}
+
+/// Symmetry by mutual second-best matches (exclusion radius = `r`), scored on every
+/// test shape with a symmetry map: a detected pair `(i, j)` is correct when `j` lies
+/// within `r` of `i`'s mirror; the ground-truth pairs are half the samples farther than
+/// `r` from their own mirror.
+fn score_symmetry(
+    ds: &Dataset,
+    shapes: &[TestShape],
+    r: f64,
+) -> BTreeMap<&'static str, (f64, f64, usize)> {
+    let mut out = BTreeMap::new();
+    for (f, feature) in FEATURES.iter().enumerate() {
+        let (mut recall, mut precision, mut detected, mut count) = (0.0, 0.0, 0usize, 0usize);
+        for s in shapes {
+            let Some(map) = ds.symmetry.get(&ds.shapes[s.index].class) else {
+                continue;
+            };
+            if ds.shapes[s.index].template.is_some() {
+                continue;
+            }
+            let fields = s.fps.fields.as_ref().unwrap();
+            let d = s.fps.diameter;
+            let mirror_of = |i: usize| {
+                map.get(s.to_input[s.fps.samples[i] as usize] as usize)
+                    .and_then(|&m| s.to_working.get(m as usize).copied())
+                    .filter(|&w| w != u32::MAX)
+            };
+            let truth_pairs = (0..s.fps.samples.len())
+                .filter(|&i| mirror_of(i).is_some_and(|m| fields[i * s.n + m as usize] as f64 / d > r))
+                .count() as f64
+                / 2.0;
+            let Ok(pairs) = symmetric_pairs(&s.features[f].point_set(), r) else {
+                continue;
+            };
+            let correct = pairs
+                .iter()
+                .filter(|p| {
+                    mirror_of(p.source as usize).is_some_and(|m| {
+                        fields[p.target as usize * s.n + m as usize] as f64 / d <= r
+                    })
+                })
+                .count() as f64;
+            recall += correct / truth_pairs.max(1.0);
+            precision += correct / (pairs.len() as f64).max(1.0);
+            detected += pairs.len();
+            count += 1;
+        }
+        if count > 0 {
+            out.insert(*feature, (recall / count as f64, precision / count as f64, detected / count));
+        }
+    }
+    out
+}
+
+/// A matched pair for MeshLab: the source coloured by position, the target coloured
+/// through the LDF spectral+orient map (each vertex takes the colour of the source
+/// point matched to its nearest matched sample), and the target coloured by the ground
+/// truth for comparison.
+fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<(), String> {
+    let ma = Mesh::read(&ds.shapes[a.index].path).map_err(err)?;
+    let mb = Mesh::read(&ds.shapes[b.index].path).map_err(err)?;
+    let ca = ply::position_colours(ma.positions());
+    let matches = match_points(
+        &a.features[2].point_set(),
+        &b.features[2].point_set(),
+        &params("spectral+orient"),
+    )
+    .map_err(err)?;
+    let fields = b.fps.fields.as_ref().unwrap();
+    let mut best = vec![(f32::INFINITY, [128u8; 3]); b.n];
+    for m in &matches {
+        let colour = ca[a.fps.samples[m.source as usize] as usize];
+        let row = &fields[m.target as usize * b.n..][..b.n];
+        for (slot, &d) in best.iter_mut().zip(row) {
+            if d < slot.0 {
+                *slot = (d, colour);
+            }
+        }
+    }
+    let matched: Vec<[u8; 3]> = best.iter().map(|x| x.1).collect();
+    let truth: Vec<[u8; 3]> = (0..b.n)
+        .map(|w| {
+            let input = b.to_input[w] as usize;
+            let source_input = match (&ds.shapes[b.index].template, &ds.shapes[a.index].template) {
+                (Some(tb), Some(ta)) => tb
+                    .iter()
+                    .position(|&v| v as usize == input)
+                    .map(|k| ta[k] as usize),
+                _ => Some(input),
+            };
+            source_input
+                .and_then(|v| a.to_working.get(v).copied())
+                .filter(|&x| x != u32::MAX)
+                .map_or([128, 128, 128], |x| ca[x as usize])
+        })
+        .collect();
+    let (na, nb) = (&ds.shapes[a.index].name, &ds.shapes[b.index].name);
+    ply::write_coloured(&out.join(format!("pair_{na}.ply")), ma.positions(), ma.triangles(), &ca)?;
+    ply::write_coloured(
+        &out.join(format!("pair_{nb}_matched.ply")),
+        mb.positions(),
+        mb.triangles(),
+        &matched,
+    )?;
+    ply::write_coloured(
+        &out.join(format!("pair_{nb}_truth.ply")),
+        mb.positions(),
+        mb.triangles(),
+        &truth,
+    )?;
+    Ok(())
+}
+
+/// The paper's figure for a row of the report, where it has one.
+fn paper(ds: &str, feature: &str, method: &str) -> &'static str {
+    match (ds.starts_with("tosca"), ds.starts_with("scape"), feature, method) {
+        (true, _, "LDF", "spectral") => "90%",
+        (true, _, "SI-HKS", "spectral") => "78.5%",
+        (_, true, "LDF", "spectral") => "90%",
+        (_, true, "SI-HKS", "spectral") => "20.1%",
+        _ => "",
+    }
+}
+
+fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    let mut csv = String::from("dataset,feature,method,unit,mirror_tolerant,class,threshold,fraction\n");
+    for key in r.tally.errors.keys() {
+        let (per_class, all) = r.tally.curves(key);
+        for (class, c) in per_class.iter().chain(std::iter::once((&"mean".to_string(), &all))) {
+            for (x, y) in thresholds().zip(c) {
+                writeln!(
+                    csv,
+                    "{},{},{},{},{},{},{:.4},{:.6}",
+                    ds.name, key.feature, key.method, key.unit, key.mirror_tolerant, class, x, y
+                )
+                .unwrap();
+            }
+        }
+    }
+    std::fs::write(out.join("curves.csv"), csv).map_err(io)?;
+
+    let h = ds.headline;
+    let mut md = String::new();
+    writeln!(md, "# {}: local deep features, scored as method.md §6\n", ds.name).unwrap();
+    writeln!(
+        md,
+        "{} train / {} test shapes, {} test pairs; {} feature points per shape. Fraction of \
+         matches with geodesic error <= {h} D (class-averaged); mirror-tolerant: the better \
+         of the true vertex and its mirror image.\n",
+        r.train_shapes,
+        r.test_shapes,
+        r.pairs,
+        r.samples
+    )
+    .unwrap();
+    writeln!(md, "| feature | method | strict | mirror-tolerant | mean error (D) | paper |").unwrap();
+    writeln!(md, "|---|---|---|---|---|---|").unwrap();
+    for feature in FEATURES {
+        for method in METHODS {
+            let key = |m| Key {
+                feature,
+                method,
+                unit: "D",
+                mirror_tolerant: m,
+            };
+            let tol = if r.tally.errors.contains_key(&key(true)) {
+                format!("{:.1}%", 100.0 * r.tally.at(&key(true), h))
+            } else {
+                "-".into()
+            };
+            writeln!(
+                md,
+                "| {feature} | {method} | {:.1}% | {tol} | {:.4} | {} |",
+                100.0 * r.tally.at(&key(false), h),
+                r.tally.mean_error(&key(false)),
+                paper(&ds.name, feature, method)
+            )
+            .unwrap();
+        }
+    }
+    if !r.symmetry.is_empty() {
+        writeln!(
+            md,
+            "\nSymmetry (mutual second-best, raw; a pair is correct within {h} D of the mirror): \
+             correct pairs / ground-truth pairs (paper, SCAPE: LDF 33.5%, SI-HKS 27.5%).\n"
+        )
+        .unwrap();
+        writeln!(md, "| feature | recall | precision | pairs found per shape |").unwrap();
+        writeln!(md, "|---|---|---|---|").unwrap();
+        for (f, (rec, prec, n)) in &r.symmetry {
+            writeln!(md, "| {f} | {:.1}% | {:.1}% | {n} |", 100.0 * rec, 100.0 * prec).unwrap();
+        }
+    }
+    let n = r.times.len().max(1) as f64;
+    let mean = |f: fn(&StageTimes) -> f64| r.times.iter().map(f).sum::<f64>() / n;
+    writeln!(md, "\n## Timings ({} threads)\n", rayon::current_num_threads()).unwrap();
+    writeln!(
+        md,
+        "Training: {:.1} s on {} shapes. Extraction per test shape (mean, s): geodesics \
+         (FPS, distance fields, diameter) {:.3}, spectrum {:.3}, descriptors {:.3}, \
+         LGA-BoF {:.3}, network {:.3}; total {:.3} (reading the file {:.3} more). \
+         Matching, all pairs and features (s): {}. Whole run: {:.1} s.",
+        r.train_seconds,
+        r.train_shapes,
+        mean(|t| t.geodesics),
+        mean(|t| t.spectrum),
+        mean(|t| t.descriptors),
+        mean(|t| t.lgabof),
+        mean(|t| t.network),
+        mean(|t| t.extraction()),
+        mean(|t| t.read),
+        r.match_seconds
+            .iter()
+            .map(|(m, s)| format!("{m} {s:.1}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        r.total_seconds
+    )
+    .unwrap();
+    std::fs::write(out.join("report.md"), &md).map_err(io)?;
+    print!("{md}");
+
+    for (tolerant, suffix) in [(false, "strict"), (true, "mirror")] {
+        let mut series = Vec::new();
+        for feature in FEATURES {
+            for method in ["raw", "spectral", "spectral+orient"] {
+                let key = Key {
+                    feature,
+                    method,
+                    unit: "D",
+                    mirror_tolerant: tolerant,
+                };
+                if !r.tally.errors.contains_key(&key) {
+                    continue;
+                }
+                let (_, all) = r.tally.curves(&key);
+                series.push(plot::Series {
+                    label: format!("{feature} {method}"),
+                    points: thresholds().zip(all).collect(),
+                });
+            }
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let title = format!(
+            "{}: {} ({} test pairs)",
+            ds.name,
+            if tolerant { "mirror-tolerant" } else { "strict" },
+            r.pairs
+        );
+        plot::curves(
+            &out.join(format!("curves_{suffix}.png")),
+            &title,
+            "geodesic error / diameter",
+            X_MAX,
+            &series,
+        )?;
+    }
+    println!("wrote {}/{{report.md, curves.csv, curves_*.png, pair_*.ply}}", out.display());
+    Ok(())
+}

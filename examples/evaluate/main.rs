@@ -1,0 +1,78 @@
+//! The evaluation harness (issue 7, method.md §6): split a data set 50/50 by seed (FAUST:
+//! 000-079 / 080-099), train a model on the training half, extract the test shapes'
+//! LDF, LGA-BoF and SI-HKS at 400 FPS points, match every test pair within a class by
+//! raw and spectral matching, each with and without the orientation refinement, and
+//! score them strict and mirror-tolerant. Writes `report.md` (the headline table next to
+//! the paper's), `curves.csv`, `curves_strict.png`, `curves_mirror.png`, a coloured PLY
+//! pair, and `model.ldf`.
+//!
+//!     cargo run --release --example evaluate -- ../shared/data/scape
+//!     cargo run --release --example evaluate -- ../shared/data/tosca --out eval/tosca
+//!
+//! Options: `--out DIR` (default `eval/<set>`), `--seed S` (split; default 0),
+//! `--max-pairs N` (test pairs per class, a seeded draw; default 0 = all),
+//! `--model FILE` (use a trained model), `--epochs N` (DBN epochs per layer),
+//! `--samples N` (feature points per shape; default 400).
+
+#[path = "../common/mod.rs"]
+mod common;
+
+use std::path::PathBuf;
+
+use common::dataset::{Dataset, Split};
+use common::pipeline::{run, Options};
+use ldf::model::ModelParams;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let mut dir = None;
+    let mut out = None;
+    let mut seed = None;
+    let mut max_pairs = 0;
+    let mut model_path = None;
+    let mut params = ModelParams::default();
+    let usage = "usage: evaluate [DATASET_DIR] [--out DIR] [--seed S] [--max-pairs N] \
+                 [--model FILE] [--epochs N] [--samples N]";
+    while let Some(a) = args.next() {
+        let mut value = |name: &str| {
+            args.next()
+                .unwrap_or_else(|| panic!("{name} needs a value\n{usage}"))
+        };
+        let number = |s: String| s.parse::<u64>().unwrap_or_else(|_| panic!("'{s}' is not a number\n{usage}"));
+        match a.as_str() {
+            "--out" => out = Some(PathBuf::from(value("--out"))),
+            "--seed" => seed = Some(number(value("--seed"))),
+            "--max-pairs" => max_pairs = number(value("--max-pairs")) as usize,
+            "--model" => model_path = Some(PathBuf::from(value("--model"))),
+            "--epochs" => params.dbn.epochs = number(value("--epochs")) as usize,
+            "--samples" => params.samples = number(value("--samples")) as usize,
+            "-h" | "--help" => {
+                println!("{usage}");
+                return;
+            }
+            s if s.starts_with("--") => panic!("unknown option {s}\n{usage}"),
+            s => dir = Some(PathBuf::from(s)),
+        }
+    }
+    let dir = dir.unwrap_or_else(|| PathBuf::from("../shared/data/scape"));
+    let ds = Dataset::load(&dir).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(2)
+    });
+    let split = match (seed, ds.usual_split) {
+        (Some(seed), Split::Random { .. }) => Split::Random { seed },
+        (_, s) => s,
+    };
+    let opts = Options {
+        model: params,
+        split,
+        max_pairs,
+        pair_seed: 0,
+        out: out.unwrap_or_else(|| PathBuf::from("eval").join(&ds.name)),
+        model_path,
+    };
+    if let Err(e) = run(&ds, &opts) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,192 @@
+//! End to end on generated shapes with known correspondence (articulated tubes in
+//! several poses, same numbering): the tube family itself, the orientation test that
+//! tells a reflection from a bend, the refinement that undoes mirrored matches on a
+//! left-right symmetric tube, and a small model trained, saved, loaded and matched.
+
+use ldf::extract::{ExtractParams, FeatureKind, Features};
+use ldf::matching::orient::{orientation_scores, OrientParams};
+use ldf::matching::{match_points, Match, MatchMethod, MatchParams};
+use ldf::model::{Model, ModelParams};
+use ldf::progress::NoProgress;
+use ldf::shapes::{articulated_tube_mirror, articulated_tube_with, ASYMMETRIC_BUMPS, SYMMETRIC_BUMPS, TubeBump};
+use ldf::Mesh;
+
+const RINGS: usize = 40;
+const AROUND: usize = 24;
+
+fn tube(degrees: [f64; 3], bumps: &[TubeBump]) -> Mesh {
+    let (p, t) = articulated_tube_with(degrees.map(f64::to_radians), RINGS, AROUND, bumps);
+    Mesh::new(&p, &t).unwrap()
+}
+
+fn reflected(mesh: &Mesh) -> Mesh {
+    let p: Vec<f64> = mesh
+        .positions()
+        .iter()
+        .flat_map(|q| [q[0], -q[1], q[2]])
+        .collect();
+    // A reflection reverses the corner order's orientation: swap two corners back.
+    let t: Vec<u32> = mesh.triangles().iter().flat_map(|t| [t[0], t[2], t[1]]).collect();
+    Mesh::new(&p, &t).unwrap()
+}
+
+#[test]
+fn tubes_are_closed_outward_and_bend_near_isometrically() {
+    let straight = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let bent = tube([40.0, -35.0, 30.0], &ASYMMETRIC_BUMPS);
+    for m in [&straight, &bent] {
+        assert!(m.report().is_closed_manifold(), "{:?}", m.report());
+        assert!(m.report().is_untouched());
+        assert!(m.signed_volume() > 0.0, "outward orientation");
+        assert_eq!(m.vertex_count(), RINGS * AROUND + 2);
+    }
+    // Same edges, similar lengths: the bend stretches the joints' outer side a little.
+    let rel: Vec<f64> = straight
+        .edge_lengths()
+        .iter()
+        .zip(bent.edge_lengths())
+        .map(|(a, b)| (b - a).abs() / a)
+        .collect();
+    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+    let area = (bent.total_area() - straight.total_area()).abs() / straight.total_area();
+    assert!(mean < 0.05, "mean relative edge-length change {mean}");
+    assert!(area < 0.02, "relative area change {area}");
+    // The mirror map of a symmetric tube is an involution that moves y to -y.
+    let sym = tube([20.0, 10.0, -30.0], &SYMMETRIC_BUMPS);
+    let map = articulated_tube_mirror(RINGS, AROUND);
+    for (v, &w) in map.iter().enumerate() {
+        assert_eq!(map[w as usize] as usize, v);
+        let (p, q) = (sym.positions()[v], sym.positions()[w as usize]);
+        assert!((p[0] - q[0]).abs() < 1e-9 && (p[1] + q[1]).abs() < 1e-9 && (p[2] - q[2]).abs() < 1e-9);
+    }
+}
+
+/// Features whose values do not matter: the orientation test reads geometry only.
+fn geometry_of(mesh: &Mesh, points: &[u32], model: &Model) -> Features {
+    model
+        .extract_with(
+            mesh,
+            Some(points),
+            &ExtractParams {
+                kind: FeatureKind::Sihks,
+                geometry: true,
+            },
+            &NoProgress,
+        )
+        .unwrap()
+}
+
+fn small_params() -> ModelParams {
+    let mut p = ModelParams::default();
+    p.codebook.clustering.k = 24;
+    p.codebook.descriptor.spectrum_k = 40;
+    p.codebook.descriptor.agd_samples = 100;
+    p.dbn.hidden = vec![64, 32];
+    p.dbn.epochs = 4;
+    p.samples = 120;
+    p.lgabof.radius = 0.1;
+    p
+}
+
+fn accuracy(matches: &[Match], a: &Features, b: &Features, truth: impl Fn(u32) -> u32, mesh_b: &Mesh) -> f64 {
+    // A match is right when its target lies within 0.08 D (geodesic, on b) of the truth.
+    let targets: Vec<u32> = matches.iter().map(|m| b.vertices[m.target as usize]).collect();
+    let mut right = 0;
+    for (m, &t) in matches.iter().zip(&targets) {
+        let want = truth(a.vertices[m.source as usize]);
+        let d = mesh_b.geodesic_distance(&[want]).unwrap()[t as usize];
+        right += (d <= 0.08 * b.diameter) as usize;
+    }
+    right as f64 / matches.len() as f64
+}
+
+#[test]
+fn orientation_scores_tell_a_reflection_from_a_bend() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let bent = tube([35.0, -25.0, 30.0], &ASYMMETRIC_BUMPS);
+    let mirror = reflected(&bent);
+    let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
+    let points = a.farthest_points(120, 0).unwrap();
+    let fa = geometry_of(&a, &points, &model);
+    let identity: Vec<Match> = (0..points.len() as u32)
+        .map(|i| Match {
+            source: i,
+            target: i,
+            confidence: 1.0,
+        })
+        .collect();
+    let params = OrientParams::default();
+    for (other, sign) in [(&bent, 1.0), (&mirror, -1.0)] {
+        let fb = geometry_of(other, &points, &model);
+        let s = orientation_scores(&fa.point_set(), &fb.point_set(), &identity, &params);
+        let mean = s.iter().sum::<f64>() / s.len() as f64;
+        let agree = s.iter().filter(|&&x| x * sign > 0.5).count() as f64 / s.len() as f64;
+        assert!(mean * sign > 0.8, "mean score {mean} (expected sign {sign})");
+        assert!(agree > 0.9, "{agree} of the matches with a clear score of sign {sign}");
+    }
+}
+
+#[test]
+fn orientation_refinement_undoes_mirrored_matches_on_a_symmetric_tube() {
+    let a = tube([0.0; 3], &SYMMETRIC_BUMPS);
+    let b = tube([30.0, -30.0, 25.0], &SYMMETRIC_BUMPS);
+    let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
+    let sihks = |m: &Mesh| {
+        model
+            .extract_with(m, None, &ExtractParams { kind: FeatureKind::Sihks, geometry: true }, &NoProgress)
+            .unwrap()
+    };
+    let (fa, fb) = (sihks(&a), sihks(&b));
+    let mirror = articulated_tube_mirror(RINGS, AROUND);
+    let run = |orient: Option<OrientParams>| {
+        let params = MatchParams {
+            method: MatchMethod::Spectral,
+            orient,
+            ..MatchParams::default()
+        };
+        let m = match_points(&fa.point_set(), &fb.point_set(), &params).unwrap();
+        (
+            accuracy(&m, &fa, &fb, |v| v, &b),
+            accuracy(&m, &fa, &fb, |v| mirror[v as usize], &b),
+        )
+    };
+    let (plain, plain_mirror) = run(None);
+    let (refined, refined_mirror) = run(Some(OrientParams::default()));
+    println!("strict / mirrored: spectral {plain:.3} / {plain_mirror:.3}, refined {refined:.3} / {refined_mirror:.3}");
+    assert!(refined > 0.8, "refined strict accuracy {refined}");
+    assert!(refined > plain + 0.1 || plain > 0.8, "refinement {plain} -> {refined}");
+    assert!(refined_mirror < 0.3, "still mirrored: {refined_mirror}");
+}
+
+#[test]
+fn a_small_model_matches_tube_poses_from_its_file() {
+    let poses = [[0.0, 0.0, 0.0], [35.0, -20.0, 40.0], [-40.0, 30.0, 10.0], [20.0, 45.0, -35.0]];
+    let meshes: Vec<Mesh> = poses.iter().map(|&p| tube(p, &ASYMMETRIC_BUMPS)).collect();
+    let model = Model::train(&[&meshes[0], &meshes[1]], &small_params(), &NoProgress).unwrap();
+    let dir = std::env::temp_dir().join(format!("ldf-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tubes.ldf");
+    model.save(&path).unwrap();
+    let loaded = Model::load(&path).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let (a, b) = (&meshes[2], &meshes[3]);
+    let fa = loaded.extract(a, None, &NoProgress).unwrap();
+    let fb = loaded.extract(b, None, &NoProgress).unwrap();
+    assert_eq!(fa, model.extract(a, None, &NoProgress).unwrap(), "the file gives the same features");
+    for (method, orient, floor) in [
+        (MatchMethod::Raw, None, 0.25),
+        (MatchMethod::Spectral, None, 0.3),
+        (MatchMethod::Spectral, Some(OrientParams::default()), 0.7),
+    ] {
+        let params = MatchParams {
+            method,
+            orient: orient.clone(),
+            ..MatchParams::default()
+        };
+        let m = match_points(&fa.point_set(), &fb.point_set(), &params).unwrap();
+        let acc = accuracy(&m, &fa, &fb, |v| v, b);
+        println!("{method:?} orient {}: {acc:.3}", orient.is_some());
+        // Chance is about the share of the surface within 0.08 D of a point: a few %.
+        assert!(acc > floor, "{method:?} (orient {}): {acc}", orient.is_some());
+    }
+}
