@@ -243,3 +243,40 @@ fn bad_input_is_refused() {
     neg[3] = -1.0;
     bad(symmetric_pairs(&set(&fa, &neg), 0.05));
 }
+
+#[test]
+fn wide_features_match_exactly_as_brute_force() {
+    // 64 columns take the screened (matrix product) path; the result must be the exact
+    // nearest neighbour, ties and all, with the exact distance ratio as confidence.
+    let (na, nb, dim) = (150usize, 170usize, 64usize);
+    let mut state = 12345u64;
+    let mut next = || {
+        state = ldf::geodesic::sampling::splitmix64(state);
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let fa: Vec<f32> = (0..na * dim).map(|_| next()).collect();
+    let mut fb: Vec<f32> = (0..nb * dim).map(|_| next()).collect();
+    // Two identical rows in b: the lower index must win the tie.
+    let dup = fb[5 * dim..6 * dim].to_vec();
+    fb[9 * dim..10 * dim].copy_from_slice(&dup);
+    let (a, b) = (PointSet::new(&fa, dim), PointSet::new(&fb, dim));
+    let got = raw_matches(&a, &b, false).unwrap();
+    for (i, m) in got.iter().enumerate() {
+        let d = |j: usize| -> f64 {
+            (0..dim)
+                .map(|c| {
+                    let x = (fa[i * dim + c] - fb[j * dim + c]) as f64;
+                    x * x
+                })
+                .sum()
+        };
+        let mut order: Vec<usize> = (0..nb).collect();
+        order.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
+        assert_eq!(m.target as usize, order[0], "row {i}");
+        let want = 1.0 - (d(order[0]) / d(order[1])).sqrt();
+        assert!((m.confidence - want.clamp(0.0, 1.0)).abs() < 1e-12, "row {i}");
+    }
+    // Row 5's own copy in a finds 5, not 9.
+    let q = PointSet::new(&dup, dim);
+    assert_eq!(raw_matches(&q, &b, false).unwrap()[0].target, 5);
+}

@@ -6,6 +6,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -86,15 +88,55 @@ pub struct Report {
     pub total_seconds: f64,
 }
 
-fn bar(len: u64, what: &str) -> ProgressBar {
-    let b = ProgressBar::new(len);
-    b.set_style(
-        ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
-            .unwrap()
-            .progress_chars("=> "),
-    );
-    b.set_message(what.to_string());
-    b
+/// A progress bar on a terminal; elsewhere (a log, CI) a line at every tenth.
+struct Bar {
+    bar: ProgressBar,
+    what: String,
+    tenths: AtomicU64,
+    log: bool,
+}
+
+impl Bar {
+    fn new(len: u64, what: &str) -> Bar {
+        let bar = ProgressBar::new(len);
+        bar.set_style(
+            ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
+                .unwrap()
+                .progress_chars("=> "),
+        );
+        bar.set_message(what.to_string());
+        Bar {
+            bar,
+            what: what.to_string(),
+            tenths: AtomicU64::new(0),
+            log: !std::io::stderr().is_terminal(),
+        }
+    }
+
+    fn set(&self, pos: u64) {
+        self.bar.set_position(pos);
+        if self.log {
+            let len = self.bar.length().unwrap_or(1).max(1);
+            let tenth = 10 * pos.min(len) / len;
+            if self.tenths.fetch_max(tenth, Ordering::Relaxed) < tenth {
+                eprintln!(
+                    "{}: {}% ({:.0} s)",
+                    self.what,
+                    10 * tenth,
+                    self.bar.elapsed().as_secs_f64()
+                );
+            }
+        }
+    }
+
+    fn inc(&self) {
+        self.bar.inc(1);
+        self.set(self.bar.position());
+    }
+
+    fn finish(&self) {
+        self.bar.finish();
+    }
 }
 
 fn err(e: ldf::Error) -> String {
@@ -119,21 +161,21 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
     let model = match &opts.model_path {
         Some(p) => Model::load(p).map_err(err)?,
         None => {
-            let b = bar(train.len() as u64, "reading train shapes");
+            let b = Bar::new(train.len() as u64, "reading train shapes");
             let meshes: Vec<Mesh> = train
                 .par_iter()
                 .map(|&i| {
                     let m = Mesh::read(&ds.shapes[i].path)
                         .map_err(|e| format!("{}: {}", ds.shapes[i].name, e.message()));
-                    b.inc(1);
+                    b.inc();
                     m
                 })
                 .collect::<Result<_, _>>()?;
             b.finish();
             let refs: Vec<&Mesh> = meshes.iter().collect();
-            let b = bar(1000, "training the model");
+            let b = Bar::new(1000, "training the model");
             let model = Model::train(&refs, &opts.model, &|f: f64| {
-                b.set_position((1000.0 * f) as u64);
+                b.set((1000.0 * f) as u64);
                 true
             })
             .map_err(err)?;
@@ -153,11 +195,11 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         train_seconds
     );
 
-    let b = bar(test.len() as u64, "extracting features");
+    let b = Bar::new(test.len() as u64, "extracting features");
     let mut shapes = Vec::with_capacity(test.len());
     for &i in &test {
         shapes.push(extract(ds, i, &model)?);
-        b.inc(1);
+        b.inc();
     }
     b.finish();
 
@@ -174,12 +216,12 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
                 .map(|(a, b)| (class.clone(), (position[&a], position[&b]))),
         );
     }
-    let b = bar(jobs.len() as u64, "matching test pairs");
+    let b = Bar::new(jobs.len() as u64, "matching test pairs");
     let results: Vec<(String, Vec<(Key, Vec<f64>)>, [f64; 4])> = jobs
         .par_iter()
         .map(|(class, (x, y))| {
             let r = score_pair(ds, &shapes[*x], &shapes[*y]);
-            b.inc(1);
+            b.inc();
             r.map(|(errors, secs)| (class.clone(), errors, secs))
         })
         .collect::<Result<_, _>>()?;
@@ -605,8 +647,12 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
 
     for (tolerant, suffix) in [(false, "strict"), (true, "mirror")] {
         let mut series = Vec::new();
-        for feature in FEATURES {
-            for method in ["raw", "spectral", "spectral+orient"] {
+        // A hue per feature, darker and wider from raw to spectral+orient.
+        let hues = [(214.0, 39.0, 40.0), (31.0, 119.0, 180.0), (44.0, 160.0, 44.0)];
+        for (hue, feature) in hues.iter().zip(FEATURES) {
+            for (shade, method) in ["raw", "spectral", "spectral+orient"].into_iter().enumerate() {
+                let light = [0.45, 0.2, 0.0][shade];
+                let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let key = Key {
                     feature,
                     method,
@@ -620,6 +666,8 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
                 series.push(plot::Series {
                     label: format!("{feature} {method}"),
                     points: thresholds().zip(all).collect(),
+                    colour: (mix(hue.0), mix(hue.1), mix(hue.2)),
+                    width: 1 + shade as u32,
                 });
             }
         }

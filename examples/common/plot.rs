@@ -11,6 +11,9 @@ use plotters::prelude::*;
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
+    pub colour: (u8, u8, u8),
+    /// Line width in pixels.
+    pub width: u32,
 }
 
 const FONT_PATHS: &[&str] = &[
@@ -64,8 +67,8 @@ pub fn curves(path: &Path, title: &str, x_label: &str, x_max: f64, series: &[Ser
     }
     mesh.draw().map_err(|e| err(&e))?;
     for (i, s) in series.iter().enumerate() {
-        let colour = Palette99::pick(i).to_rgba();
-        let style = ShapeStyle::from(&colour).stroke_width(2);
+        let _ = i;
+        let style = ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2)).stroke_width(s.width);
         let drawn = chart
             .draw_series(LineSeries::new(
                 s.points.iter().map(|&(x, y)| (x, 100.0 * y)),

@@ -1,6 +1,7 @@
 //! The main job in one command, with no download: generates a family of articulated
 //! tubes in eight poses (the same material point has the same vertex number in every
-//! pose, so the ground truth is known), writes them as a data set in the layout of
+//! pose, so the ground truth is known; bumps in mirror pairs give each tube a
+//! left-right symmetry, as a body has, with its map in `symmetry.txt`), writes them as a data set in the layout of
 //! `../shared/data`, trains a model on four poses, extracts local deep features on the
 //! other four, matches every test pair, prints the accuracy next to the SI-HKS and
 //! LGA-BoF baselines, and writes the curves (PNG) and a matched pair (coloured PLY).
@@ -19,7 +20,10 @@ use std::path::{Path, PathBuf};
 use common::dataset::{Dataset, Split};
 use common::pipeline::{run, Options};
 use ldf::model::ModelParams;
-use ldf::shapes::articulated_tube;
+use ldf::shapes::{articulated_tube_mirror, articulated_tube_with, SYMMETRIC_BUMPS};
+
+const RINGS: usize = 70;
+const AROUND: usize = 40;
 
 /// Joint angles (degrees) of the eight poses; pose 0 is straight.
 const POSES: [[f64; 3]; 8] = [
@@ -37,12 +41,17 @@ fn write_tubes(dir: &Path) -> Result<(), String> {
     let meshes = dir.join("meshes");
     std::fs::create_dir_all(&meshes).map_err(|e| format!("{}: {e}", meshes.display()))?;
     for (k, pose) in POSES.iter().enumerate() {
-        let (p, t) = articulated_tube(pose.map(f64::to_radians), 70, 40);
+        let (p, t) = articulated_tube_with(pose.map(f64::to_radians), RINGS, AROUND, &SYMMETRIC_BUMPS);
         let positions: Vec<[f64; 3]> = p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let triangles: Vec<[u32; 3]> = t.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let colours = common::ply::position_colours(&positions);
         common::ply::write_coloured(&meshes.join(format!("tube{k}.ply")), &positions, &triangles, &colours)?;
     }
+    let mirror: String = articulated_tube_mirror(RINGS, AROUND)
+        .iter()
+        .map(|v| format!("{v}\n"))
+        .collect();
+    std::fs::write(dir.join("symmetry.txt"), mirror).map_err(|e| format!("{}: {e}", dir.display()))?;
     Ok(())
 }
 

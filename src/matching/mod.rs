@@ -226,33 +226,86 @@ fn dist2(x: &[f32], y: &[f32]) -> f64 {
         .sum()
 }
 
+/// Feature widths from which [`nearest`] screens candidates by a matrix product.
+const GEMM_MIN_DIM: usize = 32;
+/// Rows of `a` per product block (fixed, so results do not depend on the threads).
+const ROW_BLOCK: usize = 32;
+/// Candidates screened by the product beyond `k`, then ranked by exact distances.
+const SCREEN_MARGIN: usize = 8;
+
 /// For every row of `a`, the `k` nearest rows of `b` (ascending distance, ties to the
-/// lower index) with their squared distances. Parallel over rows of `a`.
+/// lower index) with their squared distances. Parallel over fixed blocks of rows of
+/// `a`. Wide features are screened by `|x|^2 + |y|^2 - 2 x.y` from one f32 product per
+/// block (5050-wide LGA-BoFs: 400 x 400 in milliseconds instead of seconds), the best
+/// `k + 8` then ranked by exact f64 distances.
 fn nearest(
     a: &PointSet,
     b: &PointSet,
     k: usize,
     skip: impl Fn(usize, usize) -> bool + Sync,
 ) -> Vec<Vec<(u32, f64)>> {
+    use faer::{Accum, MatMut, MatRef};
     use rayon::prelude::*;
-    (0..a.len())
-        .into_par_iter()
-        .map(|i| {
-            let q = a.row(i);
-            let mut best: Vec<(u32, f64)> = Vec::with_capacity(k + 1);
-            for j in 0..b.len() {
-                if skip(i, j) {
-                    continue;
-                }
-                let d = dist2(q, b.row(j));
-                if best.len() == k && d >= best[k - 1].1 {
-                    continue;
-                }
-                let pos = best.partition_point(|&(_, e)| e <= d);
-                best.insert(pos, (j as u32, d));
-                best.truncate(k);
+    let (na, nb, dim) = (a.len(), b.len(), a.dim);
+    let exact_best = |i: usize, candidates: &mut dyn Iterator<Item = usize>| {
+        let q = a.row(i);
+        let mut best: Vec<(u32, f64)> = Vec::with_capacity(k + 1);
+        for j in candidates {
+            if skip(i, j) {
+                continue;
             }
-            best
+            let d = dist2(q, b.row(j));
+            if best.len() == k && d >= best[k - 1].1 {
+                continue;
+            }
+            let pos = best.partition_point(|&(_, e)| e <= d);
+            best.insert(pos, (j as u32, d));
+            best.truncate(k);
+        }
+        best
+    };
+    if dim < GEMM_MIN_DIM || nb <= k + SCREEN_MARGIN {
+        return (0..na)
+            .into_par_iter()
+            .map(|i| exact_best(i, &mut (0..nb)))
+            .collect();
+    }
+    let norm2 = |f: &[f32]| f.iter().map(|&x| x as f64 * x as f64).sum::<f64>();
+    let bn: Vec<f64> = (0..nb).map(|j| norm2(b.row(j))).collect();
+    let bmat = MatRef::from_row_major_slice(b.features, nb, dim);
+    let screen = k + SCREEN_MARGIN;
+    let blocks: Vec<usize> = (0..na).step_by(ROW_BLOCK).collect();
+    blocks
+        .par_iter()
+        .flat_map_iter(|&r0| {
+            let r = ROW_BLOCK.min(na - r0);
+            let mut g = vec![0.0f32; r * nb];
+            crate::linalg::gemm(
+                MatMut::from_row_major_slice_mut(&mut g, r, nb),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&a.features[r0 * dim..(r0 + r) * dim], r, dim),
+                bmat.transpose(),
+                1.0,
+            );
+            let exact_best = &exact_best;
+            let bn = &bn;
+            let skip = &skip;
+            (0..r).map(move |x| {
+                let i = r0 + x;
+                let an = norm2(a.row(i));
+                let mut approx: Vec<(f64, usize)> = g[x * nb..(x + 1) * nb]
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| !skip(i, j))
+                    .map(|(j, &p)| (an + bn[j] - 2.0 * p as f64, j))
+                    .collect();
+                if approx.len() > screen {
+                    approx.select_nth_unstable_by(screen, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    approx.truncate(screen);
+                }
+                approx.sort_by_key(|&(_, j)| j);
+                exact_best(i, &mut approx.into_iter().map(|(_, j)| j))
+            })
         })
         .collect()
 }
