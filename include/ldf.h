@@ -71,6 +71,38 @@
 // First-layer visible units: real values of unit variance (standardize the columns).
 #define LDF_DBN_GAUSSIAN 1
 
+// Features: the network's output on each point's LGA-BoF (`ldf_model_feature_dim`
+// values), the local deep features. The default.
+#define LDF_FEATURE_LDF 0
+
+// Features: the LGA-BoF itself (`K (K + 1) / 2` values, the network's input).
+#define LDF_FEATURE_LGABOF 1
+
+// Features: the SI-HKS of each point with the codebook's descriptor parameters (6
+// values by default), the paper's low-level baseline.
+#define LDF_FEATURE_SIHKS 2
+
+// The most feature points `ldf_extract` computes geometry for (their `n x n` distances
+// take 8 bytes each: 200 MB at the cap); extract more without geometry.
+#define LDF_MAX_GEOMETRY_POINTS 5000
+
+// Matching: each point of the first shape to its nearest feature on the second
+// (confidence: how much nearer than the second nearest). Features alone.
+#define LDF_MATCH_RAW 0
+
+// Matching: the raw matches that are also each other's nearest feature (a subset).
+// Features alone.
+#define LDF_MATCH_MUTUAL 1
+
+// Matching: spectral matching (Leordeanu & Hebert) of the nearest candidates in feature
+// space by geodesic consistency, one-to-one (confidence: the assignment's eigenvector
+// entry over the largest). Needs geometry. The default.
+#define LDF_MATCH_SPECTRAL 2
+
+// The most candidate assignments spectral matching takes (points of the first shape x
+// `candidates`): its dense affinity holds their square in doubles (288 MB at the cap).
+#define LDF_MAX_SPECTRAL_ASSIGNMENTS 6000
+
 // The vertex was kept: per-vertex outputs are defined for it.
 #define LDF_VERTEX_KEPT 0
 
@@ -112,6 +144,19 @@ typedef struct LdfCodebook LdfCodebook;
 // network at once; only `ldf_dbn_free` must not race with them.
 typedef struct LdfDbn LdfDbn;
 
+// The features of some vertices of one mesh, with the vertices (in the caller's
+// numbering) and, when extracted with geometry, their geodesic distances, the mesh's
+// diameter, positions and outward normals. Made by `ldf_extract`; released by
+// `ldf_features_free`. Immutable: any number of threads may read and match one at
+// once. Holds no reference to the model or the mesh: either may be freed first.
+typedef struct LdfFeatures LdfFeatures;
+
+// Correspondences (or symmetric pairs): for each, the point indices into both
+// features, the vertices in each mesh's caller numbering, and a confidence in [0, 1].
+// Made by `ldf_match` or `ldf_symmetry`; released by `ldf_matches_free`. Immutable and
+// self-contained (the features may be freed first).
+typedef struct LdfMatches LdfMatches;
+
 // An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
 //
 // Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
@@ -120,6 +165,14 @@ typedef struct LdfDbn LdfDbn;
 // not race with them. The caller's arrays are copied: they may be freed right after
 // creation.
 typedef struct LdfMesh LdfMesh;
+
+// A trained model: a codebook (descriptor, scaling, words), a deep belief network that
+// runs on the codebook's LGA-BoFs, and the extraction parameters (feature points per
+// shape, their seed, the LGA-BoF parameters). Made by `ldf_model_train`,
+// `ldf_model_from_parts` or `ldf_model_load`; released by `ldf_model_free`. Immutable:
+// any number of threads may extract with one model at once; only `ldf_model_free`
+// must not race with them.
+typedef struct LdfModel LdfModel;
 
 // The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
 // (all positive). Codes are never renumbered or reused.
@@ -289,6 +342,35 @@ typedef struct LdfDbnParams {
   void *on_epoch_user_data;
 } LdfDbnParams;
 
+// How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`
+// means the defaults.
+typedef struct LdfExtractParams {
+  // `LDF_FEATURE_LDF` (default), `LDF_FEATURE_LGABOF` or `LDF_FEATURE_SIHKS`.
+  int32_t kind;
+  // The feature points, `n_vertices` vertex ids in the caller's numbering (as given
+  // to `ldf_mesh_new`); each must be a vertex cleaning kept. Not kept: the features
+  // copy what they need.
+  const uint32_t *vertices;
+  // The number of ids at `vertices`. 0 (the default): the points are the model's own
+  // sampling, `ldf_model_samples(model)` farthest point samples (fewer on a mesh with
+  // fewer kept vertices), and `vertices` is not read.
+  size_t n_vertices;
+  // 1 (the default): also compute the points' pairwise geodesic distances, the
+  // mesh's geodesic diameter, and the points' positions and outward normals, which
+  // spectral matching, the orientation test and symmetry need. Free for the model's
+  // own sampling (its distance fields are cached on the mesh); for caller points one
+  // heat-method solve per point (the factorization is cached on the mesh), and
+  // `n x n` doubles of memory (at most `LDF_MAX_GEOMETRY_POINTS` points).
+  // 0: features alone (raw and mutual matching only).
+  int32_t geometry;
+  // Called during extraction with the fraction done (geometry 0-50% when asked for,
+  // then the features), from a libldf worker thread; NULL = no reports. Return
+  // nonzero to cancel: `LDF_ERR_CANCELLED`, no features made.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfExtractParams;
+
 // Sampling-based geodesic queries: how many farthest point samples, from which seed,
 // and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
 typedef struct LdfGeodesicParams {
@@ -301,6 +383,63 @@ typedef struct LdfGeodesicParams {
   // Passed back to `progress` unchanged.
   void *progress_user_data;
 } LdfGeodesicParams;
+
+// The spectral matcher's parameters (`LdfMatchParams.spectral`); distances in units of
+// each shape's geodesic diameter.
+typedef struct LdfSpectralParams {
+  // Candidates per point of the first shape, its nearest points of the second in
+  // feature space; >= 1. The affinity matrix is `(n x candidates)^2` doubles, at most
+  // `LDF_MAX_SPECTRAL_ASSIGNMENTS` assignments (`LDF_ERR_TOO_LARGE` beyond). Default 4.
+  size_t candidates;
+  // Width of the geodesic consistency term, > 0. Default 0.05.
+  double sigma;
+  // Assignments whose eigenvector entry is below this fraction of the largest are not
+  // taken; in [0, 1). Default 1e-3.
+  double min_confidence;
+  // 1 (default): points left without an assignment take their raw nearest match with
+  // confidence 0, so every point of the first shape has an image. 0: they are left
+  // out.
+  int32_t fill_unmatched;
+} LdfSpectralParams;
+
+// The orientation refinement's parameters (`LdfMatchParams.orientation`): it breaks the
+// left-right ambiguity of intrinsic features by keeping the matches whose matched
+// neighbours turn the same way on both surfaces and re-matching every point by
+// geodesic consistency with those. Distances in units of each shape's diameter.
+typedef struct LdfOrientParams {
+  // Matched neighbours within this distance (on both shapes) enter a match's test;
+  // in (0, 1]. Default 0.15.
+  double radius;
+  // At most this many of them, the nearest; >= 2. Default 10.
+  size_t neighbours;
+  // A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
+  // [-1, 1). Default 0.2.
+  double threshold;
+  // Candidates per point in the re-matching, nearest in feature space; >= 1.
+  // Default 8.
+  size_t candidates;
+  // Width of the consistency term; in (0, 1]. Default 0.05.
+  double sigma;
+  // Rounds of scoring and re-matching (fewer when the matches stop changing).
+  // Default 3.
+  size_t iterations;
+} LdfOrientParams;
+
+// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
+// the defaults.
+typedef struct LdfMatchParams {
+  // `LDF_MATCH_SPECTRAL` (default), `LDF_MATCH_RAW` or `LDF_MATCH_MUTUAL`.
+  int32_t method;
+  // Used by `LDF_MATCH_SPECTRAL` only.
+  struct LdfSpectralParams spectral;
+  // 1: refine the method's matches with the orientation test (needs geometry; every
+  // point of the first shape then gets an image, confidence `1 - second / best` of
+  // the consistency scores; with fewer than 3 anchors the matches are returned as
+  // the method gave them). 0: no refinement. Default 0.
+  int32_t orient;
+  // Used when `orient` is 1.
+  struct LdfOrientParams orientation;
+} LdfMatchParams;
 
 // What cleaning did, and the topology of the kept ("working") mesh.
 //
@@ -345,6 +484,35 @@ typedef struct LdfMeshReport {
   // V - E + F of the working mesh.
   int64_t euler_characteristic;
 } LdfMeshReport;
+
+// How `ldf_model_train` works. Fill with `ldf_model_params_default` and change what
+// you need; `params == NULL` means the defaults.
+typedef struct LdfModelParams {
+  // The codebook's training (see `LdfCodebookParams`; defaults: 100 words, SI-HKS +
+  // AGD). Its `progress` callback is not called: use `progress` below.
+  struct LdfCodebookParams codebook;
+  // The network's training on the training shapes' LGA-BoFs (see `LdfDbnParams`;
+  // defaults: layers 1000, 800, 400, 30 epochs). Its `progress` and `on_epoch`
+  // callbacks are not called: use `progress` below. Its input size is the codebook's
+  // `K (K + 1) / 2`.
+  struct LdfDbnParams dbn;
+  // The LGA-BoF of each feature point, in training and in every later extraction with
+  // the model (see `LdfLgaBofParams`). Its `progress` callback is not called.
+  struct LdfLgaBofParams lgabof;
+  // Feature points per training shape, and per shape in `ldf_extract` when the caller
+  // names none: farthest point samples (fewer on a mesh with fewer kept vertices).
+  // At least 1. Default 400.
+  size_t samples;
+  // The samples' seed. Default 0 (the sampling the AGD estimate and the geodesic
+  // diameter also use, so a mesh computes it once).
+  uint64_t seed;
+  // Called during training with the fraction done (codebook 0-40%, bags 40-60%,
+  // network 60-100%), from a libldf worker thread; NULL = no reports. Return nonzero
+  // to cancel: `LDF_ERR_CANCELLED`, no model made.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfModelParams;
 
 // Success.
 #define LDF_OK 0
@@ -538,6 +706,80 @@ LdfStatus ldf_dbn_load(const char *path, struct LdfDbn **out);
 // Releases a network; NULL is a no-op.
 void ldf_dbn_free(struct LdfDbn *dbn);
 
+// Fills `*out` with the defaults: `LDF_FEATURE_LDF` at the model's own samples
+// (`vertices` NULL, `n_vertices` 0), with geometry, no callback. NULL `out`:
+// `LDF_ERR_NULL`.
+LdfStatus ldf_extract_params_default(struct LdfExtractParams *out);
+
+// Extracts features of `mesh`'s feature points with `model` (`params` NULL = the
+// defaults: local deep features at the model's own farthest point samples, with
+// geometry) into a new `*out`. The mesh's spectrum, descriptors, sampling and distance
+// fields are computed once and cached on the mesh, so a second extraction (another
+// kind, other points) costs only the bags and the network. Thread-safe: several
+// threads may extract with one model and one mesh at once.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, `kind` or
+// `geometry` not one of their values, a vertex out of range or left out by cleaning,
+// more than `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve failed);
+// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+LdfStatus ldf_extract(const struct LdfModel *model,
+                      const struct LdfMesh *mesh,
+                      const struct LdfExtractParams *params,
+                      struct LdfFeatures **out);
+
+// Releases features. NULL is a no-op; a second free is caught in the common case.
+// Matches made from them stay valid (they hold copies of what they need).
+void ldf_features_free(struct LdfFeatures *features);
+
+// The number of feature points n (0 for NULL or a dead handle). Thread-safe.
+size_t ldf_features_count(const struct LdfFeatures *features);
+
+// Values per feature point (0 for NULL or a dead handle). Thread-safe.
+size_t ldf_features_dim(const struct LdfFeatures *features);
+
+// The kind the features were extracted as, an `LDF_FEATURE_*` value (-1 for NULL or a
+// dead handle). Thread-safe.
+int32_t ldf_features_kind(const struct LdfFeatures *features);
+
+// 1 if the features were extracted with geometry (distances, diameter, positions,
+// normals), 0 if not or for NULL or a dead handle. Thread-safe.
+int32_t ldf_features_has_geometry(const struct LdfFeatures *features);
+
+// Copies the features, `ldf_features_count x ldf_features_dim` floats, row-major (row
+// `i` is point `i`, in the order of `ldf_features_vertices`), into `out`, which holds
+// `capacity` floats. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (dead handle),
+// `LDF_ERR_BUFFER_TOO_SMALL` (nothing written). Thread-safe.
+LdfStatus ldf_features_data(const struct LdfFeatures *features, float *out, size_t capacity_values);
+
+// Copies the feature points, `ldf_features_count` vertex ids in the caller's numbering
+// of the mesh they came from, into `out` (`capacity` ids). Errors as
+// `ldf_features_data`. Thread-safe.
+LdfStatus ldf_features_vertices(const struct LdfFeatures *features,
+                                uint32_t *out,
+                                size_t capacity_values);
+
+// Writes the mesh's geodesic diameter estimate (in the mesh's units) to `*out`.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handle, or features extracted
+// without geometry). Thread-safe.
+LdfStatus ldf_features_diameter(const struct LdfFeatures *features, double *out);
+
+// Copies the points' geodesic distances, `n x n` doubles row-major (`n =
+// ldf_features_count`, in the mesh's units, symmetric: the mean of the heat-method
+// distance both ways; 0 on the diagonal), into `out` (`capacity` values). Errors as
+// `ldf_features_data`, and `LDF_ERR_INVALID_ARG` for features without geometry.
+LdfStatus ldf_features_distances(const struct LdfFeatures *features,
+                                 double *out,
+                                 size_t capacity_values);
+
+// Copies the points' positions (`n x 3` doubles, row-major, the mesh's coordinates)
+// into `positions` and, unless NULL, their unit outward normals (`n x 3`; area-weighted
+// vertex normals, flipped when the mesh's triangles enclose a negative volume) into
+// `normals`; `capacity` is each array's length in values. Errors as
+// `ldf_features_distances`.
+LdfStatus ldf_features_positions(const struct LdfFeatures *features,
+                                 double *positions,
+                                 double *normals,
+                                 size_t capacity_values);
+
 // Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
 // NULL `out`: `LDF_ERR_NULL`.
 LdfStatus ldf_geodesic_params_default(struct LdfGeodesicParams *out);
@@ -618,6 +860,69 @@ LdfStatus ldf_mesh_agd(const struct LdfMesh *mesh, double *out);
 LdfStatus ldf_mesh_agd_with_params(const struct LdfMesh *mesh,
                                    const struct LdfGeodesicParams *params,
                                    double *out);
+
+// Fills `*out` with the defaults, taken from the library's own (the Rust
+// `MatchParams::default()` and `OrientParams::default()`; each field's comment gives
+// today's value): spectral matching, and the orientation refinement's parameters
+// filled in whether or not `orient` is on. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_match_params_default(struct LdfMatchParams *out);
+
+// Matches the feature points of `a` (first shape, the sources) to those of `b`
+// (second shape, the targets) by `params->method` (`params` NULL = the defaults),
+// refined by the orientation test when `params->orient` is 1, into a new `*out`.
+// Matches come sorted by source point. Both features must have the same dimension
+// (same model and kind). Cost: raw and mutual `n_a x n_b` feature distances; spectral
+// also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and 4
+// candidates), and its power iteration. Thread-safe.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
+// `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
+// their domains, spectral matching or the orientation test on features extracted
+// without geometry); `LDF_ERR_TOO_LARGE` (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral
+// assignments).
+// `*out` is written only on success.
+LdfStatus ldf_match(const struct LdfFeatures *a,
+                    const struct LdfFeatures *b,
+                    const struct LdfMatchParams *params,
+                    struct LdfMatches **out);
+
+// Intrinsic symmetry on one shape: pairs of feature points of `features` that are each
+// other's nearest feature among the points farther than `exclusion` (a fraction of the
+// geodesic diameter, in [0, 1); 0.08, the LGA-BoF ball radius, is the natural choice)
+// from themselves, as matches `source < target` (point indices; both vertices in the
+// same mesh's caller numbering), sorted by source, confidence against the next
+// candidate. Needs features extracted with geometry. Errors: `LDF_ERR_NULL`;
+// `LDF_ERR_INVALID_ARG` (dead handle, no geometry, `exclusion` outside [0, 1)).
+// `*out` is written only on success. Thread-safe.
+LdfStatus ldf_symmetry(const struct LdfFeatures *features,
+                       double exclusion,
+                       struct LdfMatches **out);
+
+// Releases matches. NULL is a no-op; a second free is caught in the common case.
+void ldf_matches_free(struct LdfMatches *matches);
+
+// The number of matches (0 for NULL or a dead handle). Thread-safe.
+size_t ldf_matches_count(const struct LdfMatches *matches);
+
+// Copies the matches, one entry per match in the same order in each array: the source
+// vertex (in the first mesh's caller numbering) into `source_vertices`, the target
+// vertex (the second mesh's caller numbering; for `ldf_symmetry` the same mesh) into
+// `target_vertices`, the confidence in [0, 1] into `confidence`. Any of the three may
+// be NULL (not written); each non-NULL one holds `capacity` values, which must be at
+// least `ldf_matches_count` (else `LDF_ERR_BUFFER_TOO_SMALL`, nothing written).
+// Errors: `LDF_ERR_NULL` (matches), `LDF_ERR_INVALID_ARG` (dead handle). Thread-safe.
+LdfStatus ldf_matches_get(const struct LdfMatches *matches,
+                          uint32_t *source_vertices,
+                          uint32_t *target_vertices,
+                          double *confidence,
+                          size_t capacity_values);
+
+// As `ldf_matches_get`, but the point indices: row `i` of the first features (the
+// order of `ldf_features_vertices`) into `source_points`, row of the second into
+// `target_points`. Either may be NULL; each non-NULL one holds `capacity` values.
+LdfStatus ldf_matches_points(const struct LdfMatches *matches,
+                             uint32_t *source_points,
+                             uint32_t *target_points,
+                             size_t capacity_values);
 
 // Builds a mesh from double-precision positions.
 //
@@ -737,6 +1042,78 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 // `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
 // entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
+
+// Fills `*out` with the defaults: the defaults of `ldf_codebook_params_default`,
+// `ldf_dbn_params_default` and `ldf_lgabof_params_default`, 400 samples, seed 0, no
+// callback. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_model_params_default(struct LdfModelParams *out);
+
+// Trains a model on `n_meshes` meshes as the paper does (`params` NULL = defaults):
+// the codebook on every vertex of every mesh (descriptors computed and cached on the
+// meshes), `params->samples` farthest point samples per mesh and their LGA-BoFs, then
+// the network on those bags. Cost: each mesh's eigen-solve, geodesics and bags (as
+// `ldf_codebook_train` and `ldf_mesh_lgabof`), then the network's training on
+// `n_meshes x samples` rows (as `ldf_dbn_train`), which dominates with the default
+// 1000-800-400 network. Memory: the bags, `n_meshes x samples x K (K + 1) / 2` floats
+// (80 MB for 10 shapes of 400 points at K = 100). Deterministic for given seeds,
+// whatever the thread count.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (no meshes, a mesh handle that is not
+// live, `samples == 0`, any parameter outside its domain, an enum value not defined,
+// fewer distinct descriptor rows than words); `LDF_ERR_NUMERICAL` (an eigen-solve
+// failed, or the network diverged: lower `dbn.learning_rate`); `LDF_ERR_TOO_LARGE`;
+// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+LdfStatus ldf_model_train(const struct LdfMesh *const *meshes,
+                          size_t n_meshes,
+                          const struct LdfModelParams *params,
+                          struct LdfModel **out);
+
+// A model from a codebook and a network trained apart (both copied: free yours when
+// you like), with `samples` (>= 1) feature points per shape from `seed`, and the
+// LGA-BoF parameters `lgabof` (NULL = the defaults; its callback is not kept).
+// The network must take the codebook's bags: `ldf_dbn_input_dim(dbn) ==
+// ldf_codebook_bof_len(codebook)`, else `LDF_ERR_INVALID_ARG`. A codebook of custom
+// descriptors (`ldf_codebook_train_descriptors`) cannot extract from meshes:
+// `LDF_ERR_INVALID_ARG`. `*out` is written only on success.
+LdfStatus ldf_model_from_parts(const struct LdfCodebook *codebook,
+                               const struct LdfDbn *dbn,
+                               size_t samples,
+                               uint64_t seed,
+                               const struct LdfLgaBofParams *lgabof,
+                               struct LdfModel **out);
+
+// Writes the model to `path`: one safetensors file of kind `model` (format version 1)
+// holding the codebook's tensors (`codebook.*`), the network's (`dbn.*`) and the
+// extraction parameters as metadata; atomically (a temporary sibling, then a rename).
+// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
+// Thread-safe.
+LdfStatus ldf_model_save(const struct LdfModel *model, const char *path);
+
+// Reads a model file written by `ldf_model_save` into a new `*out`. Errors:
+// `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated, corrupted,
+// not a libldf model file, e.g. a codebook or network file, or parts that disagree);
+// `LDF_ERR_UNSUPPORTED_VERSION` (written by a newer libldf). `*out` is written only on
+// success.
+LdfStatus ldf_model_load(const char *path, struct LdfModel **out);
+
+// Releases a model. NULL is a no-op; a second free is caught in the common case.
+// Features extracted with the model stay valid (they hold no reference to it).
+void ldf_model_free(struct LdfModel *model);
+
+// Values per local deep feature (`LDF_FEATURE_LDF`): the network's top layer size
+// (0 for NULL or a handle that is not a live model). Thread-safe.
+size_t ldf_model_feature_dim(const struct LdfModel *model);
+
+// Feature points per shape when `ldf_extract` is given none (farthest point samples;
+// fewer on a mesh with fewer kept vertices). 0 for NULL or a dead handle. Thread-safe.
+size_t ldf_model_samples(const struct LdfModel *model);
+
+// A copy of the model's codebook as a new `*out` (free it with `ldf_codebook_free`).
+// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+LdfStatus ldf_model_codebook(const struct LdfModel *model, struct LdfCodebook **out);
+
+// A copy of the model's network as a new `*out` (free it with `ldf_dbn_free`).
+// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+LdfStatus ldf_model_dbn(const struct LdfModel *model, struct LdfDbn **out);
 
 // Fills `*out` with the defaults (k automatic, no progress callback).
 // NULL `out`: `LDF_ERR_NULL`.

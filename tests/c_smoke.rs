@@ -40,7 +40,7 @@ const NATIVE_STATIC_LIBS: &[&str] = &[
 ];
 
 /// The other C files of the smoke test, compiled with tests/c/smoke.c.
-const SMOKE_PARTS: &[&str] = &["tests/c/smoke_dbn.c"];
+const SMOKE_PARTS: &[&str] = &["tests/c/smoke_dbn.c", "tests/c/smoke_model.c"];
 
 fn build_and_run(source: &str, cpp: bool, statically: bool, args: &[&Path]) -> String {
     let libs = artifact_dir();

@@ -108,7 +108,7 @@ pub struct LdfLgaBofParams {
     pub progress_user_data: *mut c_void,
 }
 
-fn default_codebook_params() -> LdfCodebookParams {
+pub(crate) fn default_codebook_params() -> LdfCodebookParams {
     let c = ClusterParams::default();
     let d = DescriptorParams::default();
     LdfCodebookParams {
@@ -129,7 +129,7 @@ fn default_codebook_params() -> LdfCodebookParams {
     }
 }
 
-fn default_lgabof_params() -> LdfLgaBofParams {
+pub(crate) fn default_lgabof_params() -> LdfLgaBofParams {
     let d = LgaBofParams::default();
     LdfLgaBofParams {
         radius: d.radius,
@@ -161,7 +161,10 @@ pub unsafe extern "C" fn ldf_lgabof_params_default(out: *mut LdfLgaBofParams) ->
     })
 }
 
-fn codebook_params(p: &LdfCodebookParams, custom_dim: Option<usize>) -> Result<CodebookParams> {
+pub(crate) fn codebook_params(
+    p: &LdfCodebookParams,
+    custom_dim: Option<usize>,
+) -> Result<CodebookParams> {
     let kind = match (custom_dim, p.descriptor) {
         (Some(dim), _) => DescriptorKind::Custom(dim),
         (None, LDF_DESCRIPTOR_SIHKS_AGD) => DescriptorKind::SihksAgd,
@@ -211,7 +214,7 @@ fn codebook_params(p: &LdfCodebookParams, custom_dim: Option<usize>) -> Result<C
     })
 }
 
-fn lgabof_params(p: &LdfLgaBofParams) -> Result<LgaBofParams> {
+pub(crate) fn lgabof_params(p: &LdfLgaBofParams) -> Result<LgaBofParams> {
     let weighting = match p.weighting {
         LDF_BOF_AREA => BofWeighting::Area,
         LDF_BOF_PLAIN => BofWeighting::Plain,
@@ -246,7 +249,7 @@ pub(crate) fn codebook_ref<'a>(cb: *const LdfCodebook, name: &str) -> Result<&'a
     Ok(&handle.codebook)
 }
 
-fn hand_out(codebook: Codebook, out: *mut *mut LdfCodebook) {
+pub(crate) fn hand_out(codebook: Codebook, out: *mut *mut LdfCodebook) {
     let boxed = Box::new(LdfCodebook {
         magic: LIVE,
         codebook,

@@ -90,7 +90,7 @@ pub struct LdfDbnParams {
     pub on_epoch_user_data: *mut c_void,
 }
 
-fn default_params() -> LdfDbnParams {
+pub(crate) fn default_params() -> LdfDbnParams {
     let d = DbnParams::default();
     let mut layer_sizes = [0; LDF_DBN_MAX_LAYERS];
     layer_sizes[..d.hidden.len()].copy_from_slice(&d.hidden);
@@ -117,7 +117,7 @@ fn default_params() -> LdfDbnParams {
     }
 }
 
-fn rust_params(p: &LdfDbnParams) -> Result<DbnParams> {
+pub(crate) fn rust_params(p: &LdfDbnParams) -> Result<DbnParams> {
     if p.n_layers == 0 || p.n_layers > LDF_DBN_MAX_LAYERS {
         return Err(Error::InvalidArgument(format!(
             "n_layers is {}: use 1 to {LDF_DBN_MAX_LAYERS}",
@@ -204,7 +204,7 @@ pub struct LdfDbn {
 const LIVE: u64 = 0x4c44_4644_424e_2121; // "LDFDBN!!"
 const FREED: u64 = 0x4652_4545_4421_2121; // "FREED!!!"
 
-fn dbn_ref<'a>(dbn: *const LdfDbn) -> Result<&'a Dbn> {
+pub(crate) fn dbn_ref<'a>(dbn: *const LdfDbn) -> Result<&'a Dbn> {
     if dbn.is_null() {
         return Err(Error::Null("dbn is NULL".into()));
     }
@@ -219,7 +219,7 @@ fn dbn_ref<'a>(dbn: *const LdfDbn) -> Result<&'a Dbn> {
     Ok(&handle.dbn)
 }
 
-fn hand_out(dbn: Dbn, out: *mut *mut LdfDbn) {
+pub(crate) fn hand_out(dbn: Dbn, out: *mut *mut LdfDbn) {
     let boxed = Box::new(LdfDbn { magic: LIVE, dbn });
     // SAFETY: `out` was checked non-NULL and aligned before any work.
     unsafe { *out = Box::into_raw(boxed) };

@@ -12,8 +12,11 @@
 mod args;
 pub mod codebook;
 pub mod dbn;
+pub mod features;
 pub mod geodesic;
+pub mod matches;
 pub mod mesh;
+pub mod model;
 pub mod progress;
 pub mod signatures;
 pub mod spectrum;
@@ -23,8 +26,11 @@ pub mod version;
 
 pub use codebook::*;
 pub use dbn::*;
+pub use features::*;
 pub use geodesic::*;
+pub use matches::*;
 pub use mesh::*;
+pub use model::*;
 pub use progress::LdfProgressFn;
 pub use signatures::*;
 pub use spectrum::*;
