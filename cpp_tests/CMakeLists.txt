@@ -92,6 +92,12 @@ ldf_add_test_exe(test_openmesh_codebook ldf::ldf test_openmesh_codebook.cpp)
 target_link_libraries(test_openmesh_codebook PRIVATE OpenMeshCore Threads::Threads)
 target_compile_options(test_openmesh_codebook PRIVATE ${ldf_openmesh_quiet})
 add_test(NAME openmesh_codebook COMMAND test_openmesh_codebook)
+# A model trained on a generated near-isometric family (written and read as PLY by
+# OpenMesh), extraction, spectral matching against the known map, the model file, threads.
+ldf_add_test_exe(test_model ldf::ldf test_model.cpp)
+target_link_libraries(test_model PRIVATE OpenMeshCore Threads::Threads)
+target_compile_options(test_model PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_model COMMAND test_model)
 
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)
