@@ -8,7 +8,7 @@ use super::args::{capacity, out_ptr, read_params, slice_mut};
 use super::geodesic::working_ids;
 use super::mesh::{mesh_ref, LdfMesh};
 use super::model::{model_ref, LdfModel};
-use super::progress::{progress_sink, LdfProgressFn};
+use super::progress::{LdfProgressFn, Watched};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::extract::{ExtractParams, FeatureKind, Features};
@@ -180,8 +180,11 @@ pub unsafe extern "C" fn ldf_extract(
                 working_ids(mesh, p.vertices, p.n_vertices, "vertices", "feature point")?
             })
         };
-        let sink = progress_sink(p.progress, p.progress_user_data);
-        let features = model.extract_with(mesh, points.as_deref(), &ep, sink.as_ref())?;
+        let watch = Watched::new(p.progress, p.progress_user_data);
+        let features = watch.finish(
+            model.extract_with(mesh, points.as_deref(), &ep, &watch),
+            "feature extraction",
+        )?;
         let to_input = mesh.to_input();
         let input_vertices = features
             .vertices

@@ -12,7 +12,7 @@ use super::dbn::{
     dbn_ref, default_params as default_dbn_params, rust_params, LdfDbn, LdfDbnParams,
 };
 use super::mesh::{mesh_ref, LdfMesh};
-use super::progress::{progress_sink, LdfProgressFn};
+use super::progress::{LdfProgressFn, Watched};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::model::{Model, ModelParams};
@@ -159,8 +159,9 @@ pub unsafe extern "C" fn ldf_model_train(
             ));
         }
         let mp = model_params(&p)?;
-        let sink = progress_sink(p.progress, p.progress_user_data);
-        hand_out(Model::train(&meshes, &mp, sink.as_ref())?, out);
+        let watch = Watched::new(p.progress, p.progress_user_data);
+        let model = watch.finish(Model::train(&meshes, &mp, &watch), "model training")?;
+        hand_out(model, out);
         Ok(())
     })
 }

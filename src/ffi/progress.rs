@@ -1,7 +1,9 @@
 //! The C progress/cancel callback and its adapter to [`crate::progress::Progress`].
 
 use std::ffi::c_void;
+use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::error::{Error, Result};
 use crate::progress::{NoProgress, Progress};
 
 /// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
@@ -36,5 +38,44 @@ pub(crate) fn progress_sink(callback: LdfProgressFn, user_data: *mut c_void) -> 
             user_data,
         }),
         None => Box::new(NoProgress),
+    }
+}
+
+/// A caller's optional callback that remembers a cancel request, for calls whose last
+/// report (at 1.0) comes after their last check: [`Watched::finish`] turns a request
+/// the computation did not see into `Error::Cancelled`, so a callback that returns
+/// nonzero always gets `LDF_ERR_CANCELLED` and nothing made, as the header promises.
+pub(crate) struct Watched {
+    sink: Box<dyn Progress>,
+    cancelled: AtomicBool,
+}
+
+impl Watched {
+    pub(crate) fn new(callback: LdfProgressFn, user_data: *mut c_void) -> Watched {
+        Watched {
+            sink: progress_sink(callback, user_data),
+            cancelled: AtomicBool::new(false),
+        }
+    }
+
+    /// `result`, unless the callback asked to stop; `what` names the call.
+    pub(crate) fn finish<T>(&self, result: Result<T>, what: &str) -> Result<T> {
+        let value = result?;
+        if self.cancelled.load(Ordering::Relaxed) {
+            return Err(Error::Cancelled(format!(
+                "{what} was cancelled by the progress callback"
+            )));
+        }
+        Ok(value)
+    }
+}
+
+impl Progress for Watched {
+    fn report(&self, fraction: f64) -> bool {
+        let go_on = self.sink.report(fraction);
+        if !go_on {
+            self.cancelled.store(true, Ordering::Relaxed);
+        }
+        go_on
     }
 }

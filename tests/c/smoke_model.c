@@ -50,6 +50,12 @@ static int32_t log_progress(double fraction, void *user_data) {
     return log->cancel_at_call > 0 && log->calls >= log->cancel_at_call;
 }
 
+/* Cancels at the last report only, after the work is done: still LDF_ERR_CANCELLED. */
+static int32_t stop_at_end(double fraction, void *user_data) {
+    (void)user_data;
+    return fraction >= 1.0;
+}
+
 static void small_params(LdfModelParams *p) {
     CHECK(ldf_model_params_default(p) == LDF_OK);
     p->codebook.n_words = WORDS;
@@ -256,6 +262,10 @@ static void test_extract(const LdfModel *model, LdfMesh *m, LdfMesh *m2) {
         EXPECT_ERR(ldf_extract(model, fresh, &q, &untouched), LDF_ERR_CANCELLED, "cancel");
         ldf_mesh_free(fresh);
     }
+    /* ... and at the very end, on a mesh whose geometry is cached. */
+    q = ep;
+    q.progress = stop_at_end;
+    EXPECT_ERR(ldf_extract(model, m, &q, &untouched), LDF_ERR_CANCELLED, "cancel");
     CHECK(untouched == SENTINEL);
 
     /* Copy-out errors. */
@@ -491,6 +501,10 @@ void test_model(const char *dir) {
     log.cancel_at_call = 1;
     EXPECT_ERR(ldf_model_train(meshes, 2, &p, &untouched), LDF_ERR_CANCELLED, "cancel");
     CHECK(untouched == SENTINEL && log.calls == 1);
+    q = p;
+    q.progress = stop_at_end;
+    EXPECT_ERR(ldf_model_train(meshes, 2, &q, &untouched), LDF_ERR_CANCELLED, "cancel");
+    CHECK(untouched == SENTINEL);
     /* Trained, with a monotone progress ending at 1. */
     log.calls = 0; log.last = 0; log.cancel_at_call = 0;
     CHECK(ldf_model_train(meshes, 2, &p, &model) == LDF_OK && model != NULL);
