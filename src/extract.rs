@@ -64,8 +64,10 @@ pub struct Features {
     pub distances: Vec<f64>,
     /// The mesh's geodesic diameter estimate; 0 without geometry.
     pub diameter: f64,
-    /// The points' positions and unit outward normals (flipped when the mesh's corner
-    /// order encloses a negative volume); empty without geometry.
+    /// The points' positions and unit normals: outward on a closed mesh (flipped when
+    /// its corner order encloses a negative volume), by the corner order on a mesh
+    /// with boundary, so meshes to be matched must then share their orientation;
+    /// empty without geometry.
     pub positions: Vec<[f64; 3]>,
     pub normals: Vec<[f64; 3]>,
 }
@@ -124,7 +126,9 @@ impl Model {
         let vertices = match points {
             Some(p) => {
                 if p.is_empty() {
-                    return Err(Error::InvalidArgument("no feature points were given".into()));
+                    return Err(Error::InvalidArgument(
+                        "no feature points were given".into(),
+                    ));
                 }
                 if let Some(&v) = p.iter().find(|&&v| v as usize >= n) {
                     return Err(Error::InvalidArgument(format!(
@@ -145,10 +149,17 @@ impl Model {
         let split = if params.geometry { 0.5 } else { 0.0 };
         let (distances, diameter, positions, normals) = if params.geometry {
             let span = Span::new(&tracker, 0.0, split);
-            let (d, diameter) = point_distances(mesh, &vertices, points.is_none(), samples, self.seed, &span)?;
+            let (d, diameter) =
+                point_distances(mesh, &vertices, points.is_none(), samples, self.seed, &span)?;
             // Outward normals whichever way the file ordered its corners, so two
-            // meshes' orientation tests compare like with like.
-            let outward = if mesh.signed_volume() < 0.0 { -1.0 } else { 1.0 };
+            // meshes' orientation tests compare like with like. Only a closed surface
+            // has an inside: an open one keeps its corner order (the sign of the
+            // volume closed by cones flips as an open sheet bends).
+            let outward = if mesh.report().boundary_edges == 0 && mesh.signed_volume() < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
             let normals: Vec<[f64; 3]> = mesh
                 .vertex_normals()
                 .into_iter()
@@ -157,7 +168,10 @@ impl Model {
             (
                 d,
                 diameter,
-                vertices.iter().map(|&v| mesh.positions()[v as usize]).collect(),
+                vertices
+                    .iter()
+                    .map(|&v| mesh.positions()[v as usize])
+                    .collect(),
                 vertices.iter().map(|&v| normals[v as usize]).collect(),
             )
         } else {
@@ -190,7 +204,11 @@ impl Model {
                 (cols, data)
             }
         };
-        tracker.report(1.0);
+        if !tracker.report(1.0) {
+            return Err(Error::Cancelled(
+                "the feature extraction was cancelled".into(),
+            ));
+        }
         Ok(Features {
             vertices,
             dim,
@@ -220,7 +238,10 @@ fn point_distances(
     let diameter;
     if own_sampling {
         let fps = mesh.sampling(samples, seed, progress)?;
-        let fields = fps.fields.as_ref().expect("a cached sampling holds its fields");
+        let fields = fps
+            .fields
+            .as_ref()
+            .expect("a cached sampling holds its fields");
         for (i, row) in one_way.chunks_exact_mut(k).enumerate() {
             for (x, &p) in row.iter_mut().zip(points) {
                 *x = fields[i * n + p as usize] as f64;

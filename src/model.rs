@@ -107,6 +107,16 @@ impl Model {
         seed: u64,
         lgabof: LgaBofParams,
     ) -> Result<Model> {
+        if matches!(
+            codebook.descriptor.kind,
+            crate::codebook::descriptor::DescriptorKind::Custom(_)
+        ) {
+            return Err(Error::InvalidArgument(
+                "the codebook's words are of caller-computed descriptors: a model extracts \
+                 from meshes, so its codebook must use a mesh descriptor"
+                    .into(),
+            ));
+        }
         let want = bof_len(codebook.size());
         if dbn.input_dim() != want {
             return Err(Error::InvalidArgument(format!(

@@ -209,7 +209,10 @@ pub fn articulated_tube_with(
     let mut skeleton = vec![[0.0f64; 2]; steps + 1];
     for k in 0..steps {
         let phi = heading((k as f64 + 0.5) * h);
-        skeleton[k + 1] = [skeleton[k][0] + h * phi.cos(), skeleton[k][1] + h * phi.sin()];
+        skeleton[k + 1] = [
+            skeleton[k][0] + h * phi.cos(),
+            skeleton[k][1] + h * phi.sin(),
+        ];
     }
     let centre = |s: f64| -> [f64; 2] {
         let x = (s / h).clamp(0.0, steps as f64);
@@ -242,7 +245,11 @@ pub fn articulated_tube_with(
         let (t, r) = (theta, radius(s, theta));
         // Normal in the skeleton's plane, binormal along y.
         let n = [-phi.sin(), phi.cos()];
-        [c[0] + r * t.cos() * n[0], r * t.sin(), c[1] + r * t.cos() * n[1]]
+        [
+            c[0] + r * t.cos() * n[0],
+            r * t.sin(),
+            c[1] + r * t.cos() * n[1],
+        ]
     };
     let mut positions = Vec::with_capacity((rings * around + 2) * 3);
     positions.extend(point(0.0, 0.0));

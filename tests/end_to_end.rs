@@ -8,7 +8,9 @@ use ldf::matching::orient::{orientation_scores, OrientParams};
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams};
 use ldf::model::{Model, ModelParams};
 use ldf::progress::NoProgress;
-use ldf::shapes::{articulated_tube_mirror, articulated_tube_with, ASYMMETRIC_BUMPS, SYMMETRIC_BUMPS, TubeBump};
+use ldf::shapes::{
+    articulated_tube_mirror, articulated_tube_with, TubeBump, ASYMMETRIC_BUMPS, SYMMETRIC_BUMPS,
+};
 use ldf::Mesh;
 
 const RINGS: usize = 40;
@@ -26,7 +28,11 @@ fn reflected(mesh: &Mesh) -> Mesh {
         .flat_map(|q| [q[0], -q[1], q[2]])
         .collect();
     // A reflection reverses the corner order's orientation: swap two corners back.
-    let t: Vec<u32> = mesh.triangles().iter().flat_map(|t| [t[0], t[2], t[1]]).collect();
+    let t: Vec<u32> = mesh
+        .triangles()
+        .iter()
+        .flat_map(|t| [t[0], t[2], t[1]])
+        .collect();
     Mesh::new(&p, &t).unwrap()
 }
 
@@ -57,7 +63,9 @@ fn tubes_are_closed_outward_and_bend_near_isometrically() {
     for (v, &w) in map.iter().enumerate() {
         assert_eq!(map[w as usize] as usize, v);
         let (p, q) = (sym.positions()[v], sym.positions()[w as usize]);
-        assert!((p[0] - q[0]).abs() < 1e-9 && (p[1] + q[1]).abs() < 1e-9 && (p[2] - q[2]).abs() < 1e-9);
+        assert!(
+            (p[0] - q[0]).abs() < 1e-9 && (p[1] + q[1]).abs() < 1e-9 && (p[2] - q[2]).abs() < 1e-9
+        );
     }
 }
 
@@ -88,9 +96,18 @@ fn small_params() -> ModelParams {
     p
 }
 
-fn accuracy(matches: &[Match], a: &Features, b: &Features, truth: impl Fn(u32) -> u32, mesh_b: &Mesh) -> f64 {
+fn accuracy(
+    matches: &[Match],
+    a: &Features,
+    b: &Features,
+    truth: impl Fn(u32) -> u32,
+    mesh_b: &Mesh,
+) -> f64 {
     // A match is right when its target lies within 0.08 D (geodesic, on b) of the truth.
-    let targets: Vec<u32> = matches.iter().map(|m| b.vertices[m.target as usize]).collect();
+    let targets: Vec<u32> = matches
+        .iter()
+        .map(|m| b.vertices[m.target as usize])
+        .collect();
     let mut right = 0;
     for (m, &t) in matches.iter().zip(&targets) {
         let want = truth(a.vertices[m.source as usize]);
@@ -121,8 +138,14 @@ fn orientation_scores_tell_a_reflection_from_a_bend() {
         let s = orientation_scores(&fa.point_set(), &fb.point_set(), &identity, &params);
         let mean = s.iter().sum::<f64>() / s.len() as f64;
         let agree = s.iter().filter(|&&x| x * sign > 0.5).count() as f64 / s.len() as f64;
-        assert!(mean * sign > 0.8, "mean score {mean} (expected sign {sign})");
-        assert!(agree > 0.9, "{agree} of the matches with a clear score of sign {sign}");
+        assert!(
+            mean * sign > 0.8,
+            "mean score {mean} (expected sign {sign})"
+        );
+        assert!(
+            agree > 0.9,
+            "{agree} of the matches with a clear score of sign {sign}"
+        );
     }
 }
 
@@ -133,7 +156,15 @@ fn orientation_refinement_undoes_mirrored_matches_on_a_symmetric_tube() {
     let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
     let sihks = |m: &Mesh| {
         model
-            .extract_with(m, None, &ExtractParams { kind: FeatureKind::Sihks, geometry: true }, &NoProgress)
+            .extract_with(
+                m,
+                None,
+                &ExtractParams {
+                    kind: FeatureKind::Sihks,
+                    geometry: true,
+                },
+                &NoProgress,
+            )
             .unwrap()
     };
     let (fa, fb) = (sihks(&a), sihks(&b));
@@ -154,13 +185,21 @@ fn orientation_refinement_undoes_mirrored_matches_on_a_symmetric_tube() {
     let (refined, refined_mirror) = run(Some(OrientParams::default()));
     println!("strict / mirrored: spectral {plain:.3} / {plain_mirror:.3}, refined {refined:.3} / {refined_mirror:.3}");
     assert!(refined > 0.8, "refined strict accuracy {refined}");
-    assert!(refined > plain + 0.1 || plain > 0.8, "refinement {plain} -> {refined}");
+    assert!(
+        refined > plain + 0.1 || plain > 0.8,
+        "refinement {plain} -> {refined}"
+    );
     assert!(refined_mirror < 0.3, "still mirrored: {refined_mirror}");
 }
 
 #[test]
 fn a_small_model_matches_tube_poses_from_its_file() {
-    let poses = [[0.0, 0.0, 0.0], [35.0, -20.0, 40.0], [-40.0, 30.0, 10.0], [20.0, 45.0, -35.0]];
+    let poses = [
+        [0.0, 0.0, 0.0],
+        [35.0, -20.0, 40.0],
+        [-40.0, 30.0, 10.0],
+        [20.0, 45.0, -35.0],
+    ];
     let meshes: Vec<Mesh> = poses.iter().map(|&p| tube(p, &ASYMMETRIC_BUMPS)).collect();
     let model = Model::train(&[&meshes[0], &meshes[1]], &small_params(), &NoProgress).unwrap();
     let dir = std::env::temp_dir().join(format!("ldf-e2e-{}", std::process::id()));
@@ -172,7 +211,11 @@ fn a_small_model_matches_tube_poses_from_its_file() {
     let (a, b) = (&meshes[2], &meshes[3]);
     let fa = loaded.extract(a, None, &NoProgress).unwrap();
     let fb = loaded.extract(b, None, &NoProgress).unwrap();
-    assert_eq!(fa, model.extract(a, None, &NoProgress).unwrap(), "the file gives the same features");
+    assert_eq!(
+        fa,
+        model.extract(a, None, &NoProgress).unwrap(),
+        "the file gives the same features"
+    );
     for (method, orient, floor) in [
         (MatchMethod::Raw, None, 0.25),
         (MatchMethod::Spectral, None, 0.3),
@@ -187,6 +230,10 @@ fn a_small_model_matches_tube_poses_from_its_file() {
         let acc = accuracy(&m, &fa, &fb, |v| v, b);
         println!("{method:?} orient {}: {acc:.3}", orient.is_some());
         // Chance is about the share of the surface within 0.08 D of a point: a few %.
-        assert!(acc > floor, "{method:?} (orient {}): {acc}", orient.is_some());
+        assert!(
+            acc > floor,
+            "{method:?} (orient {}): {acc}",
+            orient.is_some()
+        );
     }
 }

@@ -274,7 +274,10 @@ fn wide_features_match_exactly_as_brute_force() {
         order.sort_by(|&x, &y| d(x).total_cmp(&d(y)).then(x.cmp(&y)));
         assert_eq!(m.target as usize, order[0], "row {i}");
         let want = 1.0 - (d(order[0]) / d(order[1])).sqrt();
-        assert!((m.confidence - want.clamp(0.0, 1.0)).abs() < 1e-12, "row {i}");
+        assert!(
+            (m.confidence - want.clamp(0.0, 1.0)).abs() < 1e-12,
+            "row {i}"
+        );
     }
     // Row 5's own copy in a finds 5, not 9.
     let q = PointSet::new(&dup, dim);

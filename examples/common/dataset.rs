@@ -57,7 +57,8 @@ fn read_lines(path: &Path) -> Result<Vec<u32>, String> {
 /// The class of a shape named like `cat10`, `mesh000`, `tr_reg_080`: the name without
 /// its trailing digits (when the data root's `index.csv` does not say).
 fn class_from_name(name: &str) -> String {
-    name.trim_end_matches(|c: char| c.is_ascii_digit()).to_string()
+    name.trim_end_matches(|c: char| c.is_ascii_digit())
+        .to_string()
 }
 
 impl Dataset {
@@ -71,7 +72,12 @@ impl Dataset {
             .to_string();
         let meshes = dir.join("meshes");
         let mut files: Vec<PathBuf> = std::fs::read_dir(&meshes)
-            .map_err(|e| format!("{}: {e} (expected a meshes/ folder of .ply files)", meshes.display()))?
+            .map_err(|e| {
+                format!(
+                    "{}: {e} (expected a meshes/ folder of .ply files)",
+                    meshes.display()
+                )
+            })?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().and_then(|x| x.to_str()) == Some("ply"))
             .collect();
@@ -130,7 +136,11 @@ impl Dataset {
             Split::Random { seed: 0 }
         };
         Ok(Dataset {
-            headline: if name.starts_with("tosca") { 0.125 } else { 0.08 },
+            headline: if name.starts_with("tosca") {
+                0.125
+            } else {
+                0.08
+            },
             pairs_across_classes: with_template,
             usual_split,
             name,
@@ -187,8 +197,9 @@ impl Dataset {
 
 /// FNV-1a of a class name, so each class has its own shuffle.
 fn fnv(s: &str) -> u64 {
-    s.bytes()
-        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    })
 }
 
 /// Fisher-Yates with splitmix64: the same order for a seed on every machine.

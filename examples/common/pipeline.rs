@@ -5,8 +5,8 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -100,9 +100,11 @@ impl Bar {
     fn new(len: u64, what: &str) -> Bar {
         let bar = ProgressBar::new(len);
         bar.set_style(
-            ProgressStyle::with_template("{msg:>22} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
-                .unwrap()
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{msg:>22} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})",
+            )
+            .unwrap()
+            .progress_chars("=> "),
         );
         bar.set_message(what.to_string());
         Bar {
@@ -352,7 +354,12 @@ fn template_points(template: &[u32], to_input: &[u32], fps: &Fps, n: usize) -> V
 
 /// The true image on `b` (working id) of sample `i` of `a`, and of its mirror.
 fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, Option<u32>) {
-    let input = |w: u32| b.to_working.get(w as usize).copied().filter(|&x| x != u32::MAX);
+    let input = |w: u32| {
+        b.to_working
+            .get(w as usize)
+            .copied()
+            .filter(|&x| x != u32::MAX)
+    };
     let ia = a.to_input[a.fps.samples[i] as usize];
     match (&a.template_of_sample, &ds.shapes[b.index].template) {
         (Some(ka), Some(tb)) => (input(tb[ka[i] as usize]), None),
@@ -385,15 +392,23 @@ fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, 
     let fields = b.fps.fields.as_ref().expect("sampling with fields");
     let diameter = b.fps.diameter;
     let root_area = b.area.sqrt();
-    let truths: Vec<_> = (0..a.fps.samples.len()).map(|i| truth(ds, a, b, i)).collect();
+    let truths: Vec<_> = (0..a.fps.samples.len())
+        .map(|i| truth(ds, a, b, i))
+        .collect();
     let mut out = Vec::new();
     let mut secs = [0.0; 4];
     for (f, feature) in FEATURES.iter().enumerate() {
         let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
         for (m, method) in METHODS.iter().enumerate() {
             let t = Instant::now();
-            let matches: Vec<Match> = match_points(&pa, &pb, &params(method))
-                .map_err(|e| format!("{} -> {}: {}", ds.shapes[a.index].name, ds.shapes[b.index].name, e.message()))?;
+            let matches: Vec<Match> = match_points(&pa, &pb, &params(method)).map_err(|e| {
+                format!(
+                    "{} -> {}: {}",
+                    ds.shapes[a.index].name,
+                    ds.shapes[b.index].name,
+                    e.message()
+                )
+            })?;
             secs[m] += t.elapsed().as_secs_f64();
             let (mut strict, mut tolerant) = (Vec::new(), Vec::new());
             for x in &matches {
@@ -450,7 +465,9 @@ fn score_symmetry(
                     .filter(|&w| w != u32::MAX)
             };
             let truth_pairs = (0..s.fps.samples.len())
-                .filter(|&i| mirror_of(i).is_some_and(|m| fields[i * s.n + m as usize] as f64 / d > r))
+                .filter(|&i| {
+                    mirror_of(i).is_some_and(|m| fields[i * s.n + m as usize] as f64 / d > r)
+                })
                 .count() as f64
                 / 2.0;
             let Ok(pairs) = symmetric_pairs(&s.features[f].point_set(), r) else {
@@ -470,7 +487,14 @@ fn score_symmetry(
             count += 1;
         }
         if count > 0 {
-            out.insert(*feature, (recall / count as f64, precision / count as f64, detected / count));
+            out.insert(
+                *feature,
+                (
+                    recall / count as f64,
+                    precision / count as f64,
+                    detected / count,
+                ),
+            );
         }
     }
     out
@@ -519,7 +543,12 @@ fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<
         })
         .collect();
     let (na, nb) = (&ds.shapes[a.index].name, &ds.shapes[b.index].name);
-    ply::write_coloured(&out.join(format!("pair_{na}.ply")), ma.positions(), ma.triangles(), &ca)?;
+    ply::write_coloured(
+        &out.join(format!("pair_{na}.ply")),
+        ma.positions(),
+        ma.triangles(),
+        &ca,
+    )?;
     ply::write_coloured(
         &out.join(format!("pair_{nb}_matched.ply")),
         mb.positions(),
@@ -537,7 +566,12 @@ fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<
 
 /// The paper's figure for a row of the report, where it has one.
 fn paper(ds: &str, feature: &str, method: &str) -> &'static str {
-    match (ds.starts_with("tosca"), ds.starts_with("scape"), feature, method) {
+    match (
+        ds.starts_with("tosca"),
+        ds.starts_with("scape"),
+        feature,
+        method,
+    ) {
         (true, _, "LDF", "spectral") => "90%",
         (true, _, "SI-HKS", "spectral") => "78.5%",
         (_, true, "LDF", "spectral") => "90%",
@@ -548,10 +582,14 @@ fn paper(ds: &str, feature: &str, method: &str) -> &'static str {
 
 fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    let mut csv = String::from("dataset,feature,method,unit,mirror_tolerant,class,threshold,fraction\n");
+    let mut csv =
+        String::from("dataset,feature,method,unit,mirror_tolerant,class,threshold,fraction\n");
     for key in r.tally.errors.keys() {
         let (per_class, all) = r.tally.curves(key);
-        for (class, c) in per_class.iter().chain(std::iter::once((&"mean".to_string(), &all))) {
+        for (class, c) in per_class
+            .iter()
+            .chain(std::iter::once((&"mean".to_string(), &all)))
+        {
             for (x, y) in thresholds().zip(c) {
                 writeln!(
                     csv,
@@ -566,19 +604,25 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
 
     let h = ds.headline;
     let mut md = String::new();
-    writeln!(md, "# {}: local deep features, scored as method.md §6\n", ds.name).unwrap();
+    writeln!(
+        md,
+        "# {}: local deep features, scored as method.md §6\n",
+        ds.name
+    )
+    .unwrap();
     writeln!(
         md,
         "{} train / {} test shapes, {} test pairs; {} feature points per shape. Fraction of \
          matches with geodesic error <= {h} D (class-averaged); mirror-tolerant: the better \
          of the true vertex and its mirror image.\n",
-        r.train_shapes,
-        r.test_shapes,
-        r.pairs,
-        r.samples
+        r.train_shapes, r.test_shapes, r.pairs, r.samples
     )
     .unwrap();
-    writeln!(md, "| feature | method | strict | mirror-tolerant | mean error (D) | paper |").unwrap();
+    writeln!(
+        md,
+        "| feature | method | strict | mirror-tolerant | mean error (D) | paper |"
+    )
+    .unwrap();
     writeln!(md, "|---|---|---|---|---|---|").unwrap();
     for feature in FEATURES {
         for method in METHODS {
@@ -610,15 +654,30 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
              correct pairs / ground-truth pairs (paper, SCAPE: LDF 33.5%, SI-HKS 27.5%).\n"
         )
         .unwrap();
-        writeln!(md, "| feature | recall | precision | pairs found per shape |").unwrap();
+        writeln!(
+            md,
+            "| feature | recall | precision | pairs found per shape |"
+        )
+        .unwrap();
         writeln!(md, "|---|---|---|---|").unwrap();
         for (f, (rec, prec, n)) in &r.symmetry {
-            writeln!(md, "| {f} | {:.1}% | {:.1}% | {n} |", 100.0 * rec, 100.0 * prec).unwrap();
+            writeln!(
+                md,
+                "| {f} | {:.1}% | {:.1}% | {n} |",
+                100.0 * rec,
+                100.0 * prec
+            )
+            .unwrap();
         }
     }
     let n = r.times.len().max(1) as f64;
     let mean = |f: fn(&StageTimes) -> f64| r.times.iter().map(f).sum::<f64>() / n;
-    writeln!(md, "\n## Timings ({} threads)\n", rayon::current_num_threads()).unwrap();
+    writeln!(
+        md,
+        "\n## Timings ({} threads)\n",
+        rayon::current_num_threads()
+    )
+    .unwrap();
     writeln!(
         md,
         "Training: {:.1} s on {} shapes. Extraction per test shape (mean, s): geodesics \
@@ -648,9 +707,16 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     for (tolerant, suffix) in [(false, "strict"), (true, "mirror")] {
         let mut series = Vec::new();
         // A hue per feature, darker and wider from raw to spectral+orient.
-        let hues = [(214.0, 39.0, 40.0), (31.0, 119.0, 180.0), (44.0, 160.0, 44.0)];
+        let hues = [
+            (214.0, 39.0, 40.0),
+            (31.0, 119.0, 180.0),
+            (44.0, 160.0, 44.0),
+        ];
         for (hue, feature) in hues.iter().zip(FEATURES) {
-            for (shade, method) in ["raw", "spectral", "spectral+orient"].into_iter().enumerate() {
+            for (shade, method) in ["raw", "spectral", "spectral+orient"]
+                .into_iter()
+                .enumerate()
+            {
                 let light = [0.45, 0.2, 0.0][shade];
                 let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let key = Key {
@@ -677,7 +743,11 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
         let title = format!(
             "{}: {} ({} test pairs)",
             ds.name,
-            if tolerant { "mirror-tolerant" } else { "strict" },
+            if tolerant {
+                "mirror-tolerant"
+            } else {
+                "strict"
+            },
             r.pairs
         );
         plot::curves(
@@ -688,6 +758,9 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
             &series,
         )?;
     }
-    println!("wrote {}/{{report.md, curves.csv, curves_*.png, pair_*.ply}}", out.display());
+    println!(
+        "wrote {}/{{report.md, curves.csv, curves_*.png, pair_*.ply}}",
+        out.display()
+    );
     Ok(())
 }

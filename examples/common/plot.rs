@@ -45,13 +45,22 @@ fn font() -> bool {
 }
 
 /// Writes the curves to `path` (PNG, 900 x 600), x = error threshold, y = % of matches.
-pub fn curves(path: &Path, title: &str, x_label: &str, x_max: f64, series: &[Series]) -> Result<(), String> {
+pub fn curves(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    x_max: f64,
+    series: &[Series],
+) -> Result<(), String> {
     let labelled = font();
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(20).x_label_area_size(45).y_label_area_size(55);
+    builder
+        .margin(20)
+        .x_label_area_size(45)
+        .y_label_area_size(55);
     if labelled {
         builder.caption(title, ("sans-serif", 22));
     }
@@ -68,7 +77,8 @@ pub fn curves(path: &Path, title: &str, x_label: &str, x_max: f64, series: &[Ser
     mesh.draw().map_err(|e| err(&e))?;
     for (i, s) in series.iter().enumerate() {
         let _ = i;
-        let style = ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2)).stroke_width(s.width);
+        let style =
+            ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2)).stroke_width(s.width);
         let drawn = chart
             .draw_series(LineSeries::new(
                 s.points.iter().map(|&(x, y)| (x, 100.0 * y)),
@@ -76,9 +86,9 @@ pub fn curves(path: &Path, title: &str, x_label: &str, x_max: f64, series: &[Ser
             ))
             .map_err(|e| err(&e))?;
         if labelled {
-            drawn.label(s.label.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], style)
-            });
+            drawn
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
     }
     if labelled {

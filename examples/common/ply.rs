@@ -22,14 +22,16 @@ pub fn write_coloured(
     ply.header.comments.push("written by libldf".into());
     let mut vertex = ElementDef::new("vertex".into());
     for name in ["x", "y", "z"] {
-        vertex
-            .properties
-            .add(PropertyDef::new(name.into(), PropertyType::Scalar(ScalarType::Float)));
+        vertex.properties.add(PropertyDef::new(
+            name.into(),
+            PropertyType::Scalar(ScalarType::Float),
+        ));
     }
     for name in ["red", "green", "blue"] {
-        vertex
-            .properties
-            .add(PropertyDef::new(name.into(), PropertyType::Scalar(ScalarType::UChar)));
+        vertex.properties.add(PropertyDef::new(
+            name.into(),
+            PropertyType::Scalar(ScalarType::UChar),
+        ));
     }
     ply.header.elements.add(vertex);
     let mut face = ElementDef::new("face".into());
@@ -90,7 +92,11 @@ pub fn position_colours(positions: &[[f64; 3]]) -> Vec<[u8; 3]> {
         .map(|p| {
             let mut rgb = [0u8; 3];
             for c in 0..3 {
-                let t = if hi[c] > lo[c] { (p[c] - lo[c]) / (hi[c] - lo[c]) } else { 0.5 };
+                let t = if hi[c] > lo[c] {
+                    (p[c] - lo[c]) / (hi[c] - lo[c])
+                } else {
+                    0.5
+                };
                 rgb[c] = (30.0 + 225.0 * t).round() as u8;
             }
             rgb

@@ -41,17 +41,24 @@ fn write_tubes(dir: &Path) -> Result<(), String> {
     let meshes = dir.join("meshes");
     std::fs::create_dir_all(&meshes).map_err(|e| format!("{}: {e}", meshes.display()))?;
     for (k, pose) in POSES.iter().enumerate() {
-        let (p, t) = articulated_tube_with(pose.map(f64::to_radians), RINGS, AROUND, &SYMMETRIC_BUMPS);
+        let (p, t) =
+            articulated_tube_with(pose.map(f64::to_radians), RINGS, AROUND, &SYMMETRIC_BUMPS);
         let positions: Vec<[f64; 3]> = p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let triangles: Vec<[u32; 3]> = t.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let colours = common::ply::position_colours(&positions);
-        common::ply::write_coloured(&meshes.join(format!("tube{k}.ply")), &positions, &triangles, &colours)?;
+        common::ply::write_coloured(
+            &meshes.join(format!("tube{k}.ply")),
+            &positions,
+            &triangles,
+            &colours,
+        )?;
     }
     let mirror: String = articulated_tube_mirror(RINGS, AROUND)
         .iter()
         .map(|v| format!("{v}\n"))
         .collect();
-    std::fs::write(dir.join("symmetry.txt"), mirror).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::write(dir.join("symmetry.txt"), mirror)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
     Ok(())
 }
 
@@ -71,7 +78,9 @@ fn main() {
                     .expect("--max-pairs needs a number")
             }
             s if s.starts_with("--") => {
-                eprintln!("unknown option {s}; usage: demo [DATASET_DIR] [--out DIR] [--max-pairs N]");
+                eprintln!(
+                    "unknown option {s}; usage: demo [DATASET_DIR] [--out DIR] [--max-pairs N]"
+                );
                 std::process::exit(2)
             }
             s => dir = Some(PathBuf::from(s)),
@@ -80,7 +89,11 @@ fn main() {
     let generated = dir.is_none();
     let dir = dir.unwrap_or_else(|| {
         let d = out.join("tubes");
-        println!("generating {} articulated tubes in {}", POSES.len(), d.display());
+        println!(
+            "generating {} articulated tubes in {}",
+            POSES.len(),
+            d.display()
+        );
         if let Err(e) = write_tubes(&d) {
             eprintln!("error: {e}");
             std::process::exit(1)
@@ -94,13 +107,19 @@ fn main() {
     let opts = Options {
         model: ModelParams::default(),
         split: if generated {
-            Split::Ordered { train: POSES.len() / 2 }
+            Split::Ordered {
+                train: POSES.len() / 2,
+            }
         } else {
             ds.usual_split
         },
         max_pairs,
         pair_seed: 0,
-        out: if generated { out.clone() } else { out.join(&ds.name) },
+        out: if generated {
+            out.clone()
+        } else {
+            out.join(&ds.name)
+        },
         model_path: None,
     };
     if let Err(e) = run(&ds, &opts) {

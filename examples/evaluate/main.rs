@@ -38,7 +38,10 @@ fn main() {
             args.next()
                 .unwrap_or_else(|| panic!("{name} needs a value\n{usage}"))
         };
-        let number = |s: String| s.parse::<u64>().unwrap_or_else(|_| panic!("'{s}' is not a number\n{usage}"));
+        let number = |s: String| {
+            s.parse::<u64>()
+                .unwrap_or_else(|_| panic!("'{s}' is not a number\n{usage}"))
+        };
         match a.as_str() {
             "--out" => out = Some(PathBuf::from(value("--out"))),
             "--seed" => seed = Some(number(value("--seed"))),

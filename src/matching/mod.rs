@@ -235,8 +235,8 @@ const SCREEN_MARGIN: usize = 8;
 
 /// For every row of `a`, the `k` nearest rows of `b` (ascending distance, ties to the
 /// lower index) with their squared distances. Parallel over fixed blocks of rows of
-/// `a`. Wide features are screened by `|x|^2 + |y|^2 - 2 x.y` from one f32 product per
-/// block (5050-wide LGA-BoFs: 400 x 400 in milliseconds instead of seconds), the best
+/// `a`. Wide features are screened by `|x|^2 + |y|^2 - 2 x.y` (centred, f64) from one
+/// product per block (5050-wide LGA-BoFs: 400 x 400 in milliseconds instead of seconds), the best
 /// `k + 8` then ranked by exact f64 distances.
 fn nearest(
     a: &PointSet,
@@ -270,20 +270,39 @@ fn nearest(
             .map(|i| exact_best(i, &mut (0..nb)))
             .collect();
     }
-    let norm2 = |f: &[f32]| f.iter().map(|&x| x as f64 * x as f64).sum::<f64>();
-    let bn: Vec<f64> = (0..nb).map(|j| norm2(b.row(j))).collect();
-    let bmat = MatRef::from_row_major_slice(b.features, nb, dim);
+    // Centred on b's mean and in f64: the screen must not lose the nearest row to
+    // cancellation when rows differ little (a collapsed network's outputs do).
+    let mut mean = vec![0.0f64; dim];
+    for j in 0..nb {
+        for (m, &x) in mean.iter_mut().zip(b.row(j)) {
+            *m += x as f64 / nb as f64;
+        }
+    }
+    let centred = |s: &PointSet, i: usize| -> Vec<f64> {
+        s.row(i)
+            .iter()
+            .zip(&mean)
+            .map(|(&x, m)| x as f64 - m)
+            .collect()
+    };
+    let bc: Vec<f64> = (0..nb).flat_map(|j| centred(b, j)).collect();
+    let bn: Vec<f64> = bc
+        .chunks_exact(dim)
+        .map(|r| r.iter().map(|x| x * x).sum())
+        .collect();
+    let bmat = MatRef::from_row_major_slice(&bc, nb, dim);
     let screen = k + SCREEN_MARGIN;
     let blocks: Vec<usize> = (0..na).step_by(ROW_BLOCK).collect();
     blocks
         .par_iter()
         .flat_map_iter(|&r0| {
             let r = ROW_BLOCK.min(na - r0);
-            let mut g = vec![0.0f32; r * nb];
+            let ac: Vec<f64> = (r0..r0 + r).flat_map(|i| centred(a, i)).collect();
+            let mut g = vec![0.0f64; r * nb];
             crate::linalg::gemm(
                 MatMut::from_row_major_slice_mut(&mut g, r, nb),
                 Accum::Replace,
-                MatRef::from_row_major_slice(&a.features[r0 * dim..(r0 + r) * dim], r, dim),
+                MatRef::from_row_major_slice(&ac, r, dim),
                 bmat.transpose(),
                 1.0,
             );
@@ -292,15 +311,17 @@ fn nearest(
             let skip = &skip;
             (0..r).map(move |x| {
                 let i = r0 + x;
-                let an = norm2(a.row(i));
+                let an: f64 = ac[x * dim..(x + 1) * dim].iter().map(|v| v * v).sum();
                 let mut approx: Vec<(f64, usize)> = g[x * nb..(x + 1) * nb]
                     .iter()
                     .enumerate()
                     .filter(|&(j, _)| !skip(i, j))
-                    .map(|(j, &p)| (an + bn[j] - 2.0 * p as f64, j))
+                    .map(|(j, &p)| (an + bn[j] - 2.0 * p, j))
                     .collect();
                 if approx.len() > screen {
-                    approx.select_nth_unstable_by(screen, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    approx.select_nth_unstable_by(screen, |x, y| {
+                        x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
+                    });
                     approx.truncate(screen);
                 }
                 approx.sort_by_key(|&(_, j)| j);

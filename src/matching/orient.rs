@@ -122,7 +122,10 @@ pub fn orientation_scores(
 
 /// The signed sine of the angle `j - i - k` seen along `i`'s normal.
 fn turn(s: &PointSet, i: usize, j: usize, k: usize) -> f64 {
-    let (e1, e2) = (sub(s.positions[j], s.positions[i]), sub(s.positions[k], s.positions[i]));
+    let (e1, e2) = (
+        sub(s.positions[j], s.positions[i]),
+        sub(s.positions[k], s.positions[i]),
+    );
     let len = norm(e1) * norm(e2);
     if len > 0.0 {
         dot(cross(e1, e2), s.normals[i]) / len
@@ -133,7 +136,9 @@ fn turn(s: &PointSet, i: usize, j: usize, k: usize) -> f64 {
 
 /// Every point of `a` matched again by geodesic consistency with the orientation
 /// consistent matches of `matches` (see the module). Confidence: `1 - second / best`
-/// of the consistency scores. With too few anchors the input comes back unchanged.
+/// of the consistency scores. Of the input and each round's map, the one of best
+/// [`quality`] is returned: with too few anchors, or when re-matching only makes
+/// things worse, that is the input unchanged.
 pub fn refine(
     a: &PointSet,
     b: &PointSet,
@@ -161,8 +166,9 @@ pub fn refine(
     let candidates = nearest(a, b, params.candidates.min(b.len()), |_, _| false);
     let inv_s2 = 1.0 / (params.sigma * params.sigma);
     let mut current = matches.to_vec();
+    let mut scores = orientation_scores(a, b, &current, params);
+    let mut best = (quality(a, b, &current, &scores, params), current.clone());
     for _ in 0..params.iterations {
-        let scores = orientation_scores(a, b, &current, params);
         let anchors: Vec<(usize, usize)> = current
             .iter()
             .zip(&scores)
@@ -196,16 +202,62 @@ pub fn refine(
                 Match {
                     source: i as u32,
                     target,
-                    confidence: if best > 0.0 { (1.0 - second / best).clamp(0.0, 1.0) } else { 0.0 },
+                    confidence: if best > 0.0 {
+                        (1.0 - second / best).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    },
                 }
             })
             .collect();
         let settled = next.len() == current.len()
-            && next.iter().zip(&current).all(|(x, y)| (x.source, x.target) == (y.source, y.target));
+            && next
+                .iter()
+                .zip(&current)
+                .all(|(x, y)| (x.source, x.target) == (y.source, y.target));
         current = next;
+        scores = orientation_scores(a, b, &current, params);
+        let q = quality(a, b, &current, &scores, params);
+        if q > best.0 {
+            best = (q, current.clone());
+        }
         if settled {
             break;
         }
     }
-    Ok(current)
+    Ok(best.1)
+}
+
+/// How good a map looks without ground truth: the mean over matches of their geodesic
+/// consistency with the other matches (`exp(-(g_A - g_B)^2 / sigma^2)`), counting only
+/// the orientation-consistent ones. A mirrored or scrambled map scores low; [`refine`]
+/// returns the best-scoring of its input and its rounds, so it never makes a map worse
+/// by this measure.
+fn quality(
+    a: &PointSet,
+    b: &PointSet,
+    matches: &[Match],
+    scores: &[f64],
+    params: &OrientParams,
+) -> f64 {
+    let inv_s2 = 1.0 / (params.sigma * params.sigma);
+    let n = matches.len().max(1) as f64;
+    matches
+        .par_iter()
+        .zip(scores)
+        .filter(|(_, &o)| o > params.threshold)
+        .map(|(m, _)| {
+            matches
+                .iter()
+                .filter(|x| x.source != m.source)
+                .map(|x| {
+                    let d = a.g(m.source as usize, x.source as usize)
+                        - b.g(m.target as usize, x.target as usize);
+                    (-d * d * inv_s2).exp()
+                })
+                .sum::<f64>()
+                / n
+        })
+        .sum::<f64>()
+        / n
 }
