@@ -29,7 +29,7 @@ PREFIX="$BUILD/test-prefix"
 JOBS=${JOBS:-$(nproc 2>/dev/null || echo 2)}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 export CMAKE_BUILD_PARALLEL_LEVEL="$JOBS"
-PACKAGES=(cmake make gcc g++ binutils pkg-config valgrind libopenmesh-dev libcgal-dev)
+PACKAGES=(cmake make gcc g++ binutils pkg-config valgrind libopenmesh-dev libcgal-dev fonts-dejavu-core)
 
 # ---- step bookkeeping ------------------------------------------------------------------
 LINES=()     # summary lines, in order
@@ -127,7 +127,11 @@ step_cargo() {
   # --release: the same build the CMake step uses, so nothing is compiled twice.
   cargo build --release --lib --jobs "$JOBS"
   cargo test --release --jobs "$JOBS"
-  echo "--- the main job (README quick start): cargo run --release --example mesh_report"
+  echo "--- the main job (README quick start): cargo run --release --example demo"
+  cargo run --release --jobs "$JOBS" --example demo -- --out "$BUILD/demo"
+  for f in report.md curves.csv curves_strict.png curves_mirror.png model.ldf; do
+    [ -s "$BUILD/demo/$f" ] || { echo "error: the demo wrote no $f" >&2; exit 1; }
+  done
   cargo run --release --jobs "$JOBS" --example mesh_report
 }
 

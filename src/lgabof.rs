@@ -6,7 +6,7 @@
 //! ```
 //!
 //! scaled so its largest entry is 1, returned as the upper triangle (`K (K + 1) / 2`
-//! values, row by row) in `f32`. `w_i` is the vertex's lumped area (the default: `V`
+//! values, row by row) in `f32`, entries below [`FLUSH`] set to 0. `w_i` is the vertex's lumped area (the default: `V`
 //! becomes an integral, stable under remeshing) or 1 (the paper's plain sum).
 //!
 //! **How the in-ball pairs are estimated.** All pairs of a ball of `m` vertices cost
@@ -51,6 +51,9 @@ pub enum BofWeighting {
     /// Each vertex 1, as the paper.
     Plain,
 }
+
+/// Bag entries below this fraction of the bag's largest are returned as 0.
+pub const FLUSH: f64 = 1e-7;
 
 /// Parameters of the LGA-BoF, all scale-free.
 #[derive(Clone, Debug, PartialEq)]
@@ -343,6 +346,18 @@ fn ball_bof(
         }
     }
     // largest > 0: every weight, assignment row (sums to 1) and kernel value at the
-    // diagonal cell pairs is positive.
-    out.iter().map(|&x| (x / largest) as f32).collect()
+    // diagonal cell pairs is positive. Entries below FLUSH of the largest become 0:
+    // they are below f32's resolution next to it, and as products of two tiny shares
+    // they reach 1e-35 and less, where a network's f32 products turn subnormal and run
+    // many times slower.
+    out.iter()
+        .map(|&x| {
+            let y = x / largest;
+            if y < FLUSH {
+                0.0
+            } else {
+                y as f32
+            }
+        })
+        .collect()
 }

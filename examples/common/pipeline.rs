@@ -219,18 +219,18 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         );
     }
     let b = Bar::new(jobs.len() as u64, "matching test pairs");
-    let results: Vec<(String, Vec<(Key, Vec<f64>)>, [f64; 4])> = jobs
+    let results: Vec<(String, PairScores)> = jobs
         .par_iter()
         .map(|(class, (x, y))| {
             let r = score_pair(ds, &shapes[*x], &shapes[*y]);
             b.inc();
-            r.map(|(errors, secs)| (class.clone(), errors, secs))
+            r.map(|scores| (class.clone(), scores))
         })
         .collect::<Result<_, _>>()?;
     b.finish();
     let mut tally = Tally::default();
     let mut match_seconds = BTreeMap::new();
-    for (class, errors, secs) in results {
+    for (class, (errors, secs)) in results {
         for (key, e) in errors {
             tally.add(key, &class, e);
         }
