@@ -432,10 +432,12 @@ typedef struct LdfMatchParams {
   int32_t method;
   // Used by `LDF_MATCH_SPECTRAL` only.
   struct LdfSpectralParams spectral;
-  // 1: refine the method's matches with the orientation test (needs geometry; every
-  // point of the first shape then gets an image, confidence `1 - second / best` of
-  // the consistency scores; with fewer than 3 anchors the matches are returned as
-  // the method gave them). 0: no refinement. Default 0.
+  // 1: refine the method's matches with the orientation test, which breaks the
+  // left-right ambiguity (needs geometry; every point of the first shape then gets
+  // an image, confidence `1 - second / best` of the consistency scores; of the
+  // method's matches and each round's, the map of best consistency among
+  // orientation-consistent matches is returned). 0: no refinement (set it to match
+  // features extracted without geometry by raw or mutual matching). Default 1.
   int32_t orient;
   // Used when `orient` is 1.
   struct LdfOrientParams orientation;

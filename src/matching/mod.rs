@@ -178,7 +178,8 @@ pub struct MatchParams {
     pub method: MatchMethod,
     pub spectral: SpectralParams,
     /// Refine the method's matches with the orientation test ([`orient::refine`]);
-    /// `None` leaves them as they are. Needs the points' geometry.
+    /// `None` leaves them as they are. Needs the points' geometry. Default: on, with
+    /// [`OrientParams::default`].
     pub orient: Option<OrientParams>,
 }
 
@@ -187,7 +188,9 @@ impl Default for MatchParams {
         MatchParams {
             method: MatchMethod::Spectral,
             spectral: SpectralParams::default(),
-            orient: None,
+            // On by default: on SCAPE it lifts strict accuracy at 0.08 D from about 50%
+            // to 70-80% (README, "Evaluation").
+            orient: Some(OrientParams::default()),
         }
     }
 }

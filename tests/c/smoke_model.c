@@ -305,7 +305,7 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
 
     CHECK(ldf_match_params_default(&mp) == LDF_OK);
     /* The values are the library's (built from its Rust defaults); check they are sane. */
-    CHECK(mp.method == LDF_MATCH_SPECTRAL && (mp.orient == 0 || mp.orient == 1));
+    CHECK(mp.method == LDF_MATCH_SPECTRAL && mp.orient == 1);
     CHECK(mp.spectral.candidates >= 1 && mp.spectral.sigma > 0 && mp.spectral.fill_unmatched == 1);
     CHECK(mp.spectral.min_confidence >= 0 && mp.spectral.min_confidence < 1);
     CHECK(mp.orientation.radius > 0 && mp.orientation.radius <= 1 && mp.orientation.neighbours >= 2);
@@ -340,9 +340,13 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     CHECK(ldf_matches_get(again, NULL, NULL, conf2, n) == LDF_OK && memcmp(conf, conf2, sizeof conf) == 0);
     ldf_matches_free(again);
 
-    /* A shape against itself by raw matching: every point finds itself. */
+    /* The refinement is on by default and needs geometry: features without it say so. */
     q = mp;
     q.method = LDF_MATCH_RAW;
+    CHECK(q.orient == 1);
+    EXPECT_ERR(ldf_match(a_plain, a_plain, &q, &untouched), LDF_ERR_INVALID_ARG, "orient");
+    /* A shape against itself by raw matching: every point finds itself. */
+    q.orient = 0;
     CHECK(ldf_match(a_plain, a_plain, &q, &again) == LDF_OK && ldf_matches_count(again) == SAMPLES);
     CHECK(ldf_matches_points(again, sp, tp, SAMPLES) == LDF_OK);
     CHECK(ldf_matches_get(again, src, dst, NULL, SAMPLES) == LDF_OK);
@@ -408,6 +412,7 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "threshold");
     q = mp;
     q.method = LDF_MATCH_RAW;
+    q.orient = 0;
     EXPECT_ERR(ldf_match(a_plain, a_sihks, &q, &untouched), LDF_ERR_INVALID_ARG, "columns");
     EXPECT_ERR(ldf_match(NULL, b, NULL, &untouched), LDF_ERR_NULL, "a");
     EXPECT_ERR(ldf_match(a, NULL, NULL, &untouched), LDF_ERR_NULL, "b");
