@@ -25,4 +25,10 @@ extern int checks;
 void expect_err(LdfStatus got, LdfStatus want, const char *word, const char *file, int line,
                 const char *text);
 
+/* File helpers for the model-file tests (defined in smoke_dbn.c): the size of a file
+ * (0 if unreadable), and a copy of its first `len` bytes with byte `flip` (if < len)
+ * changed, for truncated and corrupted files. */
+size_t file_size(const char *path);
+int copy_prefix(const char *from, const char *to, size_t len, size_t flip);
+
 #endif

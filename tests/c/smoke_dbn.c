@@ -55,7 +55,7 @@ static void small_params(LdfDbnParams *p) {
     p->batch_size = 10;
 }
 
-static size_t file_size(const char *path) {
+size_t file_size(const char *path) {
     FILE *f = fopen(path, "rb");
     long n;
     if (!f) return 0;
@@ -65,8 +65,7 @@ static size_t file_size(const char *path) {
     return n > 0 ? (size_t)n : 0;
 }
 
-/* Copies the first `len` bytes of `from` to `to`, flipping byte `flip` (if < len). */
-static int copy_file(const char *from, const char *to, size_t len, size_t flip) {
+int copy_prefix(const char *from, const char *to, size_t len, size_t flip) {
     FILE *in = fopen(from, "rb"), *out = fopen(to, "wb");
     size_t i;
     int ok = in && out;
@@ -135,11 +134,11 @@ void test_dbn(const char *dir) {
     n = file_size(path);
     CHECK(n > 100);
     snprintf(broken, sizeof broken, "%s/broken.ldfdbn", dir);
-    CHECK(copy_file(path, broken, n / 2, n));
+    CHECK(copy_prefix(path, broken, n / 2, n));
     EXPECT_ERR(ldf_dbn_load(broken, &untouched), LDF_ERR_FORMAT, "");
-    CHECK(copy_file(path, broken, n, n - 3));
+    CHECK(copy_prefix(path, broken, n, n - 3));
     EXPECT_ERR(ldf_dbn_load(broken, &untouched), LDF_ERR_FORMAT, "checksum");
-    CHECK(copy_file(path, broken, 0, n));
+    CHECK(copy_prefix(path, broken, 0, n));
     EXPECT_ERR(ldf_dbn_load(broken, &untouched), LDF_ERR_FORMAT, "");
     snprintf(broken, sizeof broken, "%s/no/such/dir/x.ldfdbn", dir);
     EXPECT_ERR(ldf_dbn_load(broken, &untouched), LDF_ERR_IO, "");

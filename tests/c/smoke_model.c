@@ -68,31 +68,6 @@ static void small_params(LdfModelParams *p) {
     p->samples = SAMPLES;
 }
 
-static size_t file_size(const char *path) {
-    FILE *f = fopen(path, "rb");
-    long n;
-    if (!f) return 0;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fclose(f);
-    return n > 0 ? (size_t)n : 0;
-}
-
-/* Copies the first `len` bytes of `from` to `to`, flipping byte `flip` (if < len). */
-static int copy_prefix(const char *from, const char *to, size_t len, size_t flip) {
-    FILE *in = fopen(from, "rb"), *out = fopen(to, "wb");
-    size_t i;
-    int ok = in && out;
-    for (i = 0; ok && i < len; ++i) {
-        int ch = fgetc(in);
-        if (ch == EOF) break;
-        if (i == flip) ch ^= 0x20;
-        fputc(ch, out);
-    }
-    if (in) fclose(in);
-    if (out) fclose(out);
-    return ok;
-}
 
 /* The features' values and vertices, copied out (caller frees). */
 static float *features_of(const LdfFeatures *f, uint32_t **vertices) {
