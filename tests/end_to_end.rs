@@ -237,3 +237,73 @@ fn a_small_model_matches_tube_poses_from_its_file() {
         );
     }
 }
+
+#[test]
+fn extraction_geometry_is_the_same_from_the_cache_and_from_caller_points() {
+    let mesh = tube([20.0, -10.0, 30.0], &ASYMMETRIC_BUMPS);
+    let model = Model::train(&[&mesh], &small_params(), &NoProgress).unwrap();
+    let own = model.extract(&mesh, None, &NoProgress).unwrap();
+    // The same points given by the caller take the heat-solve path.
+    let fresh = tube([20.0, -10.0, 30.0], &ASYMMETRIC_BUMPS);
+    let given = model
+        .extract(&fresh, Some(&own.vertices), &NoProgress)
+        .unwrap();
+    assert_eq!(own.data, given.data);
+    let worst = own
+        .distances
+        .iter()
+        .zip(&given.distances)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-5 * own.diameter, "distances differ by {worst}");
+    assert_eq!(own.diameter, given.diameter);
+    let n = own.len();
+    for i in 0..n {
+        assert_eq!(own.distances[i * n + i], 0.0);
+        for j in 0..n {
+            assert_eq!(own.distances[i * n + j], own.distances[j * n + i]);
+        }
+    }
+}
+
+#[test]
+fn normals_are_outward_on_closed_meshes_and_follow_the_corners_on_open_ones() {
+    let model = Model::train(
+        &[&tube([0.0; 3], &ASYMMETRIC_BUMPS)],
+        &small_params(),
+        &NoProgress,
+    )
+    .unwrap();
+    let params = ExtractParams {
+        kind: FeatureKind::Sihks,
+        geometry: true,
+    };
+    // A closed tube with every triangle's corners reversed: still outward normals.
+    let (p, t) = articulated_tube_with([0.0; 3], RINGS, AROUND, &ASYMMETRIC_BUMPS);
+    let flipped: Vec<u32> = t.chunks_exact(3).flat_map(|c| [c[0], c[2], c[1]]).collect();
+    for tri in [&t, &flipped] {
+        let m = Mesh::new(&p, tri).unwrap();
+        let f = model.extract_with(&m, None, &params, &NoProgress).unwrap();
+        // Outward on a tube: away from the skeleton (the x axis when straight).
+        let outward = f
+            .positions
+            .iter()
+            .zip(&f.normals)
+            .filter(|(q, n)| (q[1] * n[1] + q[2] * n[2]) > 0.0)
+            .count();
+        assert!(
+            outward as f64 > 0.9 * f.len() as f64,
+            "{outward} of {}",
+            f.len()
+        );
+    }
+    // An open grid keeps its corner order: counter-clockwise from +z means +z normals,
+    // even bent so that the cone volume changes sign.
+    let (mut gp, gt) = ldf::shapes::grid(20, 20, 1.0, 1.0);
+    for q in gp.chunks_exact_mut(3) {
+        q[2] = 2.0 * (q[0] - 0.5) * (q[0] - 0.5);
+    }
+    let g = Mesh::new(&gp, &gt).unwrap();
+    let f = model.extract_with(&g, None, &params, &NoProgress).unwrap();
+    assert!(f.normals.iter().all(|n| n[2] > 0.0));
+}

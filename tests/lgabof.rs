@@ -590,3 +590,25 @@ fn bad_input_is_refused_with_a_clear_error() {
         .unwrap()
         .is_empty());
 }
+
+#[test]
+fn bag_entries_below_the_flush_threshold_are_zero() {
+    let (p, t) = ldf::shapes::icosphere(3);
+    let mesh = ldf::Mesh::new(&p, &t).unwrap();
+    let mut params = ldf::codebook::CodebookParams::default();
+    params.clustering.k = 30;
+    params.descriptor.spectrum_k = 30;
+    let cb = ldf::codebook::Codebook::train(&[&mesh], &params, &ldf::progress::NoProgress).unwrap();
+    let bags = cb
+        .lgabof(
+            &mesh,
+            &[0, 100, 200],
+            &ldf::lgabof::LgaBofParams::default(),
+            &ldf::progress::NoProgress,
+        )
+        .unwrap();
+    assert!(bags
+        .iter()
+        .all(|&x| x == 0.0 || x as f64 >= ldf::lgabof::FLUSH * 0.999));
+    assert!(bags.iter().any(|&x| x == 0.0) && bags.iter().any(|&x| x == 1.0));
+}
