@@ -166,8 +166,8 @@ impl Dataset {
                 let (mut train, mut test) = (Vec::new(), Vec::new());
                 for (c, mut members) in by_class {
                     shuffle(&mut members, seed ^ fnv(c));
-                    let half = (members.len() / 2).max(1).min(members.len() - 1);
-                    let half = if members.len() == 1 { 1 } else { half };
+                    // Half trains (rounded down); a class of one shape only trains.
+                    let half = (members.len() / 2).max(1);
                     test.extend_from_slice(&members[half..]);
                     train.extend_from_slice(&members[..half]);
                 }
