@@ -408,15 +408,15 @@ typedef struct LdfSpectralParams {
 // geodesic consistency with those. Distances in units of each shape's diameter.
 typedef struct LdfOrientParams {
   // Matched neighbours within this distance (on both shapes) enter a match's test;
-  // in (0, 1]. Default 0.15.
+  // in (0, 1]. Default 0.25.
   double radius;
-  // At most this many of them, the nearest; >= 2. Default 10.
+  // At most this many of them, the nearest; >= 2. Default 20.
   size_t neighbours;
   // A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
   // [-1, 1). Default 0.2.
   double threshold;
   // Candidates per point in the re-matching, nearest in feature space; >= 1.
-  // Default 8.
+  // Default 32.
   size_t candidates;
   // Width of the consistency term; in (0, 1]. Default 0.05.
   double sigma;

@@ -4,7 +4,7 @@
 //! left-right symmetric tube, and a small model trained, saved, loaded and matched.
 
 use ldf::extract::{ExtractParams, FeatureKind, Features};
-use ldf::matching::orient::{orientation_scores, OrientParams};
+use ldf::matching::orient::{orientation_scores, refine, OrientParams};
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams};
 use ldf::model::{Model, ModelParams};
 use ldf::progress::NoProgress;
@@ -96,6 +96,25 @@ fn small_params() -> ModelParams {
     p
 }
 
+/// Whether each match's target lies within 0.08 D (geodesic, on b) of the truth.
+fn correct(
+    matches: &[Match],
+    a: &Features,
+    b: &Features,
+    truth: impl Fn(u32) -> u32,
+    mesh_b: &Mesh,
+) -> Vec<bool> {
+    matches
+        .iter()
+        .map(|m| {
+            let want = truth(a.vertices[m.source as usize]);
+            let d =
+                mesh_b.geodesic_distance(&[want]).unwrap()[b.vertices[m.target as usize] as usize];
+            d <= 0.08 * b.diameter
+        })
+        .collect()
+}
+
 fn accuracy(
     matches: &[Match],
     a: &Features,
@@ -103,18 +122,8 @@ fn accuracy(
     truth: impl Fn(u32) -> u32,
     mesh_b: &Mesh,
 ) -> f64 {
-    // A match is right when its target lies within 0.08 D (geodesic, on b) of the truth.
-    let targets: Vec<u32> = matches
-        .iter()
-        .map(|m| b.vertices[m.target as usize])
-        .collect();
-    let mut right = 0;
-    for (m, &t) in matches.iter().zip(&targets) {
-        let want = truth(a.vertices[m.source as usize]);
-        let d = mesh_b.geodesic_distance(&[want]).unwrap()[t as usize];
-        right += (d <= 0.08 * b.diameter) as usize;
-    }
-    right as f64 / matches.len() as f64
+    let right = correct(matches, a, b, truth, mesh_b);
+    right.iter().filter(|&&r| r).count() as f64 / matches.len() as f64
 }
 
 #[test]
@@ -176,20 +185,35 @@ fn orientation_refinement_undoes_mirrored_matches_on_a_symmetric_tube() {
             ..MatchParams::default()
         };
         let m = match_points(&fa.point_set(), &fb.point_set(), &params).unwrap();
+        let strict = correct(&m, &fa, &fb, |v| v, &b);
+        let mirrored = correct(&m, &fa, &fb, |v| mirror[v as usize], &b);
+        let share = |x: usize| x as f64 / m.len() as f64;
         (
-            accuracy(&m, &fa, &fb, |v| v, &b),
-            accuracy(&m, &fa, &fb, |v| mirror[v as usize], &b),
+            share(strict.iter().filter(|&&r| r).count()),
+            // Right only as the mirror image (points near the symmetry plane, right
+            // both ways, do not count).
+            share(
+                strict
+                    .iter()
+                    .zip(&mirrored)
+                    .filter(|&(&s, &r)| r && !s)
+                    .count(),
+            ),
         )
     };
     let (plain, plain_mirror) = run(None);
     let (refined, refined_mirror) = run(Some(OrientParams::default()));
-    println!("strict / mirrored: spectral {plain:.3} / {plain_mirror:.3}, refined {refined:.3} / {refined_mirror:.3}");
-    assert!(refined > 0.8, "refined strict accuracy {refined}");
+    println!("strict / mirrored only: spectral {plain:.3} / {plain_mirror:.3}, refined {refined:.3} / {refined_mirror:.3}");
     assert!(
-        refined > plain + 0.1 || plain > 0.8,
+        plain_mirror > 0.1,
+        "the case has mirrored matches to undo: {plain_mirror}"
+    );
+    assert!(refined > 0.9, "refined strict accuracy {refined}");
+    assert!(
+        refined > plain + 0.1 || plain > 0.9,
         "refinement {plain} -> {refined}"
     );
-    assert!(refined_mirror < 0.3, "still mirrored: {refined_mirror}");
+    assert!(refined_mirror < 0.05, "still mirrored: {refined_mirror}");
 }
 
 #[test]
@@ -219,7 +243,7 @@ fn a_small_model_matches_tube_poses_from_its_file() {
     for (method, orient, floor) in [
         (MatchMethod::Raw, None, 0.25),
         (MatchMethod::Spectral, None, 0.3),
-        (MatchMethod::Spectral, Some(OrientParams::default()), 0.7),
+        (MatchMethod::Spectral, Some(OrientParams::default()), 0.8),
     ] {
         let params = MatchParams {
             method,
@@ -306,4 +330,43 @@ fn normals_are_outward_on_closed_meshes_and_follow_the_corners_on_open_ones() {
     let g = Mesh::new(&gp, &gt).unwrap();
     let f = model.extract_with(&g, None, &params, &NoProgress).unwrap();
     assert!(f.normals.iter().all(|n| n[2] > 0.0));
+}
+
+#[test]
+fn refinement_never_returns_a_map_worse_than_its_input() {
+    // A perfect map in, with features that keep every point's true image out of its
+    // re-matching candidates: each round can only move points away from the truth, and
+    // the quality guard must hand the input back unchanged.
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let b = tube([30.0, -20.0, 25.0], &ASYMMETRIC_BUMPS);
+    let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
+    let points = a.farthest_points(120, 0).unwrap();
+    let n = points.len();
+    let (mut fa, mut fb) = (
+        geometry_of(&a, &points, &model),
+        geometry_of(&b, &points, &model),
+    );
+    // One feature each: point i of `a` sits next to point (i + n/2) mod n of `b`.
+    fa.dim = 1;
+    fa.data = (0..n).map(|i| i as f32).collect();
+    fb.dim = 1;
+    fb.data = (0..n).map(|t| ((t + n - n / 2) % n) as f32).collect();
+    let identity: Vec<Match> = (0..n as u32)
+        .map(|i| Match {
+            source: i,
+            target: i,
+            confidence: 1.0,
+        })
+        .collect();
+    let params = OrientParams {
+        candidates: 4,
+        ..OrientParams::default()
+    };
+    let refined = refine(&fa.point_set(), &fb.point_set(), &identity, &params).unwrap();
+    assert_eq!(refined, identity);
+    // The same features with the truth among the candidates: the map stays right.
+    fb.data = fa.data.clone();
+    let refined = refine(&fa.point_set(), &fb.point_set(), &identity, &params).unwrap();
+    let kept = refined.iter().filter(|m| m.source == m.target).count();
+    assert!(kept as f64 > 0.95 * n as f64, "{kept} of {n} kept");
 }

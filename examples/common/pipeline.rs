@@ -59,7 +59,7 @@ impl StageTimes {
 }
 
 /// What a test shape keeps after its mesh is dropped.
-struct TestShape {
+pub struct TestShape {
     index: usize,
     n: usize,
     to_input: Vec<u32>,
@@ -258,7 +258,8 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
     Ok(report)
 }
 
-fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, String> {
+/// Reads test shape `i` and extracts its three kinds of features at the model's samples.
+pub fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, String> {
     let shape = &ds.shapes[i];
     let named = |e: ldf::Error| format!("{}: {}", shape.name, e.message());
     let mut times = StageTimes::default();
@@ -374,7 +375,7 @@ fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, 
     }
 }
 
-fn params(method: &str) -> MatchParams {
+pub fn params(method: &str) -> MatchParams {
     MatchParams {
         method: if method.starts_with("raw") {
             MatchMethod::Raw
@@ -388,49 +389,64 @@ fn params(method: &str) -> MatchParams {
 
 type PairScores = (Vec<(Key, Vec<f64>)>, [f64; 4]);
 
-fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, String> {
+/// The geodesic errors (in units of `b`'s diameter), strict and mirror-tolerant, of
+/// matching feature `f` (as [`FEATURES`]) of `a` to `b` with `params`; and whether `b`'s
+/// class has a mirror map.
+pub fn pair_errors(
+    ds: &Dataset,
+    a: &TestShape,
+    b: &TestShape,
+    f: usize,
+    params: &MatchParams,
+) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
     let fields = b.fps.fields.as_ref().expect("sampling with fields");
     let diameter = b.fps.diameter;
-    let root_area = b.area.sqrt();
     let truths: Vec<_> = (0..a.fps.samples.len())
         .map(|i| truth(ds, a, b, i))
         .collect();
+    let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
+    let matches: Vec<Match> = match_points(&pa, &pb, params).map_err(|e| {
+        format!(
+            "{} -> {}: {}",
+            ds.shapes[a.index].name,
+            ds.shapes[b.index].name,
+            e.message()
+        )
+    })?;
+    let (mut strict, mut tolerant) = (Vec::new(), Vec::new());
+    for x in &matches {
+        let row = &fields[x.target as usize * b.n..][..b.n];
+        let (Some(t), mirror) = truths[x.source as usize] else {
+            continue;
+        };
+        let e = row[t as usize] as f64;
+        strict.push(e / diameter);
+        tolerant.push(mirror.map_or(e, |m| e.min(row[m as usize] as f64)) / diameter);
+    }
+    let has_mirror = truths.iter().any(|t| t.1.is_some());
+    Ok((strict, tolerant, has_mirror))
+}
+
+fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, String> {
+    // Errors come in units of the diameter; the CSV also has them per sqrt(area).
+    let per_root_area = b.fps.diameter / b.area.sqrt();
     let mut out = Vec::new();
     let mut secs = [0.0; 4];
     for (f, feature) in FEATURES.iter().enumerate() {
-        let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
         for (m, method) in METHODS.iter().enumerate() {
             let t = Instant::now();
-            let matches: Vec<Match> = match_points(&pa, &pb, &params(method)).map_err(|e| {
-                format!(
-                    "{} -> {}: {}",
-                    ds.shapes[a.index].name,
-                    ds.shapes[b.index].name,
-                    e.message()
-                )
-            })?;
+            let (strict, tolerant, has_mirror) = pair_errors(ds, a, b, f, &params(method))?;
             secs[m] += t.elapsed().as_secs_f64();
-            let (mut strict, mut tolerant) = (Vec::new(), Vec::new());
-            for x in &matches {
-                let row = &fields[x.target as usize * b.n..][..b.n];
-                let (Some(t), mirror) = truths[x.source as usize] else {
-                    continue;
-                };
-                let e = row[t as usize] as f64;
-                strict.push(e);
-                tolerant.push(mirror.map_or(e, |m| e.min(row[m as usize] as f64)));
-            }
-            let has_mirror = truths.iter().any(|t| t.1.is_some());
-            for (unit, scale) in [("D", diameter), ("sqrtA", root_area)] {
+            for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
                 let key = |mirror_tolerant| Key {
                     feature,
                     method,
                     unit,
                     mirror_tolerant,
                 };
-                out.push((key(false), strict.iter().map(|e| e / scale).collect()));
+                out.push((key(false), strict.iter().map(|e| e * scale).collect()));
                 if has_mirror {
-                    out.push((key(true), tolerant.iter().map(|e| e / scale).collect()));
+                    out.push((key(true), tolerant.iter().map(|e| e * scale).collect()));
                 }
             }
         }

@@ -54,15 +54,15 @@ pub struct LdfSpectralParams {
 #[derive(Clone, Copy)]
 pub struct LdfOrientParams {
     /// Matched neighbours within this distance (on both shapes) enter a match's test;
-    /// in (0, 1]. Default 0.15.
+    /// in (0, 1]. Default 0.25.
     pub radius: f64,
-    /// At most this many of them, the nearest; >= 2. Default 10.
+    /// At most this many of them, the nearest; >= 2. Default 20.
     pub neighbours: usize,
     /// A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
     /// [-1, 1). Default 0.2.
     pub threshold: f64,
     /// Candidates per point in the re-matching, nearest in feature space; >= 1.
-    /// Default 8.
+    /// Default 32.
     pub candidates: usize,
     /// Width of the consistency term; in (0, 1]. Default 0.05.
     pub sigma: f64,

@@ -24,14 +24,14 @@ use crate::mesh::geometry::{cross, dot, norm, sub};
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrientParams {
     /// Matched neighbours within this distance (on both shapes) enter a match's
-    /// orientation test. Default 0.15.
+    /// orientation test. Default 0.25.
     pub radius: f64,
-    /// At most this many of them, the nearest. Default 10.
+    /// At most this many of them, the nearest. Default 20.
     pub neighbours: usize,
     /// A match is an anchor when its orientation score (in `[-1, 1]`: +1 all
     /// neighbour triples agree) exceeds this. Default 0.2.
     pub threshold: f64,
-    /// Candidates per point in the re-matching, nearest in feature space. Default 8.
+    /// Candidates per point in the re-matching, nearest in feature space. Default 32.
     pub candidates: usize,
     /// Width of the consistency term. Default 0.05.
     pub sigma: f64,
@@ -43,10 +43,10 @@ pub struct OrientParams {
 impl Default for OrientParams {
     fn default() -> Self {
         OrientParams {
-            radius: 0.15,
-            neighbours: 10,
+            radius: 0.25,
+            neighbours: 20,
             threshold: 0.2,
-            candidates: 8,
+            candidates: 32,
             sigma: 0.05,
             iterations: 3,
         }
@@ -178,18 +178,32 @@ pub fn refine(
         if anchors.len() < MIN_ANCHORS {
             break;
         }
+        // Each point's distances to the anchors, one contiguous row per point, so the
+        // consistency sums below stream through memory.
+        let columns = |s: &PointSet, side: fn(&(usize, usize)) -> usize| -> Vec<f64> {
+            (0..s.len())
+                .flat_map(|p| anchors.iter().map(move |x| s.g(p, side(x))))
+                .collect()
+        };
+        let (ga, gb) = (columns(a, |x| x.0), columns(b, |x| x.1));
+        let n_anchors = anchors.len();
         let next: Vec<Match> = (0..a.len())
             .into_par_iter()
             .map(|i| {
+                let row_a = &ga[i * n_anchors..][..n_anchors];
+                let own = anchors.iter().position(|&(s, _)| s == i);
                 let (mut best, mut second, mut target) = (-1.0f64, 0.0f64, candidates[i][0].0);
                 for &(t, _) in &candidates[i] {
-                    let score: f64 = anchors
+                    let row_b = &gb[t as usize * n_anchors..][..n_anchors];
+                    // A point's own anchor says nothing about where it goes.
+                    let k = own.unwrap_or(n_anchors);
+                    let (a_head, a_tail) = (&row_a[..k], row_a.get(k + 1..).unwrap_or(&[]));
+                    let (b_head, b_tail) = (&row_b[..k], row_b.get(k + 1..).unwrap_or(&[]));
+                    let score: f64 = a_head
                         .iter()
-                        .filter(|&&(s, _)| s != i)
-                        .map(|&(s, s2)| {
-                            let d = a.g(i, s) - b.g(t as usize, s2);
-                            (-d * d * inv_s2).exp()
-                        })
+                        .zip(b_head)
+                        .chain(a_tail.iter().zip(b_tail))
+                        .map(|(x, y)| (-(x - y) * (x - y) * inv_s2).exp())
                         .sum();
                     if score > best {
                         second = best.max(0.0);

@@ -1,0 +1,185 @@
+//! A study of the matching parameters on a data set's test pairs, features extracted
+//! once: each `--variant` is a feature, a method and orientation-refinement settings,
+//! and prints its class-averaged strict and mirror-tolerant accuracy at the set's
+//! headline threshold, with its matching time. Used to choose the defaults of
+//! `OrientParams`; the numbers are on a subset, the harness (`evaluate`) gives the
+//! full figures.
+//!
+//!     cargo run --release --example match_study -- ../shared/data/scape \
+//!         --model eval/scape/model.ldf --shapes 12 --pairs 40 \
+//!         --variant f=LDF,m=raw,orient=1 --variant f=LDF,m=raw,orient=1,cand=400
+//!
+//! Variant keys: `f` (SI-HKS, LGA-BoF, LDF), `m` (raw, mutual, spectral), `orient`
+//! (0/1), and the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`.
+//! The model must have been trained on the split's training half (`--seed`, default 0)
+//! for the figures to mean anything.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use common::dataset::{shuffle, Dataset, Split};
+use common::pipeline::{extract, pair_errors, FEATURES};
+use common::score::fraction;
+use ldf::matching::orient::OrientParams;
+use ldf::matching::{MatchMethod, MatchParams};
+use ldf::model::Model;
+
+struct Variant {
+    text: String,
+    feature: usize,
+    params: MatchParams,
+}
+
+fn parse_variant(text: &str) -> Variant {
+    let mut feature = 2;
+    let mut params = MatchParams {
+        orient: None,
+        ..MatchParams::default()
+    };
+    let mut orient = OrientParams::default();
+    let mut with_orient = false;
+    for kv in text.split(',') {
+        let (k, v) = kv
+            .split_once('=')
+            .unwrap_or_else(|| panic!("'{kv}': expected key=value"));
+        let num = || {
+            v.parse::<f64>()
+                .unwrap_or_else(|_| panic!("'{v}' is not a number"))
+        };
+        match k {
+            "f" => {
+                feature = FEATURES
+                    .iter()
+                    .position(|f| *f == v)
+                    .unwrap_or_else(|| panic!("feature '{v}': one of {FEATURES:?}"))
+            }
+            "m" => {
+                params.method = match v {
+                    "raw" => MatchMethod::Raw,
+                    "mutual" => MatchMethod::Mutual,
+                    "spectral" => MatchMethod::Spectral,
+                    _ => panic!("method '{v}': raw, mutual or spectral"),
+                }
+            }
+            "orient" => with_orient = num() != 0.0,
+            "rad" => orient.radius = num(),
+            "nb" => orient.neighbours = num() as usize,
+            "thr" => orient.threshold = num(),
+            "cand" => orient.candidates = num() as usize,
+            "sigma" => orient.sigma = num(),
+            "it" => orient.iterations = num() as usize,
+            _ => panic!("unknown key '{k}'"),
+        }
+    }
+    params.orient = with_orient.then_some(orient);
+    Variant {
+        text: text.to_string(),
+        feature,
+        params,
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let (mut dir, mut model_path) = (None, None);
+    let (mut shapes, mut pairs, mut seed) = (0usize, 0usize, 0u64);
+    let mut variants = Vec::new();
+    while let Some(a) = args.next() {
+        let mut value = || args.next().expect("option needs a value");
+        match a.as_str() {
+            "--model" => model_path = Some(PathBuf::from(value())),
+            "--shapes" => shapes = value().parse().expect("--shapes N"),
+            "--pairs" => pairs = value().parse().expect("--pairs N"),
+            "--seed" => seed = value().parse().expect("--seed S"),
+            "--variant" => variants.push(parse_variant(&value())),
+            s if s.starts_with("--") => panic!("unknown option {s}"),
+            s => dir = Some(PathBuf::from(s)),
+        }
+    }
+    let dir = dir.expect("usage: match_study DATASET_DIR --model FILE [--variant SPEC]...");
+    let ds = Dataset::load(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let model = Model::load(model_path.expect("--model FILE")).expect("model file");
+    let split = match ds.usual_split {
+        Split::Random { .. } => Split::Random { seed },
+        s => s,
+    };
+    let (_, mut test) = ds.split(split);
+    if shapes > 0 {
+        // A spread of classes: every class's first test shapes before any class's later ones.
+        let mut rank: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut keyed: Vec<(usize, usize)> = test
+            .iter()
+            .map(|&i| {
+                let r = rank.entry(&ds.shapes[i].class).or_default();
+                *r += 1;
+                (*r, i)
+            })
+            .collect();
+        keyed.sort();
+        keyed.truncate(shapes);
+        test = keyed.into_iter().map(|(_, i)| i).collect();
+        test.sort();
+    }
+    let t = Instant::now();
+    let extracted: Vec<_> = test
+        .iter()
+        .map(|&i| extract(&ds, i, &model).unwrap_or_else(|e| panic!("{e}")))
+        .collect();
+    let position: BTreeMap<usize, usize> = test.iter().enumerate().map(|(p, &i)| (i, p)).collect();
+    let mut jobs = Vec::new();
+    for (class, mut list) in ds.pairs(&test) {
+        shuffle(&mut list, 1);
+        if pairs > 0 {
+            list.truncate(pairs);
+        }
+        jobs.extend(
+            list.into_iter()
+                .map(|(a, b)| (class.clone(), position[&a], position[&b])),
+        );
+    }
+    println!(
+        "{}: {} test shapes extracted in {:.1} s, {} pairs",
+        ds.name,
+        test.len(),
+        t.elapsed().as_secs_f64(),
+        jobs.len()
+    );
+    let h = ds.headline;
+    println!("| variant | strict | mirror | seconds |\n|---|---|---|---|");
+    for v in &variants {
+        let t = Instant::now();
+        let results: Vec<(String, f64, f64)> = jobs
+            .par_iter()
+            .map(|(class, x, y)| {
+                let (s, m, _) =
+                    pair_errors(&ds, &extracted[*x], &extracted[*y], v.feature, &v.params)
+                        .unwrap_or_else(|e| panic!("{e}"));
+                (class.clone(), fraction(&s, h), fraction(&m, h))
+            })
+            .collect();
+        let mut per_class: BTreeMap<String, (f64, f64, usize)> = BTreeMap::new();
+        for (c, s, m) in results {
+            let e = per_class.entry(c).or_default();
+            e.0 += s;
+            e.1 += m;
+            e.2 += 1;
+        }
+        let k = per_class.len().max(1) as f64;
+        let (s, m) = per_class.values().fold((0.0, 0.0), |acc, e| {
+            (acc.0 + e.0 / e.2 as f64, acc.1 + e.1 / e.2 as f64)
+        });
+        println!(
+            "| {} | {:.1}% | {:.1}% | {:.1} |",
+            v.text,
+            100.0 * s / k,
+            100.0 * m / k,
+            t.elapsed().as_secs_f64()
+        );
+    }
+}
