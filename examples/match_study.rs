@@ -10,7 +10,9 @@
 //!         --variant f=LDF,m=raw,orient=1 --variant f=LDF,m=raw,orient=1,cand=400
 //!
 //! Variant keys: `f` (SI-HKS, LGA-BoF, LDF), `m` (raw, mutual, spectral), `orient`
-//! (0/1), and the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`.
+//! (0/1), the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`, and the
+//! `SpectralParams` fields `sp_cand`, `sp_sigma`. `mirror only`: the share of matches
+//! right as the mirror image and wrong as themselves.
 //! The model must have been trained on the split's training half (`--seed`, default 0)
 //! for the figures to mean anything.
 
@@ -24,16 +26,18 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use common::dataset::{shuffle, Dataset, Split};
-use common::pipeline::{extract, pair_errors, FEATURES};
+use common::pipeline::{extract, pair_errors_with, FEATURES};
 use common::score::fraction;
-use ldf::matching::orient::OrientParams;
-use ldf::matching::{MatchMethod, MatchParams};
+use ldf::matching::orient::{map_quality, OrientParams};
+use ldf::matching::{match_points, Match, MatchMethod, MatchParams, PointSet};
 use ldf::model::Model;
 
 struct Variant {
     text: String,
     feature: usize,
     params: MatchParams,
+    /// Refine from raw and from spectral matches, keep the map of better quality.
+    both: bool,
 }
 
 fn parse_variant(text: &str) -> Variant {
@@ -44,6 +48,7 @@ fn parse_variant(text: &str) -> Variant {
     };
     let mut orient = OrientParams::default();
     let mut with_orient = false;
+    let mut both = false;
     for kv in text.split(',') {
         let (k, v) = kv
             .split_once('=')
@@ -64,6 +69,10 @@ fn parse_variant(text: &str) -> Variant {
                     "raw" => MatchMethod::Raw,
                     "mutual" => MatchMethod::Mutual,
                     "spectral" => MatchMethod::Spectral,
+                    "both" => {
+                        both = true;
+                        MatchMethod::Spectral
+                    }
                     _ => panic!("method '{v}': raw, mutual or spectral"),
                 }
             }
@@ -74,6 +83,8 @@ fn parse_variant(text: &str) -> Variant {
             "cand" => orient.candidates = num() as usize,
             "sigma" => orient.sigma = num(),
             "it" => orient.iterations = num() as usize,
+            "sp_cand" => params.spectral.candidates = num() as usize,
+            "sp_sigma" => params.spectral.sigma = num(),
             _ => panic!("unknown key '{k}'"),
         }
     }
@@ -82,7 +93,28 @@ fn parse_variant(text: &str) -> Variant {
         text: text.to_string(),
         feature,
         params,
+        both,
     }
+}
+
+fn match_both(a: &PointSet, b: &PointSet, params: &MatchParams) -> ldf::Result<Vec<Match>> {
+    let o = params.orient.clone().unwrap_or_default();
+    let spectral = match_points(a, b, params)?;
+    let raw = match_points(
+        a,
+        b,
+        &MatchParams {
+            method: MatchMethod::Raw,
+            ..params.clone()
+        },
+    )?;
+    Ok(
+        if map_quality(a, b, &raw, &o) >= map_quality(a, b, &spectral, &o) {
+            raw
+        } else {
+            spectral
+        },
+    )
 }
 
 fn main() {
@@ -151,34 +183,50 @@ fn main() {
         jobs.len()
     );
     let h = ds.headline;
-    println!("| variant | strict | mirror | seconds |\n|---|---|---|---|");
+    println!(
+        "| variant | strict | mirror-tolerant | mirror only | seconds |\n|---|---|---|---|---|"
+    );
     for v in &variants {
         let t = Instant::now();
-        let results: Vec<(String, f64, f64)> = jobs
+        let results: Vec<(String, f64, f64, f64)> = jobs
             .par_iter()
             .map(|(class, x, y)| {
                 let (s, m, _) =
-                    pair_errors(&ds, &extracted[*x], &extracted[*y], v.feature, &v.params)
-                        .unwrap_or_else(|e| panic!("{e}"));
-                (class.clone(), fraction(&s, h), fraction(&m, h))
+                    pair_errors_with(&ds, &extracted[*x], &extracted[*y], v.feature, |a, b| {
+                        if v.both {
+                            match_both(a, b, &v.params)
+                        } else {
+                            match_points(a, b, &v.params)
+                        }
+                    })
+                    .unwrap_or_else(|e| panic!("{e}"));
+                let mirror_only = s.iter().zip(&m).filter(|&(&s, &m)| m <= h && s > h).count()
+                    as f64
+                    / s.len().max(1) as f64;
+                (class.clone(), fraction(&s, h), fraction(&m, h), mirror_only)
             })
             .collect();
-        let mut per_class: BTreeMap<String, (f64, f64, usize)> = BTreeMap::new();
-        for (c, s, m) in results {
+        let mut per_class: BTreeMap<String, ([f64; 3], usize)> = BTreeMap::new();
+        for (c, s, m, o) in results {
             let e = per_class.entry(c).or_default();
-            e.0 += s;
-            e.1 += m;
-            e.2 += 1;
+            for (sum, x) in e.0.iter_mut().zip([s, m, o]) {
+                *sum += x;
+            }
+            e.1 += 1;
         }
         let k = per_class.len().max(1) as f64;
-        let (s, m) = per_class.values().fold((0.0, 0.0), |acc, e| {
-            (acc.0 + e.0 / e.2 as f64, acc.1 + e.1 / e.2 as f64)
-        });
+        let mut mean = [0.0; 3];
+        for (sums, count) in per_class.values() {
+            for (acc, x) in mean.iter_mut().zip(sums) {
+                *acc += x / *count as f64 / k;
+            }
+        }
         println!(
-            "| {} | {:.1}% | {:.1}% | {:.1} |",
+            "| {} | {:.1}% | {:.1}% | {:.1}% | {:.1} |",
             v.text,
-            100.0 * s / k,
-            100.0 * m / k,
+            100.0 * mean[0],
+            100.0 * mean[1],
+            100.0 * mean[2],
             t.elapsed().as_secs_f64()
         );
     }

@@ -399,13 +399,24 @@ pub fn pair_errors(
     f: usize,
     params: &MatchParams,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
+    pair_errors_with(ds, a, b, f, |pa, pb| match_points(pa, pb, params))
+}
+
+/// [`pair_errors`] of the matches `matcher` makes.
+pub fn pair_errors_with(
+    ds: &Dataset,
+    a: &TestShape,
+    b: &TestShape,
+    f: usize,
+    matcher: impl Fn(&ldf::matching::PointSet, &ldf::matching::PointSet) -> ldf::Result<Vec<Match>>,
+) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
     let fields = b.fps.fields.as_ref().expect("sampling with fields");
     let diameter = b.fps.diameter;
     let truths: Vec<_> = (0..a.fps.samples.len())
         .map(|i| truth(ds, a, b, i))
         .collect();
     let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
-    let matches: Vec<Match> = match_points(&pa, &pb, params).map_err(|e| {
+    let matches: Vec<Match> = matcher(&pa, &pb).map_err(|e| {
         format!(
             "{} -> {}: {}",
             ds.shapes[a.index].name,

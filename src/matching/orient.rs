@@ -242,6 +242,13 @@ pub fn refine(
     Ok(best.1)
 }
 
+/// [`quality`] of a map, its orientation scores computed here: for choosing between
+/// maps of the same two shapes (higher is better).
+pub fn map_quality(a: &PointSet, b: &PointSet, matches: &[Match], params: &OrientParams) -> f64 {
+    let scores = orientation_scores(a, b, matches, params);
+    quality(a, b, matches, &scores, params)
+}
+
 /// How good a map looks without ground truth: the mean over matches of their geodesic
 /// consistency with the other matches (`exp(-(g_A - g_B)^2 / sigma^2)`), counting only
 /// the orientation-consistent ones. A mirrored or scrambled map scores low; [`refine`]
