@@ -428,7 +428,8 @@ typedef struct LdfOrientParams {
 // How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
 // the defaults.
 typedef struct LdfMatchParams {
-  // `LDF_MATCH_SPECTRAL` (default), `LDF_MATCH_RAW` or `LDF_MATCH_MUTUAL`.
+  // `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
+  // does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
   int32_t method;
   // Used by `LDF_MATCH_SPECTRAL` only.
   struct LdfSpectralParams spectral;

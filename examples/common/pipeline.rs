@@ -79,6 +79,8 @@ pub struct Report {
     /// Feature -> (recall: correct pairs / ground-truth pairs, precision, detected).
     pub symmetry: BTreeMap<&'static str, (f64, f64, usize)>,
     pub train_seconds: f64,
+    /// The model file given instead of training, if any.
+    pub model_file: Option<PathBuf>,
     pub train_shapes: usize,
     pub test_shapes: usize,
     pub pairs: usize,
@@ -246,6 +248,7 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         tally,
         symmetry,
         train_seconds,
+        model_file: opts.model_path.clone(),
         train_shapes: train.len(),
         test_shapes: test.len(),
         pairs: jobs.len(),
@@ -528,7 +531,7 @@ fn score_symmetry(
 }
 
 /// A matched pair for MeshLab: the source coloured by position, the target coloured
-/// through the LDF spectral+orient map (each vertex takes the colour of the source
+/// through the LDF map of the default matching (raw+orient) (each vertex takes the colour of the source
 /// point matched to its nearest matched sample), and the target coloured by the ground
 /// truth for comparison.
 fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<(), String> {
@@ -538,7 +541,7 @@ fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<
     let matches = match_points(
         &a.features[2].point_set(),
         &b.features[2].point_set(),
-        &params("spectral+orient"),
+        &MatchParams::default(),
     )
     .map_err(err)?;
     let fields = b.fps.fields.as_ref().unwrap();
@@ -705,14 +708,19 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
         rayon::current_num_threads()
     )
     .unwrap();
+    let training = match &r.model_file {
+        Some(p) => format!("Model read from {} (not trained in this run)", p.display()),
+        None => format!(
+            "Training: {:.1} s on {} shapes",
+            r.train_seconds, r.train_shapes
+        ),
+    };
     writeln!(
         md,
-        "Training: {:.1} s on {} shapes. Extraction per test shape (mean, s): geodesics \
+        "{training}. Extraction per test shape (mean, s): geodesics \
          (FPS, distance fields, diameter) {:.3}, spectrum {:.3}, descriptors {:.3}, \
          LGA-BoF {:.3}, network {:.3}; total {:.3} (reading the file {:.3} more). \
          Matching, all pairs and features (s): {}. Whole run: {:.1} s.",
-        r.train_seconds,
-        r.train_shapes,
         mean(|t| t.geodesics),
         mean(|t| t.spectrum),
         mean(|t| t.descriptors),
@@ -733,18 +741,19 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
 
     for (tolerant, suffix) in [(false, "strict"), (true, "mirror")] {
         let mut series = Vec::new();
-        // A hue per feature, darker and wider from raw to spectral+orient.
+        // A hue per feature; the refined curves dark, the unrefined light; spectral wider.
         let hues = [
             (214.0, 39.0, 40.0),
             (31.0, 119.0, 180.0),
             (44.0, 160.0, 44.0),
         ];
         for (hue, feature) in hues.iter().zip(FEATURES) {
-            for (shade, method) in ["raw", "spectral", "spectral+orient"]
-                .into_iter()
-                .enumerate()
-            {
-                let light = [0.45, 0.2, 0.0][shade];
+            for method in METHODS {
+                let light = if method.ends_with("orient") {
+                    0.0
+                } else {
+                    0.45
+                };
                 let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let key = Key {
                     feature,
@@ -760,7 +769,7 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
                     label: format!("{feature} {method}"),
                     points: thresholds().zip(all).collect(),
                     colour: (mix(hue.0), mix(hue.1), mix(hue.2)),
-                    width: 1 + shade as u32,
+                    width: if method.starts_with("spectral") { 3 } else { 1 },
                 });
             }
         }

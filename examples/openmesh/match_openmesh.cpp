@@ -1,6 +1,6 @@
 // Correspondence between two shapes with a trained libldf model, for OpenMesh users:
 // loads two meshes with OpenMesh, extracts local deep features at the model's feature
-// points of each, matches them (spectral matching, then the orientation test that tells
+// points of each, matches them (nearest features, then the orientation test that tells
 // left from right), and writes both meshes coloured so that corresponding regions share
 // a colour (open them side by side in MeshLab).
 //
@@ -129,8 +129,8 @@ int main(int argc, char** argv) {
     Handle<LdfFeatures> fa = features(model.get(), ma.get()), fb = features(model.get(), mb.get());
     LdfMatchParams mp;
     LDF_CHECK(ldf_match_params_default(&mp));
-    mp.method = LDF_MATCH_SPECTRAL;
-    mp.orient = 1;  // break the left-right ambiguity of intrinsic features
+    // The defaults: raw matches refined by the orientation test (mp.orient = 1), which
+    // breaks the left-right ambiguity of intrinsic features.
     LdfMatches* raw_matches = nullptr;
     LDF_CHECK(ldf_match(fa.get(), fb.get(), &mp, &raw_matches));
     Handle<LdfMatches> matches(raw_matches);

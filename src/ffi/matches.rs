@@ -76,7 +76,8 @@ pub struct LdfOrientParams {
 #[repr(C)]
 #[derive(Clone, Copy)]
 pub struct LdfMatchParams {
-    /// `LDF_MATCH_SPECTRAL` (default), `LDF_MATCH_RAW` or `LDF_MATCH_MUTUAL`.
+    /// `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
+    /// does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
     pub method: i32,
     /// Used by `LDF_MATCH_SPECTRAL` only.
     pub spectral: LdfSpectralParams,

@@ -175,6 +175,7 @@ pub enum MatchMethod {
 /// What [`match_points`] does.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatchParams {
+    /// Default [`MatchMethod::Raw`] (with the refinement on).
     pub method: MatchMethod,
     pub spectral: SpectralParams,
     /// Refine the method's matches with the orientation test ([`orient::refine`]);
@@ -186,10 +187,13 @@ pub struct MatchParams {
 impl Default for MatchParams {
     fn default() -> Self {
         MatchParams {
-            method: MatchMethod::Spectral,
+            // Raw then refined: the refinement re-matches every point anyway, and started
+            // from raw matches it ends better than started from spectral ones, on SCAPE,
+            // TOSCA and FAUST alike (README, "Evaluation"), at a third of the cost.
+            method: MatchMethod::Raw,
             spectral: SpectralParams::default(),
             // On by default: on SCAPE it lifts strict accuracy at 0.08 D from about 50%
-            // to 70-80% (README, "Evaluation").
+            // to 80-85% (README, "Evaluation").
             orient: Some(OrientParams::default()),
         }
     }

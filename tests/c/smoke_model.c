@@ -280,7 +280,7 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
 
     CHECK(ldf_match_params_default(&mp) == LDF_OK);
     /* The values are the library's (built from its Rust defaults); check they are sane. */
-    CHECK(mp.method == LDF_MATCH_SPECTRAL && mp.orient == 1);
+    CHECK(mp.method == LDF_MATCH_RAW && mp.orient == 1);
     CHECK(mp.spectral.candidates >= 1 && mp.spectral.sigma > 0 && mp.spectral.fill_unmatched == 1);
     CHECK(mp.spectral.min_confidence >= 0 && mp.spectral.min_confidence < 1);
     CHECK(mp.orientation.radius > 0 && mp.orientation.radius <= 1 && mp.orientation.neighbours >= 2);
@@ -295,7 +295,7 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     plain.kind = LDF_FEATURE_SIHKS;
     CHECK(ldf_extract(model, ma, &plain, &a_sihks) == LDF_OK);
 
-    /* Spectral, the defaults: every point of a gets an image (fill_unmatched). */
+    /* Raw matches refined by orientation, the defaults: every point of a gets an image. */
     CHECK(ldf_match(a, b, NULL, &mt) == LDF_OK && mt != NULL);
     n = ldf_matches_count(mt);
     CHECK(n == SAMPLES);
@@ -313,6 +313,11 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     CHECK(ldf_matches_points(mt, NULL, tp, n) == LDF_OK);
     CHECK(ldf_match(a, b, &mp, &again) == LDF_OK && ldf_matches_count(again) == n);
     CHECK(ldf_matches_get(again, NULL, NULL, conf2, n) == LDF_OK && memcmp(conf, conf2, sizeof conf) == 0);
+    ldf_matches_free(again);
+    /* Spectral then refined: every point of a gets an image too (fill_unmatched). */
+    q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
+    CHECK(ldf_match(a, b, &q, &again) == LDF_OK && ldf_matches_count(again) == SAMPLES);
     ldf_matches_free(again);
 
     /* The refinement is on by default and needs geometry: features without it say so. */
@@ -342,15 +347,21 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     for (i = 0, ok = 1; i < SAMPLES; ++i) if (!(conf2[i] >= 0 && conf2[i] <= 1) || dst[i] < PAD || dst[i] >= NV) ok = 0;
     CHECK(ok);
     ldf_matches_free(again);
-    /* Without fill_unmatched, no confidence-0 filler. */
+    /* Spectral alone without fill_unmatched: no confidence-0 filler. */
     q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
+    q.orient = 0;
     q.spectral.fill_unmatched = 0;
     CHECK(ldf_match(a, b, &q, &again) == LDF_OK && ldf_matches_count(again) <= SAMPLES);
     ldf_matches_free(again);
 
     /* Refused: geometry needed, bad enums and parameters, NULLs; *out untouched. */
     EXPECT_ERR(ldf_match(a_plain, b, NULL, &untouched), LDF_ERR_INVALID_ARG, "without geometry");
-    EXPECT_ERR(ldf_match(a, b_plain, NULL, &untouched), LDF_ERR_INVALID_ARG, "spectral");
+    EXPECT_ERR(ldf_match(a, b_plain, NULL, &untouched), LDF_ERR_INVALID_ARG, "orient");
+    q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
+    q.orient = 0;
+    EXPECT_ERR(ldf_match(a, b_plain, &q, &untouched), LDF_ERR_INVALID_ARG, "spectral");
     q = mp;
     q.method = LDF_MATCH_RAW;
     q.orient = 1;
@@ -363,16 +374,21 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     q = mp;
     q.orient = 2;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "orient");
+    /* Spectral parameters are checked where spectral matching runs. */
     q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
     q.spectral.fill_unmatched = 5;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "fill_unmatched");
     q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
     q.spectral.candidates = 0;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "candidates");
     q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
     q.spectral.sigma = 0;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "sigma");
     q = mp;
+    q.method = LDF_MATCH_SPECTRAL;
     q.spectral.min_confidence = 1;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "min_confidence");
     q = mp;
@@ -404,7 +420,9 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
         ep.vertices = many;
         ep.n_vertices = count;
         CHECK(ldf_extract(model, ma, &ep, &big) == LDF_OK && ldf_features_count(big) == count);
-        EXPECT_ERR(ldf_match(big, b, NULL, &untouched), LDF_ERR_TOO_LARGE, "assignments");
+        q = mp;
+        q.method = LDF_MATCH_SPECTRAL;
+        EXPECT_ERR(ldf_match(big, b, &q, &untouched), LDF_ERR_TOO_LARGE, "assignments");
         ldf_features_free(big);
         free(many);
     }
