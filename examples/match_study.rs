@@ -28,7 +28,7 @@ use rayon::prelude::*;
 use common::dataset::{shuffle, Dataset, Split};
 use common::pipeline::{extract, pair_errors_with, FEATURES};
 use common::score::fraction;
-use ldf::matching::orient::{map_quality, OrientParams};
+use ldf::matching::orient::{map_quality, orientation_scores, OrientParams};
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams, PointSet};
 use ldf::model::Model;
 
@@ -188,18 +188,41 @@ fn main() {
     );
     for v in &variants {
         let t = Instant::now();
+        // Final matches that pass the orientation test: [mirror-only passing, mirror-only,
+        // right passing, right].
+        let anchor_counts = std::sync::Mutex::new([0usize; 4]);
         let results: Vec<(String, f64, f64, f64)> = jobs
             .par_iter()
             .map(|(class, x, y)| {
+                let scores = std::sync::Mutex::new(Vec::new());
                 let (s, m, _) =
                     pair_errors_with(&ds, &extracted[*x], &extracted[*y], v.feature, |a, b| {
-                        if v.both {
+                        let matches = if v.both {
                             match_both(a, b, &v.params)
                         } else {
                             match_points(a, b, &v.params)
+                        }?;
+                        if let Some(o) = &v.params.orient {
+                            *scores.lock().unwrap() = orientation_scores(a, b, &matches, o);
                         }
+                        Ok(matches)
                     })
                     .unwrap_or_else(|e| panic!("{e}"));
+                let scores = scores.into_inner().unwrap();
+                if let (Some(o), true) = (&v.params.orient, scores.len() == s.len()) {
+                    let mut c = anchor_counts.lock().unwrap();
+                    for ((&s, &m), &score) in s.iter().zip(&m).zip(&scores) {
+                        let k = if s <= h {
+                            2
+                        } else if m <= h {
+                            0
+                        } else {
+                            continue;
+                        };
+                        c[k] += (score > o.threshold) as usize;
+                        c[k + 1] += 1;
+                    }
+                }
                 let mirror_only = s.iter().zip(&m).filter(|&(&s, &m)| m <= h && s > h).count()
                     as f64
                     / s.len().max(1) as f64;
@@ -229,5 +252,13 @@ fn main() {
             100.0 * mean[2],
             t.elapsed().as_secs_f64()
         );
+        let c = anchor_counts.into_inner().unwrap();
+        if c[1] + c[3] > 0 {
+            println!(
+                "|   passing the orientation test: {:.1}% of the mirror-only matches, {:.1}% of the right ones | | | | |",
+                100.0 * c[0] as f64 / c[1].max(1) as f64,
+                100.0 * c[2] as f64 / c[3].max(1) as f64
+            );
+        }
     }
 }
