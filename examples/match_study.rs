@@ -13,6 +13,8 @@
 //! (0/1), the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`, and the
 //! `SpectralParams` fields `sp_cand`, `sp_sigma`. `mirror only`: the share of matches
 //! right as the mirror image and wrong as themselves.
+//! `--recall K` first prints, per feature, how often a point's true image is among its
+//! K nearest in feature space (the best the refinement's re-matching can reach).
 //! The model must have been trained on the split's training half (`--seed`, default 0)
 //! for the figures to mean anything.
 
@@ -97,6 +99,30 @@ fn parse_variant(text: &str) -> Variant {
     }
 }
 
+/// Every point of `a` matched to each of its `k` nearest rows of `b` (brute force).
+fn nearest_k(a: &PointSet, b: &PointSet, k: usize) -> Vec<Match> {
+    let n_b = b.features.len() / b.dim;
+    let mut out = Vec::new();
+    for (i, q) in a.features.chunks(a.dim).enumerate() {
+        let mut d: Vec<(f64, usize)> = b
+            .features
+            .chunks(b.dim)
+            .enumerate()
+            .map(|(t, r)| {
+                let e: f64 = q.iter().zip(r).map(|(x, y)| ((x - y) as f64).powi(2)).sum();
+                (e, t)
+            })
+            .collect();
+        d.sort_by(|x, y| x.0.total_cmp(&y.0));
+        out.extend(d.iter().take(k.min(n_b)).map(|&(_, t)| Match {
+            source: i as u32,
+            target: t as u32,
+            confidence: 0.0,
+        }));
+    }
+    out
+}
+
 fn match_both(a: &PointSet, b: &PointSet, params: &MatchParams) -> ldf::Result<Vec<Match>> {
     let o = params.orient.clone().unwrap_or_default();
     let spectral = match_points(a, b, params)?;
@@ -122,6 +148,7 @@ fn main() {
     let (mut dir, mut model_path) = (None, None);
     let (mut shapes, mut pairs, mut seed) = (0usize, 0usize, 0u64);
     let mut variants = Vec::new();
+    let mut recall = 0usize;
     while let Some(a) = args.next() {
         let mut value = || args.next().expect("option needs a value");
         match a.as_str() {
@@ -130,6 +157,7 @@ fn main() {
             "--pairs" => pairs = value().parse().expect("--pairs N"),
             "--seed" => seed = value().parse().expect("--seed S"),
             "--variant" => variants.push(parse_variant(&value())),
+            "--recall" => recall = value().parse().expect("--recall K"),
             s if s.starts_with("--") => panic!("unknown option {s}"),
             s => dir = Some(PathBuf::from(s)),
         }
@@ -186,6 +214,37 @@ fn main() {
     println!(
         "| variant | strict | mirror-tolerant | mirror only | seconds |\n|---|---|---|---|---|"
     );
+    if recall > 0 {
+        // How often the true image (within the threshold) is among a point's K nearest
+        // in feature space: what the refinement's re-matching can reach at best.
+        for (f, name) in FEATURES.iter().enumerate() {
+            let hits: Vec<(String, f64)> = jobs
+                .par_iter()
+                .map(|(class, x, y)| {
+                    let (s, _, _) =
+                        pair_errors_with(&ds, &extracted[*x], &extracted[*y], f, |a, b| {
+                            Ok(nearest_k(a, b, recall))
+                        })
+                        .unwrap_or_else(|e| panic!("{e}"));
+                    let points = s.len() / recall;
+                    let hit = s
+                        .chunks(recall)
+                        .filter(|c| c.iter().any(|&e| e <= h))
+                        .count();
+                    (class.clone(), hit as f64 / points.max(1) as f64)
+                })
+                .collect();
+            let mut per_class: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+            for (c, x) in hits {
+                let e = per_class.entry(c).or_default();
+                e.0 += x;
+                e.1 += 1;
+            }
+            let mean = per_class.values().map(|e| e.0 / e.1 as f64).sum::<f64>()
+                / per_class.len().max(1) as f64;
+            println!("{name}: the true image among the {recall} nearest features for {:.1}% of the points", 100.0 * mean);
+        }
+    }
     for v in &variants {
         let t = Instant::now();
         // Final matches that pass the orientation test: [mirror-only passing, mirror-only,
