@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use common::dataset::{shuffle, Dataset, Split};
 use common::pipeline::{extract, pair_errors_with, FEATURES};
 use common::score::fraction;
-use ldf::matching::orient::{map_quality, orientation_scores, OrientParams};
+use ldf::matching::orient::{orientation_scores, OrientParams};
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams, PointSet};
 use ldf::model::Model;
 
@@ -38,8 +38,6 @@ struct Variant {
     text: String,
     feature: usize,
     params: MatchParams,
-    /// Refine from raw and from spectral matches, keep the map of better quality.
-    both: bool,
 }
 
 fn parse_variant(text: &str) -> Variant {
@@ -50,7 +48,6 @@ fn parse_variant(text: &str) -> Variant {
     };
     let mut orient = OrientParams::default();
     let mut with_orient = false;
-    let mut both = false;
     for kv in text.split(',') {
         let (k, v) = kv
             .split_once('=')
@@ -71,10 +68,6 @@ fn parse_variant(text: &str) -> Variant {
                     "raw" => MatchMethod::Raw,
                     "mutual" => MatchMethod::Mutual,
                     "spectral" => MatchMethod::Spectral,
-                    "both" => {
-                        both = true;
-                        MatchMethod::Spectral
-                    }
                     _ => panic!("method '{v}': raw, mutual or spectral"),
                 }
             }
@@ -95,7 +88,6 @@ fn parse_variant(text: &str) -> Variant {
         text: text.to_string(),
         feature,
         params,
-        both,
     }
 }
 
@@ -121,26 +113,6 @@ fn nearest_k(a: &PointSet, b: &PointSet, k: usize) -> Vec<Match> {
         }));
     }
     out
-}
-
-fn match_both(a: &PointSet, b: &PointSet, params: &MatchParams) -> ldf::Result<Vec<Match>> {
-    let o = params.orient.clone().unwrap_or_default();
-    let spectral = match_points(a, b, params)?;
-    let raw = match_points(
-        a,
-        b,
-        &MatchParams {
-            method: MatchMethod::Raw,
-            ..params.clone()
-        },
-    )?;
-    Ok(
-        if map_quality(a, b, &raw, &o) >= map_quality(a, b, &spectral, &o) {
-            raw
-        } else {
-            spectral
-        },
-    )
 }
 
 fn main() {
@@ -256,11 +228,7 @@ fn main() {
                 let scores = std::sync::Mutex::new(Vec::new());
                 let (s, m, _) =
                     pair_errors_with(&ds, &extracted[*x], &extracted[*y], v.feature, |a, b| {
-                        let matches = if v.both {
-                            match_both(a, b, &v.params)
-                        } else {
-                            match_points(a, b, &v.params)
-                        }?;
+                        let matches = match_points(a, b, &v.params)?;
                         if let Some(o) = &v.params.orient {
                             *scores.lock().unwrap() = orientation_scores(a, b, &matches, o);
                         }

@@ -5,7 +5,7 @@
 use ldf::matching::raw::raw_matches;
 use ldf::matching::spectral::{spectral_matches, SpectralParams};
 use ldf::matching::symmetry::symmetric_pairs;
-use ldf::matching::PointSet;
+use ldf::matching::{match_points, MatchMethod, MatchParams, PointSet};
 use ldf::Error;
 
 struct Rng(u64);
@@ -237,6 +237,16 @@ fn bad_input_is_refused() {
         },
     ] {
         bad(spectral_matches(&a, &set(&fb, &db), &p));
+        // Refused whichever method runs, not only once spectral matching is chosen.
+        bad(match_points(
+            &a,
+            &set(&fb, &db),
+            &MatchParams {
+                method: MatchMethod::Raw,
+                spectral: p.clone(),
+                orient: None,
+            },
+        ));
     }
     bad(symmetric_pairs(&a, 1.0));
     let mut neg = da.clone();

@@ -378,7 +378,7 @@ fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, 
     }
 }
 
-pub fn params(method: &str) -> MatchParams {
+fn params(method: &str) -> MatchParams {
     MatchParams {
         method: if method.starts_with("raw") {
             MatchMethod::Raw
@@ -531,9 +531,9 @@ fn score_symmetry(
 }
 
 /// A matched pair for MeshLab: the source coloured by position, the target coloured
-/// through the LDF map of the default matching (raw+orient) (each vertex takes the colour of the source
-/// point matched to its nearest matched sample), and the target coloured by the ground
-/// truth for comparison.
+/// through the LDF map of the default matching, raw+orient (each vertex takes the colour
+/// of the source point matched to its nearest matched sample), and the target coloured
+/// by the ground truth for comparison.
 fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<(), String> {
     let ma = Mesh::read(&ds.shapes[a.index].path).map_err(err)?;
     let mb = Mesh::read(&ds.shapes[b.index].path).map_err(err)?;

@@ -160,21 +160,20 @@ fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
         min_confidence: s.min_confidence,
         fill_unmatched: flag(s.fill_unmatched, "spectral.fill_unmatched")?,
     };
-    let orient = if flag(p.orient, "orient")? {
-        let o = &p.orientation;
-        let o = OrientParams {
-            radius: o.radius,
-            neighbours: o.neighbours,
-            threshold: o.threshold,
-            candidates: o.candidates,
-            sigma: o.sigma,
-            iterations: o.iterations,
-        };
-        o.validate()?;
-        Some(o)
-    } else {
-        None
+    let o = &p.orientation;
+    let orientation = OrientParams {
+        radius: o.radius,
+        neighbours: o.neighbours,
+        threshold: o.threshold,
+        candidates: o.candidates,
+        sigma: o.sigma,
+        iterations: o.iterations,
     };
+    // Every field is checked, used by the method or not: a bad value is a caller's bug
+    // whichever method runs, and it should not surface only when the method changes.
+    spectral.validate()?;
+    orientation.validate()?;
+    let orient = flag(p.orient, "orient")?.then_some(orientation);
     Ok(MatchParams {
         method,
         spectral,
@@ -255,7 +254,7 @@ pub unsafe extern "C" fn ldf_match_params_default(out: *mut LdfMatchParams) -> L
 /// candidates), and its power iteration. Thread-safe.
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
 /// `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
-/// their domains, spectral matching or the orientation test on features extracted
+/// their domains: every field is checked, whichever method runs; spectral matching or the orientation test on features extracted
 /// without geometry); `LDF_ERR_TOO_LARGE` (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral
 /// assignments).
 /// `*out` is written only on success.

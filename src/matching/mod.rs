@@ -199,8 +199,15 @@ impl Default for MatchParams {
     }
 }
 
-/// The matches of `a`'s points on `b` by `params.method`, refined when asked.
+/// The matches of `a`'s points on `b` by `params.method`, refined when asked. Every
+/// parameter in `params` is checked, whichever method runs.
 pub fn match_points(a: &PointSet, b: &PointSet, params: &MatchParams) -> Result<Vec<Match>> {
+    // The spectral parameters are checked whichever method runs, so a bad value does not
+    // wait for the method to change to surface.
+    params.spectral.validate()?;
+    if let Some(o) = &params.orient {
+        o.validate()?;
+    }
     let matches = match params.method {
         MatchMethod::Raw => raw::raw_matches(a, b, false)?,
         MatchMethod::Mutual => raw::raw_matches(a, b, true)?,

@@ -191,13 +191,15 @@ pub fn refine(
             .into_par_iter()
             .map(|i| {
                 let row_a = &ga[i * n_anchors..][..n_anchors];
-                let own = anchors.iter().position(|&(s, _)| s == i);
+                // A point's own anchor says nothing about where it goes: skip column `k`.
+                let k = anchors
+                    .iter()
+                    .position(|&(s, _)| s == i)
+                    .unwrap_or(n_anchors);
+                let (a_head, a_tail) = (&row_a[..k], row_a.get(k + 1..).unwrap_or(&[]));
                 let (mut best, mut second, mut target) = (-1.0f64, 0.0f64, candidates[i][0].0);
                 for &(t, _) in &candidates[i] {
                     let row_b = &gb[t as usize * n_anchors..][..n_anchors];
-                    // A point's own anchor says nothing about where it goes.
-                    let k = own.unwrap_or(n_anchors);
-                    let (a_head, a_tail) = (&row_a[..k], row_a.get(k + 1..).unwrap_or(&[]));
                     let (b_head, b_tail) = (&row_b[..k], row_b.get(k + 1..).unwrap_or(&[]));
                     let score: f64 = a_head
                         .iter()
@@ -240,13 +242,6 @@ pub fn refine(
         }
     }
     Ok(best.1)
-}
-
-/// [`quality`] of a map, its orientation scores computed here: for choosing between
-/// maps of the same two shapes (higher is better).
-pub fn map_quality(a: &PointSet, b: &PointSet, matches: &[Match], params: &OrientParams) -> f64 {
-    let scores = orientation_scores(a, b, matches, params);
-    quality(a, b, matches, &scores, params)
 }
 
 /// How good a map looks without ground truth: the mean over matches of their geodesic

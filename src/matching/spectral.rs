@@ -39,6 +39,29 @@ impl Default for SpectralParams {
     }
 }
 
+impl SpectralParams {
+    pub fn validate(&self) -> Result<()> {
+        if self.candidates == 0 {
+            return Err(Error::InvalidArgument(
+                "candidates must be at least 1".into(),
+            ));
+        }
+        if !(self.sigma.is_finite() && self.sigma > 0.0) {
+            return Err(Error::InvalidArgument(format!(
+                "sigma {} must be positive (a fraction of the diameter)",
+                self.sigma
+            )));
+        }
+        if !(self.min_confidence.is_finite() && (0.0..1.0).contains(&self.min_confidence)) {
+            return Err(Error::InvalidArgument(format!(
+                "min_confidence {} must lie in [0, 1)",
+                self.min_confidence
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// The most candidate assignments the dense affinity may hold (8 bytes each, squared:
 /// 288 MB at the cap).
 pub const MAX_ASSIGNMENTS: usize = 6000;
@@ -50,23 +73,7 @@ pub fn spectral_matches(a: &PointSet, b: &PointSet, params: &SpectralParams) -> 
     a.validate("first shape", true)?;
     b.validate("second shape", true)?;
     same_dim(a, b)?;
-    if params.candidates == 0 {
-        return Err(Error::InvalidArgument(
-            "candidates must be at least 1".into(),
-        ));
-    }
-    if !(params.sigma.is_finite() && params.sigma > 0.0) {
-        return Err(Error::InvalidArgument(format!(
-            "sigma {} must be positive (a fraction of the diameter)",
-            params.sigma
-        )));
-    }
-    if !(params.min_confidence.is_finite() && (0.0..1.0).contains(&params.min_confidence)) {
-        return Err(Error::InvalidArgument(format!(
-            "min_confidence {} must lie in [0, 1)",
-            params.min_confidence
-        )));
-    }
+    params.validate()?;
     let c = params.candidates.min(b.len());
     let near = nearest(a, b, c, |_, _| false);
     // Assignments, row-major by source point.

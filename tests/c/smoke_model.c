@@ -374,7 +374,15 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     q = mp;
     q.orient = 2;
     EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "orient");
-    /* Spectral parameters are checked where spectral matching runs. */
+    /* Every parameter is checked whichever method runs: bad spectral values with raw
+     * matching, bad orientation values with orient = 0. */
+    q = mp;
+    q.spectral.sigma = -1;
+    EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "sigma");
+    q = mp;
+    q.orient = 0;
+    q.orientation.candidates = 0;
+    EXPECT_ERR(ldf_match(a, b, &q, &untouched), LDF_ERR_INVALID_ARG, "candidates");
     q = mp;
     q.method = LDF_MATCH_SPECTRAL;
     q.spectral.fill_unmatched = 5;
