@@ -15,6 +15,11 @@
 //! right as the mirror image and wrong as themselves.
 //! `--recall K` first prints, per feature, how often a point's true image is among its
 //! K nearest in feature space (the best the refinement's re-matching can reach).
+//! `--picture FILE` draws the first variant's worst pairs as a PNG (each point of the first
+//! shape and its image on the second, coloured right / mirror-only / wrong, filled where
+//! the final match passes the orientation test); `--per-pair` prints every pair's strict
+//! and mirror-only shares, and the strict share of the refinement started from the
+//! ground truth (which tells a bad start from a bad refinement).
 //! The model must have been trained on the split's training half (`--seed`, default 0)
 //! for the figures to mean anything.
 
@@ -28,9 +33,10 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use common::dataset::{shuffle, Dataset, Split};
-use common::pipeline::{extract, pair_errors_with, FEATURES};
+use common::pipeline::{extract, oracle_matches, pair_errors_with, FEATURES};
+use common::plot::{point_panels, Dot, Panel};
 use common::score::fraction;
-use ldf::matching::orient::{orientation_scores, OrientParams};
+use ldf::matching::orient::{orientation_scores, refine, OrientParams};
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams, PointSet};
 use ldf::model::Model;
 
@@ -115,12 +121,120 @@ fn nearest_k(a: &PointSet, b: &PointSet, k: usize) -> Vec<Match> {
     out
 }
 
+/// Pairs drawn by `--picture` (the worst ones).
+const PICTURED_PAIRS: usize = 6;
+
+#[derive(Clone, Copy, PartialEq)]
+enum Status {
+    Right,
+    MirrorOnly,
+    Wrong,
+}
+
+/// The two principal axes of `points` (largest spread first): a shape's front view
+/// for a standing figure.
+fn principal_plane(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let n = points.len().max(1) as f64;
+    let mut c = [0.0; 3];
+    for p in points {
+        for k in 0..3 {
+            c[k] += p[k] / n;
+        }
+    }
+    let mut cov = [[0.0; 3]; 3];
+    for p in points {
+        for r in 0..3 {
+            for s in 0..3 {
+                cov[r][s] += (p[r] - c[r]) * (p[s] - c[s]) / n;
+            }
+        }
+    }
+    let times = |m: &[[f64; 3]; 3], v: [f64; 3]| -> [f64; 3] {
+        std::array::from_fn(|r| (0..3).map(|s| m[r][s] * v[s]).sum())
+    };
+    let unit = |v: [f64; 3]| {
+        let l = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
+        v.map(|x| x / l)
+    };
+    let mut axes = Vec::new();
+    for start in [[1.0, 0.3, 0.1], [0.2, 1.0, 0.4]] {
+        let mut v = unit(start);
+        for _ in 0..200 {
+            let mut w = times(&cov, v);
+            for a in &axes {
+                let a: &[f64; 3] = a;
+                let d: f64 = (0..3).map(|k| w[k] * a[k]).sum();
+                for k in 0..3 {
+                    w[k] -= d * a[k];
+                }
+            }
+            v = unit(w);
+        }
+        axes.push(v);
+    }
+    (c, axes[0], axes[1])
+}
+
+/// The first shape's points and their images on the second, coloured by `status`.
+fn pair_panels(
+    title: &str,
+    pa: &[[f64; 3]],
+    pb: &[[f64; 3]],
+    matches: &[Match],
+    status: &[Status],
+    passing: &[bool],
+) -> [Panel; 2] {
+    let colour = |s: Status| match s {
+        Status::Right => (40, 160, 40),
+        Status::MirrorOnly => (220, 30, 30),
+        Status::Wrong => (40, 60, 220),
+    };
+    let project = |points: &[[f64; 3]], pick: &dyn Fn(&Match) -> usize| {
+        let (c, up, side) = principal_plane(points);
+        matches
+            .iter()
+            .zip(status)
+            .zip(passing)
+            .map(|((m, &s), &pass)| {
+                let p = points[pick(m)];
+                let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+                let along = |a: [f64; 3]| d[0] * a[0] + d[1] * a[1] + d[2] * a[2];
+                Dot {
+                    x: along(side),
+                    y: along(up),
+                    colour: colour(s),
+                    filled: pass,
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+    let right = status.iter().filter(|&&s| s == Status::Right).count();
+    let mirror = status.iter().filter(|&&s| s == Status::MirrorOnly).count();
+    let n = status.len().max(1) as f64;
+    [
+        Panel {
+            title: format!(
+                "{title}: {:.0}% right, {:.0}% mirror",
+                100.0 * right as f64 / n,
+                100.0 * mirror as f64 / n
+            ),
+            points: project(pa, &|m| m.source as usize),
+        },
+        Panel {
+            title: "their images".into(),
+            points: project(pb, &|m| m.target as usize),
+        },
+    ]
+}
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let (mut dir, mut model_path) = (None, None);
     let (mut shapes, mut pairs, mut seed) = (0usize, 0usize, 0u64);
     let mut variants = Vec::new();
     let mut recall = 0usize;
+    let mut picture: Option<PathBuf> = None;
+    let mut per_pair = false;
     while let Some(a) = args.next() {
         let mut value = || args.next().expect("option needs a value");
         match a.as_str() {
@@ -130,6 +244,8 @@ fn main() {
             "--seed" => seed = value().parse().expect("--seed S"),
             "--variant" => variants.push(parse_variant(&value())),
             "--recall" => recall = value().parse().expect("--recall K"),
+            "--picture" => picture = Some(PathBuf::from(value())),
+            "--per-pair" => per_pair = true,
             s if s.starts_with("--") => panic!("unknown option {s}"),
             s => dir = Some(PathBuf::from(s)),
         }
@@ -217,25 +333,56 @@ fn main() {
             println!("{name}: the true image among the {recall} nearest features for {:.1}% of the points", 100.0 * mean);
         }
     }
-    for v in &variants {
+    for (vi, v) in variants.iter().enumerate() {
         let t = Instant::now();
+        let drawn = std::sync::Mutex::new(Vec::new());
         // Final matches that pass the orientation test: [mirror-only passing, mirror-only,
         // right passing, right].
         let anchor_counts = std::sync::Mutex::new([0usize; 4]);
         let results: Vec<(String, f64, f64, f64)> = jobs
             .par_iter()
-            .map(|(class, x, y)| {
+            .enumerate()
+            .map(|(ji, (class, x, y))| {
                 let scores = std::sync::Mutex::new(Vec::new());
+                let geometry = std::sync::Mutex::new(None);
                 let (s, m, _) =
                     pair_errors_with(&ds, &extracted[*x], &extracted[*y], v.feature, |a, b| {
                         let matches = match_points(a, b, &v.params)?;
                         if let Some(o) = &v.params.orient {
                             *scores.lock().unwrap() = orientation_scores(a, b, &matches, o);
                         }
+                        *geometry.lock().unwrap() =
+                            Some((a.positions.to_vec(), b.positions.to_vec(), matches.clone()));
                         Ok(matches)
                     })
                     .unwrap_or_else(|e| panic!("{e}"));
                 let scores = scores.into_inner().unwrap();
+                let geometry = geometry.into_inner().unwrap();
+                if let (Some(_), Some((pa, pb, matches))) = (&picture, geometry) {
+                    if vi == 0 && matches.len() == s.len() {
+                        let name = |p: usize| ds.shapes[test[p]].name.clone();
+                        let title = format!("{} -> {}", name(*x), name(*y));
+                        let status: Vec<Status> = s
+                            .iter()
+                            .zip(&m)
+                            .map(|(&s, &m)| match (s <= h, m <= h) {
+                                (true, _) => Status::Right,
+                                (false, true) => Status::MirrorOnly,
+                                _ => Status::Wrong,
+                            })
+                            .collect();
+                        let passing: Vec<bool> = match &v.params.orient {
+                            Some(o) if scores.len() == matches.len() => {
+                                scores.iter().map(|&x| x > o.threshold).collect()
+                            }
+                            _ => vec![false; matches.len()],
+                        };
+                        drawn.lock().unwrap().push((
+                            (fraction(&s, h), ji),
+                            pair_panels(&title, &pa, &pb, &matches, &status, &passing),
+                        ));
+                    }
+                }
                 if let (Some(o), true) = (&v.params.orient, scores.len() == s.len()) {
                     let mut c = anchor_counts.lock().unwrap();
                     for ((&s, &m), &score) in s.iter().zip(&m).zip(&scores) {
@@ -253,6 +400,26 @@ fn main() {
                 let mirror_only = s.iter().zip(&m).filter(|&(&s, &m)| m <= h && s > h).count()
                     as f64
                     / s.len().max(1) as f64;
+                if per_pair {
+                    // The refinement started from the ground truth shows whether a bad
+                    // pair is the start's fault or the refinement's.
+                    let (a, b) = (&extracted[*x], &extracted[*y]);
+                    let oracle = oracle_matches(&ds, a, b);
+                    let from_truth = pair_errors_with(&ds, a, b, v.feature, |pa, pb| {
+                        refine(pa, pb, &oracle, v.params.orient.as_ref().unwrap_or(&OrientParams::default()))
+                    })
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .0;
+                    let name = |p: usize| ds.shapes[test[p]].name.clone();
+                    println!(
+                        "pair {ji} {} -> {}: strict {:.1}%, mirror-only {:.1}%; refined from the truth: strict {:.1}%",
+                        name(*x),
+                        name(*y),
+                        100.0 * fraction(&s, h),
+                        100.0 * mirror_only,
+                        100.0 * fraction(&from_truth, h)
+                    );
+                }
                 (class.clone(), fraction(&s, h), fraction(&m, h), mirror_only)
             })
             .collect();
@@ -279,6 +446,20 @@ fn main() {
             100.0 * mean[2],
             t.elapsed().as_secs_f64()
         );
+        if let (Some(path), 0) = (&picture, vi) {
+            let mut drawn = drawn.into_inner().unwrap();
+            // The worst pairs: where a person learns what goes wrong.
+            drawn.sort_by(|x, y| x.0 .0.total_cmp(&y.0 .0).then(x.0 .1.cmp(&y.0 .1)));
+            drawn.truncate(PICTURED_PAIRS);
+            let panels: Vec<Panel> = drawn.into_iter().flat_map(|d| d.1).collect();
+            point_panels(path, &panels, 6).unwrap_or_else(|e| panic!("{e}"));
+            println!(
+                "picture of {}'s {} worst pairs: {} (green right, red mirror-only, blue wrong; filled: passes the orientation test)",
+                v.text,
+                panels.len() / 2,
+                path.display()
+            );
+        }
         let c = anchor_counts.into_inner().unwrap();
         if c[1] + c[3] > 0 {
             println!(

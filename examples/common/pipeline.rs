@@ -800,3 +800,24 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     );
     Ok(())
 }
+
+/// The ground-truth map between the feature points: each point of `a` to the point of
+/// `b` nearest (geodesically) to its true image; points without a truth are left out.
+/// Only for studies: it shows what a perfect matcher over these points would return.
+pub fn oracle_matches(ds: &Dataset, a: &TestShape, b: &TestShape) -> Vec<Match> {
+    let fields = b.fps.fields.as_ref().expect("sampling with fields");
+    let k = b.fps.samples.len();
+    (0..a.fps.samples.len())
+        .filter_map(|i| {
+            let (t, _) = truth(ds, a, b, i);
+            let t = t? as usize;
+            let target =
+                (0..k).min_by(|&x, &y| fields[x * b.n + t].total_cmp(&fields[y * b.n + t]))?;
+            Some(Match {
+                source: i as u32,
+                target: target as u32,
+                confidence: 1.0,
+            })
+        })
+        .collect()
+}

@@ -104,3 +104,65 @@ pub fn curves(
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// One point of a [`Panel`]: a disc when `filled`, else a ring.
+pub struct Dot {
+    pub x: f64,
+    pub y: f64,
+    pub colour: (u8, u8, u8),
+    pub filled: bool,
+}
+
+/// One panel of [`point_panels`].
+pub struct Panel {
+    pub title: String,
+    pub points: Vec<Dot>,
+}
+
+/// Writes scatter panels side by side to `path` (PNG, `cols` panels per row, each
+/// 360 x 480, equal axis scales so a shape keeps its proportions).
+pub fn point_panels(path: &Path, panels: &[Panel], cols: usize) -> Result<(), String> {
+    let labelled = font();
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let cols = cols.clamp(1, panels.len().max(1));
+    let rows = panels.len().div_ceil(cols).max(1);
+    let (w, h) = (360u32, 480u32);
+    let root = BitMapBackend::new(path, (w * cols as u32, h * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    for (area, panel) in root.split_evenly((rows, cols)).iter().zip(panels) {
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for p in &panel.points {
+            (x0, x1, y0, y1) = (x0.min(p.x), x1.max(p.x), y0.min(p.y), y1.max(p.y));
+        }
+        // Equal scales: widen the narrower range about its centre.
+        let half = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64) * 0.55;
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        let mut builder = ChartBuilder::on(area);
+        builder.margin(8);
+        if labelled {
+            builder.caption(&panel.title, ("sans-serif", 14));
+        }
+        let mut chart = builder
+            .build_cartesian_2d(
+                cx - half * w as f64..cx + half * w as f64,
+                cy - half * h as f64..cy + half * h as f64,
+            )
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(panel.points.iter().map(|p| {
+                let style = ShapeStyle::from(&RGBColor(p.colour.0, p.colour.1, p.colour.2));
+                Circle::new(
+                    (p.x, p.y),
+                    3,
+                    if p.filled {
+                        style.filled()
+                    } else {
+                        style.stroke_width(1)
+                    },
+                )
+            }))
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
