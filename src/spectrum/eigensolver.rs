@@ -276,6 +276,29 @@ fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMu
     coeffs += c;
 }
 
+/// The Euclidean norm of a column, summed plainly in 8 fixed lanes (so it vectorizes and
+/// its bits do not depend on anything but the data). faer's `norm_l2` guards against
+/// overflow by scaling, and on these tall columns it took a fifth of the whole solve
+/// (perf, SCAPE mesh000); the columns here hold values of order one (basis vectors and
+/// their images under an operator of norm 1), far from overflow or underflow.
+fn column_norm(x: faer::ColRef<'_, f64>) -> f64 {
+    let sum_squares = |s: &[f64]| {
+        let mut lanes = [0.0f64; 8];
+        let mut chunks = s.chunks_exact(8);
+        for c in &mut chunks {
+            for (l, v) in lanes.iter_mut().zip(c) {
+                *l += v * v;
+            }
+        }
+        let tail: f64 = chunks.remainder().iter().map(|v| v * v).sum();
+        lanes.iter().sum::<f64>() + tail
+    };
+    match x.try_as_col_major() {
+        Some(c) => sum_squares(c.as_slice()).sqrt(),
+        None => x.iter().map(|v| v * v).sum::<f64>().sqrt(),
+    }
+}
+
 /// A column whose norm falls below this fraction of its norm before the projection
 /// carries nothing but rounding: the Krylov space is (numerically) invariant in that
 /// direction, and the column is replaced by a fresh random one.
@@ -297,7 +320,7 @@ fn extend_basis(
 ) -> Result<(Mat<f64>, Mat<f64>)> {
     let (n, b) = (w.nrows(), w.ncols());
     let mut coeffs = Mat::<f64>::zeros(basis.ncols(), b);
-    let norms = |w: &Mat<f64>| -> Vec<f64> { (0..b).map(|c| w.col(c).norm_l2()).collect() };
+    let norms = |w: &Mat<f64>| -> Vec<f64> { (0..b).map(|c| column_norm(w.col(c))).collect() };
     let before = norms(w);
     // In exact arithmetic the image of the newest block is orthogonal to all but the
     // last two blocks: take those (large) components out first, so the pass against the
@@ -316,7 +339,7 @@ fn extend_basis(
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
     for c in 0..b {
-        let after = w.col(c).norm_l2();
+        let after = column_norm(w.col(c));
         // NaN counts as broken down too.
         if after.is_nan() || after <= BREAKDOWN * before[c] || after == 0.0 {
             broken[c] = true;
@@ -361,7 +384,7 @@ fn extend_basis(
     // the loss of orthogonality by a small multiple of the rounding error.
     let mild = !broken.iter().any(|&x| x)
         && (0..b).all(|c| {
-            remainder.col(c).norm_l2() > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]
+            column_norm(remainder.col(c)) > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]
         });
     for pass in 1.. {
         if mild {
