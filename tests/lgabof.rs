@@ -610,5 +610,5 @@ fn bag_entries_below_the_flush_threshold_are_zero() {
     assert!(bags
         .iter()
         .all(|&x| x == 0.0 || x as f64 >= ldf::lgabof::FLUSH * 0.999));
-    assert!(bags.iter().any(|&x| x == 0.0) && bags.iter().any(|&x| x == 1.0));
+    assert!(bags.contains(&0.0) && bags.contains(&1.0));
 }
