@@ -131,48 +131,24 @@ enum Status {
     Wrong,
 }
 
-/// The two principal axes of `points` (largest spread first): a shape's front view
-/// for a standing figure.
+/// The centroid and the two principal axes of `points` (largest spread first): a
+/// shape's front view for a standing figure.
 fn principal_plane(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3], [f64; 3]) {
     let n = points.len().max(1) as f64;
-    let mut c = [0.0; 3];
-    for p in points {
-        for k in 0..3 {
-            c[k] += p[k] / n;
-        }
-    }
-    let mut cov = [[0.0; 3]; 3];
-    for p in points {
-        for r in 0..3 {
-            for s in 0..3 {
-                cov[r][s] += (p[r] - c[r]) * (p[s] - c[s]) / n;
-            }
-        }
-    }
-    let times = |m: &[[f64; 3]; 3], v: [f64; 3]| -> [f64; 3] {
-        std::array::from_fn(|r| (0..3).map(|s| m[r][s] * v[s]).sum())
-    };
-    let unit = |v: [f64; 3]| {
-        let l = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
-        v.map(|x| x / l)
-    };
-    let mut axes = Vec::new();
-    for start in [[1.0, 0.3, 0.1], [0.2, 1.0, 0.4]] {
-        let mut v = unit(start);
-        for _ in 0..200 {
-            let mut w = times(&cov, v);
-            for a in &axes {
-                let a: &[f64; 3] = a;
-                let d: f64 = (0..3).map(|k| w[k] * a[k]).sum();
-                for k in 0..3 {
-                    w[k] -= d * a[k];
-                }
-            }
-            v = unit(w);
-        }
-        axes.push(v);
-    }
-    (c, axes[0], axes[1])
+    let c: [f64; 3] = std::array::from_fn(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let cov = faer::Mat::from_fn(3, 3, |r, s| {
+        points
+            .iter()
+            .map(|p| (p[r] - c[r]) * (p[s] - c[s]))
+            .sum::<f64>()
+            / n
+    });
+    let evd = cov
+        .self_adjoint_eigen(faer::Side::Lower)
+        .expect("eigen-decomposition of a 3 x 3 covariance");
+    // Eigenvalues ascending: the last two columns are the widest directions.
+    let axis = |j: usize| std::array::from_fn(|k| evd.U()[(k, j)]);
+    (c, axis(2), axis(1))
 }
 
 /// The first shape's points and their images on the second, coloured by `status`.

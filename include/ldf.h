@@ -879,9 +879,9 @@ LdfStatus ldf_match_params_default(struct LdfMatchParams *out);
 // candidates), and its power iteration. Thread-safe.
 // Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
 // `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
-// their domains: every field is checked, whichever method runs; spectral matching or the orientation test on features extracted
-// without geometry); `LDF_ERR_TOO_LARGE` (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral
-// assignments).
+// their domains (every field is checked, whichever method runs), spectral matching or
+// the orientation test on features extracted without geometry); `LDF_ERR_TOO_LARGE`
+// (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
 // `*out` is written only on success.
 LdfStatus ldf_match(const struct LdfFeatures *a,
                     const struct LdfFeatures *b,

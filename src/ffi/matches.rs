@@ -169,9 +169,9 @@ fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
         sigma: o.sigma,
         iterations: o.iterations,
     };
-    // Every field is checked, used by the method or not: a bad value is a caller's bug
-    // whichever method runs, and it should not surface only when the method changes.
-    spectral.validate()?;
+    // `match_points` checks the spectral fields whatever the method, and the orientation
+    // fields when the refinement runs; these are checked here with `orient = 0` too,
+    // since a bad value is a caller's bug that should not wait for `orient = 1`.
     orientation.validate()?;
     let orient = flag(p.orient, "orient")?.then_some(orientation);
     Ok(MatchParams {
@@ -254,9 +254,9 @@ pub unsafe extern "C" fn ldf_match_params_default(out: *mut LdfMatchParams) -> L
 /// candidates), and its power iteration. Thread-safe.
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
 /// `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
-/// their domains: every field is checked, whichever method runs; spectral matching or the orientation test on features extracted
-/// without geometry); `LDF_ERR_TOO_LARGE` (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral
-/// assignments).
+/// their domains (every field is checked, whichever method runs), spectral matching or
+/// the orientation test on features extracted without geometry); `LDF_ERR_TOO_LARGE`
+/// (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
 /// `*out` is written only on success.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_match(

@@ -202,8 +202,6 @@ impl Default for MatchParams {
 /// The matches of `a`'s points on `b` by `params.method`, refined when asked. Every
 /// parameter in `params` is checked, whichever method runs.
 pub fn match_points(a: &PointSet, b: &PointSet, params: &MatchParams) -> Result<Vec<Match>> {
-    // The spectral parameters are checked whichever method runs, so a bad value does not
-    // wait for the method to change to surface.
     params.spectral.validate()?;
     if let Some(o) = &params.orient {
         o.validate()?;

@@ -901,3 +901,30 @@ fn check_residuals(
     }
     Ok(worst.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain norm must agree with faer's careful one, on contiguous columns of every
+    /// length around the 8-lane chunking and on a strided row view.
+    #[test]
+    fn column_norm_agrees_with_faer() {
+        let mut rng = Rng(7);
+        for n in [0, 1, 7, 8, 9, 15, 16, 17, 1000, 12_501] {
+            let m = Mat::from_fn(n, 2, |_, _| rng.next());
+            for c in 0..2 {
+                let (ours, faers) = (column_norm(m.col(c)), m.col(c).norm_l2());
+                assert!(
+                    (ours - faers).abs() <= 1e-14 * faers.max(1.0),
+                    "n = {n}: {ours} vs {faers}"
+                );
+            }
+        }
+        let m = Mat::from_fn(3, 40, |r, c| (r * 40 + c) as f64 - 50.0);
+        let strided = m.row(1).transpose();
+        assert!(strided.try_as_col_major().is_none());
+        let expected = strided.norm_l2();
+        assert!((column_norm(strided) - expected).abs() <= 1e-14 * expected);
+    }
+}
