@@ -38,6 +38,21 @@ pub struct Analysis {
     row_idx: Vec<u32>,
 }
 
+/// The inertia of a symmetric matrix `A`, from its `L D L^T` factorization.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertia {
+    /// How many eigenvalues of `A` are negative (the negative pivots).
+    pub negative: usize,
+    /// A bound on the 2-norm of the backward error `E` of the factorization (the count
+    /// is exact for `A + E`): `|E| <= gamma_c |L| |D| |L^T|` entry by entry, `c` the
+    /// longest column of `L`, `gamma_c = c eps / (1 - c eps)` (Higham, *Accuracy and
+    /// Stability of Numerical Algorithms*, Theorem 10.3 as it carries over to `L D L^T`),
+    /// and the 2-norm of that nonnegative symmetric bound is at most its largest row
+    /// sum, computed exactly. The count is that of `A` itself when no eigenvalue of `A`
+    /// is within `rounding` of zero (Weyl's inequality).
+    pub rounding: f64,
+}
+
 /// The numeric values of one factor, in its [`Analysis`]'s structure.
 pub struct Factor {
     values: Vec<f64>,
@@ -153,6 +168,62 @@ impl Analysis {
         Ok(Factor { values: out })
     }
 
+    /// The inertia of the symmetric, possibly indefinite, matrix with the analysed
+    /// pattern and `values`: its negative eigenvalues are the negative pivots of its
+    /// `L D L^T` factorization (Sylvester's law of inertia), here in the analysed order
+    /// without pivoting. `None` when a pivot is zero or not finite: without pivoting
+    /// the count is then not to be trusted, and the caller must find out another way.
+    pub fn inertia(&self, values: &[f64]) -> Option<Inertia> {
+        let a = SparseColMatRef::new(self.pattern.as_ref(), values);
+        let mut out = vec![0.0; self.symbolic.len_val()];
+        let mut mem = MemBuffer::new(
+            self.symbolic
+                .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        self.symbolic
+            .factorize_numeric_ldlt::<f64>(
+                &mut out,
+                a,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .ok()?;
+        // The simplicial L D L^T keeps D where L L^T keeps the diagonal, first in each
+        // column, and the unit lower triangle of L below it.
+        let (cp, ri) = (&self.col_ptr, &self.row_idx);
+        let mut negative = 0;
+        // |L| |D| |L^T| 1, the row sums of the bound on the backward error, with the
+        // unit diagonal of L: y = |L^T| 1, y <- |D| y, w = |L| y.
+        let mut y = vec![0.0; self.n];
+        let mut longest = 0;
+        for j in 0..self.n {
+            let (start, end) = (cp[j] as usize, cp[j + 1] as usize);
+            let d = out[start];
+            if !d.is_finite() || d == 0.0 {
+                return None;
+            }
+            negative += usize::from(d < 0.0);
+            let column = 1.0 + out[start + 1..end].iter().map(|x| x.abs()).sum::<f64>();
+            y[j] = d.abs() * column;
+            longest = longest.max(end - start);
+        }
+        let mut w = y.clone();
+        for j in 0..self.n {
+            for p in cp[j] as usize + 1..cp[j + 1] as usize {
+                w[ri[p] as usize] += out[p].abs() * y[j];
+            }
+        }
+        let row_sum = w.iter().cloned().fold(0.0, f64::max);
+        let gamma = longest as f64 * f64::EPSILON / (1.0 - longest as f64 * f64::EPSILON);
+        let rounding = gamma * row_sum;
+        rounding
+            .is_finite()
+            .then_some(Inertia { negative, rounding })
+    }
+
     /// `x <- A^-1 x` for `W` right-hand sides at once, `A = L L^T`, `x` in the factor's
     /// order (`x.len() == n`): a forward pass over the columns of `L` and a backward
     /// pass over the same columns (as rows of `L^T`). Allocation-free.
@@ -193,5 +264,64 @@ impl Analysis {
             }
             x[j] = s;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::{SparseColMat, Triplet};
+
+    /// `P - tau I`, `P` the Laplacian of the path graph on `n` vertices (both triangles
+    /// stored): its eigenvalues are `2 - 2 cos(pi j / n)`, `j = 0..n`.
+    fn shifted_path(n: usize, tau: f64) -> SparseColMat<usize, f64> {
+        let mut t = Vec::new();
+        for i in 0..n {
+            let degree = if i == 0 || i == n - 1 { 1.0 } else { 2.0 };
+            t.push(Triplet::new(i, i, degree - tau));
+            if i + 1 < n {
+                t.push(Triplet::new(i, i + 1, -1.0));
+                t.push(Triplet::new(i + 1, i, -1.0));
+            }
+        }
+        SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+    }
+
+    #[test]
+    fn inertia_counts_the_path_laplacians_eigenvalues_below_tau() {
+        let n = 200;
+        let exact: Vec<f64> = (0..n)
+            .map(|j| 2.0 - 2.0 * (std::f64::consts::PI * j as f64 / n as f64).cos())
+            .collect();
+        let analysis = Analysis::new(shifted_path(n, 0.0).as_ref(), "test").unwrap();
+        for j in [0, 1, 17, 100, 198] {
+            let tau = 0.5 * (exact[j] + exact[j + 1]);
+            let inertia = analysis.inertia(shifted_path(n, tau).val()).unwrap();
+            assert_eq!(inertia.negative, j + 1, "tau = {tau}");
+            // Far below the distance from tau to the nearest eigenvalue.
+            assert!(
+                inertia.rounding < 1e-12,
+                "rounding bound {:e}",
+                inertia.rounding
+            );
+        }
+        // Below the spectrum: positive definite.
+        let inertia = analysis.inertia(shifted_path(n, -1.0).val()).unwrap();
+        assert_eq!(inertia.negative, 0);
+    }
+
+    /// A zero pivot leaves the count undetermined without pivoting: no answer, not a
+    /// wrong one.
+    #[test]
+    fn inertia_declines_a_zero_pivot() {
+        let t = [
+            Triplet::new(0, 0, 0.0),
+            Triplet::new(0, 1, 1.0),
+            Triplet::new(1, 0, 1.0),
+            Triplet::new(1, 1, 0.0),
+        ];
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t).unwrap();
+        let analysis = Analysis::new(a.as_ref(), "test").unwrap();
+        assert_eq!(analysis.inertia(a.val()), None);
     }
 }

@@ -4,7 +4,7 @@
 //! Method: shift-invert. `A = L - sigma M` with `sigma` just below 0 is symmetric positive
 //! definite; one simplicial Cholesky factorization of it (faer, AMD ordering) serves every
 //! iteration, with our blocked triangular solves ([`crate::linalg::cholesky`]). Our own
-//! block thick-restart Lanczos (Krylov–Schur form, blocks of 16 right-hand sides) finds
+//! block thick-restart Lanczos (Krylov–Schur form, blocks of 8 right-hand sides) finds
 //! the largest eigenvalues `theta` of the symmetric operator `M^1/2 A^-1 M^1/2`; then
 //! `lambda = sigma + 1/theta` and `phi = M^-1/2 y`.
 //!
@@ -12,28 +12,43 @@
 //! reorthogonalization when the new Lanczos vector becomes tiny (a 40 x 40 grid with
 //! `k = 30`, the bumpy ellipsoid with `k = 60`). Here every loop is bounded: at most
 //! `max_restarts` restarts, each a fixed number of block steps; the block Gram–Schmidt
-//! (classical passes, each followed by a Householder QR of the block, all
-//! matrix-matrix products, repeated only where the DGKS test asks) takes at most 4
-//! passes; a column that breaks down (its norm
+//! (classical passes, each followed by a QR of the block, all matrix-matrix products,
+//! repeated only where the DGKS test asks) takes at most 4 passes; a column that
+//! breaks down (its norm
 //! falls to rounding level: an invariant subspace) is replaced by a seeded random
 //! vector orthogonalized against the basis. Running out of restarts is an
 //! `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
-//! so 16 right-hand sides cost about 4 single solves; a block also sees clusters of up
-//! to 16 equal eigenvalues at once. The products with the `n`-row basis run in parallel
+//! so one pass serves 8 right-hand sides, and a block sees clusters of up to 8 equal
+//! eigenvalues at once (larger ones come in over the restarts, and the inertia count
+//! below checks them). Why 8 and not 16: the solves are the cheap part (0.33 ms per
+//! right-hand side with 8 lanes, 0.29 with 16, SCAPE); the products with the basis
+//! dominate, and they grow with the block (the basis is at least `k + 4` blocks). Timed
+//! on one thread, best of 3, same machine: SCAPE mesh000 0.71 s with 8 against 0.99 s
+//! with 16, TOSCA cat0 1.77 against 1.90 s, david0 2.84 against 3.78 s. The products
+//! with the `n`-row basis run in parallel
 //! over fixed blocks of rows (partial sums added in block order), everything else is
 //! sequential, so the bits do not depend on the thread count.
 //!
-//! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 256-column basis):
-//! the basis 200k x 256 doubles (410 MB), the 120 returned vectors (190 MB, and as
+//! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis):
+//! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
 //! much again for the row-major result), the factor (about 12 bytes per entry, ~100 MB
-//! for a typical mesh) and one 16-lane block workspace (26 MB): about 0.9 GB.
+//! for a typical mesh; the inertia count's `L D L^T` needs as much again for a moment)
+//! and one 8-lane block workspace (13 MB): about 1 GB.
 //!
 //! Trust, not hope:
 //! - it computes `k + margin` pairs and keeps `k`, because a single-vector Lanczos that
 //!   stops at `k` can skip members of an exactly degenerate cluster (spheres, tori);
-//! - it then searches for missed eigenvalues: a second Lanczos run on the operator
-//!   deflated by every pair found, from another start vector; an eigenvalue it finds
-//!   below `lambda_k` is a missed one, added before the answer is returned;
+//! - it then proves that none is missing: `tau` goes in the widest gap among the
+//!   computed eigenvalues above `lambda_k`, and the number of eigenvalues of the pencil
+//!   below `tau` (the negative pivots of an `L D L^T` factorization of `L - tau M`,
+//!   Sylvester's law of inertia; one factorization, a few milliseconds) must equal the
+//!   number computed below it, with the factorization's rounding bound well inside the
+//!   gap ([`crate::linalg::cholesky::Inertia`]);
+//! - only where the count cannot confirm (no clear gap, a zero pivot, too much
+//!   rounding, a count that differs) does it search for missed eigenvalues: a second
+//!   Lanczos run on the operator deflated by every pair found, from another start
+//!   vector; an eigenvalue it finds below `lambda_k` is a missed one, added before the
+//!   answer is returned (this search took a third of the solve when it ran every time);
 //! - every returned pair's relative residual `||L phi - lambda M phi|| / ((||L||_inf +
 //!   |lambda| max M) ||phi||)` is checked against the tolerance; a pair that fails is an
 //!   `Error::Numerical`, never a silent wrong answer.
@@ -96,8 +111,8 @@ pub struct Eigenpairs {
 }
 
 /// Block size of the main run: one pass over the factor serves this many right-hand
-/// sides (see [`crate::linalg::cholesky`]: 16 lanes cost about 4 single solves).
-const BLOCK: usize = 16;
+/// sides (why 8: the module's docs).
+const BLOCK: usize = 8;
 /// Block size of the completeness search, which looks for a few pairs only.
 const PROBE_BLOCK: usize = 8;
 
@@ -195,9 +210,9 @@ impl ShiftInvert<'_> {
 }
 
 /// Right-hand sides solved per wanted pair, for the progress estimate only (block
-/// Lanczos with 16 lanes, `k = 100`: measured 7.4 on SCAPE mesh000, 6.6 on TOSCA cat0,
-/// 5.5 on TOSCA david0).
-const EXPECTED_SOLVES_PER_PAIR: f64 = 6.0;
+/// Lanczos with 8 lanes, `k = 100`: measured 3.4 on FAUST, SCAPE mesh000 and TOSCA
+/// cat0, 2.9 on TOSCA david0).
+const EXPECTED_SOLVES_PER_PAIR: f64 = 3.5;
 
 /// Deterministic pseudo-random numbers (splitmix64) in [-1, 1].
 struct Rng(u64);
@@ -243,9 +258,23 @@ fn tall_times_small(dst: MatMut<'_, f64>, src: MatRef<'_, f64>, u: MatRef<'_, f6
 /// x)`, adding the coefficients to `coeffs`. Both products run in parallel over fixed
 /// row blocks; the partial `basis^T x` are summed in block order.
 fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMut<'_, f64>) {
+    let ct = transpose_times(x.rb(), basis);
+    let c = ct.transpose();
+    row_blocks(x.rb_mut(), ROW_BLOCK)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, xb)| {
+            let rows = xb.nrows();
+            gemm(xb, Accum::Add, basis.subrows(i * ROW_BLOCK, rows), c, -1.0);
+        });
+    coeffs += c;
+}
+
+/// `x^T basis` for `n`-row `x` and `basis`, as partial products over fixed row blocks
+/// (in parallel) summed in block order: the bits do not depend on the thread count.
+fn transpose_times(x: MatRef<'_, f64>, basis: MatRef<'_, f64>) -> Mat<f64> {
     let (n, m, b) = (basis.nrows(), basis.ncols(), x.ncols());
-    let xr = x.rb();
-    // c^T = x^T basis: the small block is the packed operand, not the basis.
+    // The small block is the packed operand, not the basis.
     let partials: Vec<Mat<f64>> = (0..n.div_ceil(ROW_BLOCK))
         .into_par_iter()
         .map(|i| {
@@ -254,7 +283,7 @@ fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMu
             gemm(
                 ct.as_mut(),
                 Accum::Replace,
-                xr.subrows(r0, rows).transpose(),
+                x.subrows(r0, rows).transpose(),
                 basis.subrows(r0, rows),
                 1.0,
             );
@@ -265,15 +294,50 @@ fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMu
     for p in &partials {
         ct += p;
     }
-    let c = ct.transpose();
-    row_blocks(x.rb_mut(), ROW_BLOCK)
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(i, xb)| {
-            let rows = xb.nrows();
-            gemm(xb, Accum::Add, basis.subrows(i * ROW_BLOCK, rows), c, -1.0);
+    ct
+}
+
+/// The smallest ratio of `R`'s diagonal entries to its largest that Cholesky QR accepts:
+/// it bounds the block's condition number by about 1e5, where two passes of Cholesky QR
+/// are as orthogonal as Householder's (Yamamoto et al., 2015: CholeskyQR2 is stable up
+/// to a condition number of about eps^-1/2 = 7e7).
+const CHOLESKY_QR_MIN_RATIO: f64 = 1e-5;
+
+/// A thin QR of the tall block `w` (`w = q r`, `q` orthonormal, `r` upper triangular).
+/// Two passes of Cholesky QR (`r = chol(w^T w)`, `q = w r^-1`): all matrix-matrix
+/// products on the tall block, where faer's Householder QR works column by column (of
+/// a 12 500 x 16 block it took 9 ms, a sixth of the whole eigen-solve then: SCAPE
+/// mesh000). A block too close to rank deficient for it goes to Householder QR.
+fn thin_qr(w: MatRef<'_, f64>) -> (Mat<f64>, Mat<f64>) {
+    let cholesky_pass = |x: MatRef<'_, f64>| -> Option<(Mat<f64>, Mat<f64>)> {
+        let gram = transpose_times(x, x);
+        let lower = gram.llt(Side::Lower).ok()?.L().to_owned();
+        let diag: Vec<f64> = (0..lower.ncols()).map(|i| lower[(i, i)]).collect();
+        let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+            (lo.min(d), hi.max(d))
         });
-    coeffs += c;
+        if !(lo.is_finite() && lo > CHOLESKY_QR_MIN_RATIO * hi) {
+            return None;
+        }
+        // r^-1 = (L^-1)^T, from L X = I.
+        let mut inverse = Mat::<f64>::identity(lower.nrows(), lower.ncols());
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            lower.as_ref(),
+            inverse.as_mut(),
+            faer::Par::Seq,
+        );
+        let mut q = Mat::<f64>::zeros(x.nrows(), x.ncols());
+        tall_times_small(q.as_mut(), x, inverse.transpose());
+        Some((q, lower.transpose().to_owned()))
+    };
+    let two_passes = cholesky_pass(w).and_then(|(q1, r1)| {
+        let (q, r2) = cholesky_pass(q1.as_ref())?;
+        Some((q, &r2 * &r1))
+    });
+    two_passes.unwrap_or_else(|| {
+        let qr = w.qr();
+        (qr.compute_thin_Q(), qr.thin_R().to_owned())
+    })
 }
 
 /// The Euclidean norm of a column, summed plainly in 8 fixed lanes (so it vectorizes and
@@ -308,7 +372,7 @@ const BREAKDOWN: f64 = 64.0 * f64::EPSILON;
 /// columns orthogonal to `basis`, and `w_in = basis * coeffs + w * b`, up to the
 /// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt:
 /// first against the last two blocks, then against the whole basis, each pass followed
-/// by a Householder QR of the block, and again ("twice is enough") only where the DGKS
+/// by a QR of the block ([`thin_qr`]), and again ("twice is enough") only where the DGKS
 /// test says orthogonality may have been lost (about 1 step in 40 on SCAPE); all
 /// matrix-matrix products. Broken-down columns (the invariant-subspace case that makes
 /// plain Lanczos stall) are replaced by seeded random vectors. Bounded: at most 4
@@ -358,9 +422,7 @@ fn extend_basis(
         project_out(basis, w.as_mut(), junk.as_mut());
         project_out(basis, w.as_mut(), junk.as_mut());
     }
-    let qr = w.qr();
-    let mut q = qr.compute_thin_Q();
-    let mut r = qr.thin_R().to_owned();
+    let (mut q, mut r) = thin_qr(w.as_ref());
     // w_in = basis coeffs + remainder, remainder = q r except in the broken columns,
     // whose coefficient on q is q^T remainder_c (rounding-level).
     for c in 0..b {
@@ -392,9 +454,8 @@ fn extend_basis(
         }
         let mut c2 = Mat::<f64>::zeros(basis.ncols(), b);
         project_out(basis, q.as_mut(), c2.as_mut());
-        let qr2 = q.qr();
-        let r2 = qr2.thin_R().to_owned();
-        q = qr2.compute_thin_Q();
+        let (q2, r2) = thin_qr(q.as_ref());
+        q = q2;
         // q_old = basis c2 + q_new r2, so w_in = basis (coeffs + c2 r) + q_new (r2 r).
         gemm(coeffs.as_mut(), Accum::Add, c2.as_ref(), r.as_ref(), 1.0);
         r = &r2 * &r;
@@ -696,8 +757,13 @@ fn lanczos_pairs(
         )));
     }
     sort_descending(&mut theta, &mut y);
+    #[cfg(test)]
+    tests::seam::drop_pair(&mut theta, &mut y);
 
-    // Completeness: look for what the first run skipped, in the deflated operator.
+    // Completeness: an inertia count confirms it in one factorization; where it cannot,
+    // look for what the first run skipped, in the deflated operator.
+    let lambda: Vec<f64> = theta.iter().map(|&t| sigma - sigma / t).collect();
+    let confirmed = inertia_confirms(analysis, l, mass, &lambda, k);
     let mut recovered = 0;
     let probe_meter = SolveMeter {
         tracker,
@@ -706,7 +772,7 @@ fn lanczos_pairs(
         span: 0.1,
         expected: 100.0,
     };
-    if theta.len() < n {
+    if !confirmed && theta.len() < n {
         for round in 1..=3u64 {
             let probe = ShiftInvert {
                 analysis,
@@ -758,6 +824,45 @@ fn lanczos_pairs(
         |t| sigma - sigma / t,
         (recovered, solves),
     )
+}
+
+/// Whether no eigenvalue below `lambda[k - 1]` is missing from `lambda` (ascending, the
+/// converged pairs of the main run, more than `k` of them): `tau` goes in the widest
+/// relative gap between `lambda[k - 1]` and the last computed value, and the count of
+/// eigenvalues of the pencil below `tau` (the negative pivots of `L - tau M`,
+/// Sylvester's law) must equal the computed ones below it. `false` when there is no
+/// gap to put `tau` in or the factorization cannot be trusted (a zero pivot): the
+/// caller then searches the deflated operator instead.
+fn inertia_confirms(
+    analysis: &Analysis,
+    l: &SparseColMat<usize, f64>,
+    mass: &[f64],
+    lambda: &[f64],
+    k: usize,
+) -> bool {
+    if k == 0 || lambda.len() <= k {
+        return false;
+    }
+    let gap = |j: usize| (lambda[j + 1] - lambda[j]) / lambda[j + 1].abs().max(f64::MIN_POSITIVE);
+    let Some(j) = (k - 1..lambda.len() - 1).max_by(|&a, &b| gap(a).total_cmp(&gap(b))) else {
+        return false;
+    };
+    // tau is then half a gap away from every computed eigenvalue: far beyond their
+    // errors (residuals of 1e-8 and less) and the factorization's rounding.
+    if gap(j) < 1e-6 {
+        return false;
+    }
+    let tau = 0.5 * (lambda[j] + lambda[j + 1]);
+    let Some(inertia) = analysis.inertia(shifted(l, mass, tau).val()) else {
+        return false;
+    };
+    // L - tau M = M^1/2 (M^-1/2 L M^-1/2 - tau) M^1/2: by Ostrowski's theorem its
+    // eigenvalue nearest zero is at least m_min times the pencil's distance to tau.
+    // That distance is at least half the gap for every eigenvalue below lambda[k - 1]
+    // (computed or missing); the count is exact for those when the rounding is less.
+    let m_min = mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    let half_gap = 0.5 * (lambda[j + 1] - lambda[j]);
+    inertia.negative == j + 1 && inertia.rounding < half_gap * m_min
 }
 
 /// Small meshes: the dense symmetric eigenproblem of `M^-1/2 L M^-1/2`.
@@ -868,26 +973,41 @@ fn check_residuals(
         .map(|j| v[cp[j]..cp[j + 1]].iter().map(|x| x.abs()).sum::<f64>())
         .fold(0.0, f64::max);
     let m_max = mass.iter().cloned().fold(0.0, f64::max);
-    let mut worst = (0.0, 0);
-    let mut lphi = vec![0.0; n];
-    for c in 0..k {
-        lphi.fill(0.0);
-        // L is symmetric: column j of L times phi_j accumulates into L phi.
-        for j in 0..n {
-            let x = eigenvectors[j * k + c];
-            for p in cp[j]..cp[j + 1] {
-                lphi[ri[p]] += v[p] * x;
+    // Sixteen columns at a time, read row by row: the eigenvectors are row-major, and a
+    // column read alone would take one cache line per entry.
+    const COLS: usize = 16;
+    let relative: Vec<f64> = (0..k.div_ceil(COLS))
+        .into_par_iter()
+        .flat_map_iter(|b| {
+            let (c0, w) = (b * COLS, COLS.min(k - b * COLS));
+            let mut lphi = vec![[0.0; COLS]; n];
+            // L is symmetric: column j of L times phi_j accumulates into L phi.
+            for j in 0..n {
+                let x = &eigenvectors[j * k + c0..j * k + c0 + w];
+                for p in cp[j]..cp[j + 1] {
+                    let (out, vp) = (&mut lphi[ri[p]], v[p]);
+                    for (o, &xc) in out.iter_mut().zip(x) {
+                        *o += vp * xc;
+                    }
+                }
             }
-        }
-        let lambda = eigenvalues[c];
-        let (mut r2, mut p2) = (0.0, 0.0);
-        for i in 0..n {
-            let phi = eigenvectors[i * k + c];
-            let r = lphi[i] - lambda * mass[i] * phi;
-            r2 += r * r;
-            p2 += phi * phi;
-        }
-        let rel = r2.sqrt() / ((l_inf + lambda.abs() * m_max) * p2.sqrt());
+            let (mut r2, mut p2) = ([0.0; COLS], [0.0; COLS]);
+            for i in 0..n {
+                let phi = &eigenvectors[i * k + c0..i * k + c0 + w];
+                for (c, &x) in phi.iter().enumerate() {
+                    let r = lphi[i][c] - eigenvalues[c0 + c] * mass[i] * x;
+                    r2[c] += r * r;
+                    p2[c] += x * x;
+                }
+            }
+            (0..w).map(move |c| {
+                let lambda = eigenvalues[c0 + c];
+                r2[c].sqrt() / ((l_inf + lambda.abs() * m_max) * p2[c].sqrt())
+            })
+        })
+        .collect();
+    let mut worst = (0.0, 0);
+    for (c, &rel) in relative.iter().enumerate() {
         // NaN counts as the worst.
         if rel.is_nan() || rel > worst.0 {
             worst = (if rel.is_nan() { f64::INFINITY } else { rel }, c);
@@ -905,6 +1025,99 @@ fn check_residuals(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Mesh;
+
+    /// A seam for the completeness tests: drops one pair from the main run's result, as
+    /// if the block Lanczos run had skipped it.
+    pub(super) mod seam {
+        use faer::Mat;
+        use std::cell::Cell;
+
+        thread_local! {
+            /// The index, counted from the lowest eigenvalue, of the pair to drop.
+            pub static DROP_LOWEST: Cell<Option<usize>> = const { Cell::new(None) };
+        }
+
+        pub fn drop_pair(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
+            let Some(i) = DROP_LOWEST.get() else { return };
+            // theta descending: the lowest eigenvalue comes first.
+            theta.remove(i);
+            let kept: Vec<usize> = (0..y.ncols()).filter(|&c| c != i).collect();
+            *y = Mat::from_fn(y.nrows(), kept.len(), |r, c| y[(r, kept[c])]);
+        }
+    }
+
+    /// The cotangent stiffness and lumped mass of an icosphere (642 vertices, large
+    /// enough for the Lanczos path).
+    fn sphere_operators() -> (SparseColMat<usize, f64>, Vec<f64>) {
+        let (p, t) = crate::shapes::icosphere(3);
+        let mesh = Mesh::new(&p, &t).unwrap();
+        let ops = mesh.operators();
+        (ops.stiffness.clone(), ops.mass.clone())
+    }
+
+    /// A pair the main run skipped, inside a degenerate cluster: the inertia count sees
+    /// the hole, the deflated search fills it, and the result is the full solve's.
+    #[test]
+    fn a_pair_skipped_by_the_main_run_is_detected_and_recovered() {
+        let (l, mass) = sphere_operators();
+        let options = EigenOptions::default();
+        let full = smallest_eigenpairs(&l, &mass, 30, &options).unwrap();
+        assert_eq!(full.recovered, 0);
+        // Index 5 is in the l = 2 cluster (indices 4..=8 hold 6 = 2 (2 + 1)).
+        seam::DROP_LOWEST.set(Some(5));
+        let patched = smallest_eigenpairs(&l, &mass, 30, &options);
+        seam::DROP_LOWEST.set(None);
+        let patched = patched.unwrap();
+        assert_eq!(patched.recovered, 1);
+        for (a, b) in full.eigenvalues.iter().zip(&patched.eigenvalues) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+        }
+        assert!(patched.max_residual <= options.max_residual);
+    }
+
+    /// The count confirms a complete list, rejects one with a hole below `lambda[k-1]`,
+    /// and declines (rather than guesses) when there is no gap to put `tau` in.
+    #[test]
+    fn inertia_confirms_complete_lists_only() {
+        let (l, mass) = sphere_operators();
+        let dense = dense_eigenpairs(&l, &mass, 40, &EigenOptions::default()).unwrap();
+        let lambda = dense.eigenvalues;
+        let analysis = Analysis::new(l.as_ref(), "test").unwrap();
+        assert!(inertia_confirms(&analysis, &l, &mass, &lambda, 30));
+        let mut holed = lambda.clone();
+        holed.remove(12);
+        assert!(!inertia_confirms(&analysis, &l, &mass, &holed, 30));
+        // Nothing computed beyond k: no gap above lambda[k - 1].
+        assert!(!inertia_confirms(&analysis, &l, &mass, &lambda[..30], 30));
+        // Only one cluster beyond k: every gap is a rounding-level split.
+        let flat: Vec<f64> = (0..34)
+            .map(|i| if i < 30 { i as f64 } else { 30.0 })
+            .collect();
+        assert!(!inertia_confirms(&analysis, &l, &mass, &flat, 30));
+    }
+
+    /// Cholesky QR: orthonormal, `w = q r` with `r` upper triangular; a block too close
+    /// to rank deficient for it (condition number 1e12) still comes out orthonormal,
+    /// through Householder QR.
+    #[test]
+    fn thin_qr_is_orthonormal_and_reproduces_the_block() {
+        let mut rng = Rng(11);
+        for decay in [1.0, 1e-12f64] {
+            let w = Mat::from_fn(3000, 16, |_, c| rng.next() * decay.powf(c as f64 / 15.0));
+            let (q, r) = thin_qr(w.as_ref());
+            let gram = q.transpose() * &q;
+            let off = (&gram - Mat::<f64>::identity(16, 16)).norm_max();
+            assert!(off <= 1e-13, "decay {decay}: |q^T q - I| = {off:e}");
+            let err = (&q * &r - &w).norm_max() / w.norm_max();
+            assert!(err <= 1e-13, "decay {decay}: |q r - w| / |w| = {err:e}");
+            for i in 0..16 {
+                for j in 0..i {
+                    assert_eq!(r[(i, j)], 0.0, "r below its diagonal at ({i}, {j})");
+                }
+            }
+        }
+    }
 
     /// The plain norm must agree with faer's careful one, on contiguous columns of every
     /// length around the 8-lane chunking and on a strided row view.
