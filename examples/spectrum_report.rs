@@ -27,12 +27,13 @@ fn main() {
     match mesh.spectrum(k) {
         Ok(e) => {
             println!(
-                "{}: {} vertices, k = {k}: {:.2} s, max relative residual {:.1e}, {} solves, {} pair(s) recovered by the completeness check",
+                "{}: {} vertices, k = {k}: {:.2} s, max relative residual {:.1e}, {} solves, completeness by {:?}, {} pair(s) recovered",
                 file.as_deref().unwrap_or("icosphere(5)"),
                 mesh.vertex_count(),
                 started.elapsed().as_secs_f64(),
                 e.max_residual,
                 e.solves,
+                e.completeness,
                 e.recovered
             );
             let show: Vec<String> = e

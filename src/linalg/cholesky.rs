@@ -43,13 +43,16 @@ pub struct Analysis {
 pub struct Inertia {
     /// How many eigenvalues of `A` are negative (the negative pivots).
     pub negative: usize,
-    /// A bound on the 2-norm of the backward error `E` of the factorization (the count
-    /// is exact for `A + E`): `|E| <= gamma_c |L| |D| |L^T|` entry by entry, `c` the
-    /// longest column of `L`, `gamma_c = c eps / (1 - c eps)` (Higham, *Accuracy and
-    /// Stability of Numerical Algorithms*, Theorem 10.3 as it carries over to `L D L^T`),
-    /// and the 2-norm of that nonnegative symmetric bound is at most its largest row
-    /// sum, computed exactly. The count is that of `A` itself when no eigenvalue of `A`
-    /// is within `rounding` of zero (Weyl's inequality).
+    /// A bound on `||S E S||_2`, `E` the backward error of the factorization (the count
+    /// is exact for `A + E`) and `S = diag(scale)`: `|E| <= gamma_c |L| |D| |L^T|` entry
+    /// by entry, `c` the longest column of `L`, `gamma_c = c eps / (1 - c eps)` (Higham,
+    /// *Accuracy and Stability of Numerical Algorithms*, Theorem 10.3 as it carries over
+    /// to `L D L^T`), and the 2-norm of the nonnegative symmetric `S |L||D||L^T| S` is
+    /// at most its largest row sum, computed exactly. The count is that of `A` itself
+    /// when no eigenvalue of `S A S` is within `rounding` of zero (Weyl's inequality;
+    /// `S A S` and `A` have the same inertia, Sylvester). With `S = M^-1/2` and
+    /// `A = L - tau M`, `S A S` is `M^-1/2 L M^-1/2 - tau`: its eigenvalues are the
+    /// pencil's distances to `tau`.
     pub rounding: f64,
 }
 
@@ -173,7 +176,10 @@ impl Analysis {
     /// `L D L^T` factorization (Sylvester's law of inertia), here in the analysed order
     /// without pivoting. `None` when a pivot is zero or not finite: without pivoting
     /// the count is then not to be trusted, and the caller must find out another way.
-    pub fn inertia(&self, values: &[f64]) -> Option<Inertia> {
+    /// `scale` (positive, one per vertex, in the input's order) is the `S` of the
+    /// rounding bound ([`Inertia::rounding`]); all ones for the plain 2-norm.
+    pub fn inertia(&self, values: &[f64], scale: &[f64]) -> Option<Inertia> {
+        assert_eq!(scale.len(), self.n, "one scale entry per row");
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
         let mut out = vec![0.0; self.symbolic.len_val()];
         let mut mem = MemBuffer::new(
@@ -194,9 +200,14 @@ impl Analysis {
         // The simplicial L D L^T keeps D where L L^T keeps the diagonal, first in each
         // column, and the unit lower triangle of L below it.
         let (cp, ri) = (&self.col_ptr, &self.row_idx);
+        // The scale in the factor's order.
+        let mut t = vec![0.0; self.n];
+        for (i, &f) in self.to_factor.iter().enumerate() {
+            t[f as usize] = scale[i];
+        }
         let mut negative = 0;
-        // |L| |D| |L^T| 1, the row sums of the bound on the backward error, with the
-        // unit diagonal of L: y = |L^T| 1, y <- |D| y, w = |L| y.
+        // S |L| |D| |L^T| S 1, the row sums of the scaled bound on the backward error,
+        // with the unit diagonal of L: y = |L^T| t, y <- |D| y, w = |L| y, w <- S w.
         let mut y = vec![0.0; self.n];
         let mut longest = 0;
         for j in 0..self.n {
@@ -206,8 +217,10 @@ impl Analysis {
                 return None;
             }
             negative += usize::from(d < 0.0);
-            let column = 1.0 + out[start + 1..end].iter().map(|x| x.abs()).sum::<f64>();
-            y[j] = d.abs() * column;
+            let below: f64 = (start + 1..end)
+                .map(|p| out[p].abs() * t[ri[p] as usize])
+                .sum();
+            y[j] = d.abs() * (t[j] + below);
             longest = longest.max(end - start);
         }
         let mut w = y.clone();
@@ -216,7 +229,7 @@ impl Analysis {
                 w[ri[p] as usize] += out[p].abs() * y[j];
             }
         }
-        let row_sum = w.iter().cloned().fold(0.0, f64::max);
+        let row_sum = w.iter().zip(&t).map(|(w, t)| w * t).fold(0.0, f64::max);
         let gamma = longest as f64 * f64::EPSILON / (1.0 - longest as f64 * f64::EPSILON);
         let rounding = gamma * row_sum;
         rounding
@@ -294,9 +307,10 @@ mod tests {
             .map(|j| 2.0 - 2.0 * (std::f64::consts::PI * j as f64 / n as f64).cos())
             .collect();
         let analysis = Analysis::new(shifted_path(n, 0.0).as_ref(), "test").unwrap();
+        let ones = vec![1.0; n];
         for j in [0, 1, 17, 100, 198] {
             let tau = 0.5 * (exact[j] + exact[j + 1]);
-            let inertia = analysis.inertia(shifted_path(n, tau).val()).unwrap();
+            let inertia = analysis.inertia(shifted_path(n, tau).val(), &ones).unwrap();
             assert_eq!(inertia.negative, j + 1, "tau = {tau}");
             // Far below the distance from tau to the nearest eigenvalue.
             assert!(
@@ -306,8 +320,31 @@ mod tests {
             );
         }
         // Below the spectrum: positive definite.
-        let inertia = analysis.inertia(shifted_path(n, -1.0).val()).unwrap();
+        let inertia = analysis
+            .inertia(shifted_path(n, -1.0).val(), &ones)
+            .unwrap();
         assert_eq!(inertia.negative, 0);
+    }
+
+    /// The rounding bound is that of `S A S`: on a diagonal matrix (`L = I`, `D = A`,
+    /// one entry per column) it is `gamma_1 max_i s_i^2 |a_ii|`, and scaling `S` by 2
+    /// multiplies it by 4 on the path.
+    #[test]
+    fn inertia_rounding_bound_is_scaled_by_s_on_both_sides() {
+        let diagonal = [1.0, -100.0, 3.0];
+        let t: Vec<_> = (0..3).map(|i| Triplet::new(i, i, diagonal[i])).collect();
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(3, 3, &t).unwrap();
+        let analysis = Analysis::new(a.as_ref(), "test").unwrap();
+        let inertia = analysis.inertia(a.val(), &[10.0, 0.1, 1.0]).unwrap();
+        assert_eq!(inertia.negative, 1);
+        let gamma = f64::EPSILON / (1.0 - f64::EPSILON);
+        assert_eq!(inertia.rounding, gamma * 100.0);
+        let n = 50;
+        let path = shifted_path(n, 0.5);
+        let analysis = Analysis::new(path.as_ref(), "test").unwrap();
+        let one = analysis.inertia(path.val(), &vec![1.0; n]).unwrap();
+        let two = analysis.inertia(path.val(), &vec![2.0; n]).unwrap();
+        assert_eq!(two.rounding, 4.0 * one.rounding);
     }
 
     /// A zero pivot leaves the count undetermined without pivoting: no answer, not a
@@ -322,6 +359,6 @@ mod tests {
         ];
         let a = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t).unwrap();
         let analysis = Analysis::new(a.as_ref(), "test").unwrap();
-        assert_eq!(analysis.inertia(a.val()), None);
+        assert_eq!(analysis.inertia(a.val(), &[1.0, 1.0]), None);
     }
 }

@@ -108,6 +108,22 @@ pub struct Eigenpairs {
     /// right-hand side; a block of `b` counts `b`), all Lanczos runs together: the cost
     /// measure of the solve.
     pub solves: usize,
+    /// How the solver established that no eigenvalue below the returned ones is missing.
+    pub completeness: Completeness,
+}
+
+/// How an [`Eigenpairs`]' completeness was established.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Completeness {
+    /// A dense eigen-decomposition (small meshes): every eigenvalue at once.
+    Dense,
+    /// The inertia count of `L - tau M` equals the number of computed eigenvalues below
+    /// `tau`, above the `k`-th: a proof, up to the stated rounding bound.
+    InertiaCount,
+    /// The count could not confirm (no clear gap above the `k`-th eigenvalue, a zero
+    /// pivot, too much rounding, or a mismatch), so a Lanczos run on the deflated
+    /// operator searched for missed pairs (and added those it found, `recovered`).
+    DeflatedSearch,
 }
 
 /// Block size of the main run: one pass over the factor serves this many right-hand
@@ -822,7 +838,15 @@ fn lanczos_pairs(
         &theta,
         &y,
         |t| sigma - sigma / t,
-        (recovered, solves),
+        (
+            recovered,
+            solves,
+            if confirmed {
+                Completeness::InertiaCount
+            } else {
+                Completeness::DeflatedSearch
+            },
+        ),
     )
 }
 
@@ -853,16 +877,16 @@ fn inertia_confirms(
         return false;
     }
     let tau = 0.5 * (lambda[j] + lambda[j + 1]);
-    let Some(inertia) = analysis.inertia(shifted(l, mass, tau).val()) else {
+    // With S = M^-1/2, S (L - tau M) S = M^-1/2 L M^-1/2 - tau: its eigenvalues are the
+    // pencil's distances to tau, at least half the gap for every eigenvalue below
+    // lambda[k - 1] (computed or missing); the count is exact for those when the
+    // rounding bound is less.
+    let scale: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
+    let Some(inertia) = analysis.inertia(shifted(l, mass, tau).val(), &scale) else {
         return false;
     };
-    // L - tau M = M^1/2 (M^-1/2 L M^-1/2 - tau) M^1/2: by Ostrowski's theorem its
-    // eigenvalue nearest zero is at least m_min times the pencil's distance to tau.
-    // That distance is at least half the gap for every eigenvalue below lambda[k - 1]
-    // (computed or missing); the count is exact for those when the rounding is less.
-    let m_min = mass.iter().cloned().fold(f64::INFINITY, f64::min);
     let half_gap = 0.5 * (lambda[j + 1] - lambda[j]);
-    inertia.negative == j + 1 && inertia.rounding < half_gap * m_min
+    inertia.negative == j + 1 && inertia.rounding < half_gap
 }
 
 /// Small meshes: the dense symmetric eigenproblem of `M^-1/2 L M^-1/2`.
@@ -888,7 +912,16 @@ fn dense_eigenpairs(
     // theta = -lambda.
     let theta: Vec<f64> = (0..k).map(|i| -evd.S()[i]).collect();
     let y = evd.U().subcols(0, k).to_owned();
-    finish(l, mass, k, options, &theta, &y, |t| -t, (0, 0))
+    finish(
+        l,
+        mass,
+        k,
+        options,
+        &theta,
+        &y,
+        |t| -t,
+        (0, 0, Completeness::Dense),
+    )
 }
 
 /// Turns `k` transformed pairs (theta descending, columns of `y` in `M^1/2` form) into
@@ -902,7 +935,7 @@ fn finish(
     theta: &[f64],
     y: &Mat<f64>,
     lambda_of: impl Fn(f64) -> f64,
-    (recovered, solves): (usize, usize),
+    (recovered, solves, completeness): (usize, usize, Completeness),
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
@@ -915,6 +948,7 @@ fn finish(
         max_residual,
         recovered,
         solves,
+        completeness,
     })
 }
 
@@ -1070,6 +1104,8 @@ mod tests {
         seam::DROP_LOWEST.set(None);
         let patched = patched.unwrap();
         assert_eq!(patched.recovered, 1);
+        assert_eq!(full.completeness, Completeness::InertiaCount);
+        assert_eq!(patched.completeness, Completeness::DeflatedSearch);
         for (a, b) in full.eigenvalues.iter().zip(&patched.eigenvalues) {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
         }

@@ -4,7 +4,7 @@ pub mod eigensolver;
 pub mod signatures;
 
 pub use eigensolver::{
-    smallest_eigenpairs, smallest_eigenpairs_with_progress, EigenOptions, Eigenpairs,
+    smallest_eigenpairs, smallest_eigenpairs_with_progress, Completeness, EigenOptions, Eigenpairs,
 };
 pub use signatures::{EigenpairsRef, SihksDerivative, SihksParams};
 
@@ -114,5 +114,6 @@ fn truncate(pairs: &Eigenpairs, k: usize) -> Eigenpairs {
         max_residual: pairs.max_residual,
         recovered: pairs.recovered,
         solves: pairs.solves,
+        completeness: pairs.completeness,
     }
 }
