@@ -14,20 +14,20 @@
 //! `max_restarts` restarts, each a fixed number of block steps; the block Gram–Schmidt
 //! (classical passes, each followed by a QR of the block, all matrix-matrix products,
 //! repeated only where the DGKS test asks) takes at most 4 passes; a column that
-//! breaks down (its norm
-//! falls to rounding level: an invariant subspace) is replaced by a seeded random
-//! vector orthogonalized against the basis. Running out of restarts is an
-//! `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
+//! breaks down (its norm falls to rounding level: an invariant subspace) is replaced by
+//! a seeded random vector orthogonalized against the basis. Running out of restarts is
+//! an `Error::Numerical`. Why a block: the triangular solves stream the factor from memory,
 //! so one pass serves 8 right-hand sides, and a block sees clusters of up to 8 equal
 //! eigenvalues at once (larger ones come in over the restarts, and the inertia count
 //! below checks them). Why 8 and not 16: the solves are the cheap part (0.33 ms per
 //! right-hand side with 8 lanes, 0.29 with 16, SCAPE); the products with the basis
 //! dominate, and they grow with the block (the basis is at least `k + 4` blocks). Timed
 //! on one thread, best of 3, same machine: SCAPE mesh000 0.71 s with 8 against 0.99 s
-//! with 16, TOSCA cat0 1.77 against 1.90 s, david0 2.84 against 3.78 s. The products
-//! with the `n`-row basis run in parallel
-//! over fixed blocks of rows (partial sums added in block order), everything else is
-//! sequential, so the bits do not depend on the thread count.
+//! with 16, TOSCA cat0 1.77 against 1.90 s, david0 2.84 against 3.78 s.
+//!
+//! The products with the `n`-row basis run in parallel over fixed blocks of rows
+//! (partial sums added in block order), everything else is sequential, so the bits do
+//! not depend on the thread count.
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis):
 //! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
@@ -42,8 +42,10 @@
 //!   computed eigenvalues above `lambda_k`, and the number of eigenvalues of the pencil
 //!   below `tau` (the negative pivots of an `L D L^T` factorization of `L - tau M`,
 //!   Sylvester's law of inertia; one factorization, a few milliseconds) must equal the
-//!   number computed below it, with the factorization's rounding bound well inside the
-//!   gap ([`crate::linalg::cholesky::Inertia`]);
+//!   number computed below it, with the factorization's rounding bound below half the
+//!   gap ([`crate::linalg::cholesky::Inertia`]; 3 400 to 6 x 10^6 times below on
+//!   the seven FAUST, SCAPE and TOSCA meshes printed, and the count confirmed all 251
+//!   meshes of the data sets);
 //! - only where the count cannot confirm (no clear gap, a zero pivot, too much
 //!   rounding, a count that differs) does it search for missed eigenvalues: a second
 //!   Lanczos run on the operator deflated by every pair found, from another start
