@@ -2,7 +2,7 @@
 //! clusters, a dense solve, the Neumann rectangle, and invariances.
 
 use ldf::shapes::{grid, icosphere, torus};
-use ldf::spectrum::{smallest_eigenpairs, EigenOptions};
+use ldf::spectrum::{smallest_eigenpairs, Completeness, EigenOptions};
 use ldf::Mesh;
 
 fn solve(p: &[f64], t: &[u32], k: usize) -> ldf::spectrum::Eigenpairs {
@@ -24,6 +24,9 @@ fn unit_sphere_has_complete_clusters_converging_to_l_l_plus_1() {
         let (p, t) = icosphere(s);
         let e = solve(&p, &t, 100);
         assert!(e.max_residual <= 1e-8);
+        // Exact multiplicities up to 19, more than the 8-lane block: the inertia count
+        // still proves the list complete (no deflated search needed).
+        assert_eq!(e.completeness, Completeness::InertiaCount, "icosphere({s})");
         let mut counts = [0usize; 10];
         let mut worst: f64 = 0.0;
         for (i, &lambda) in e.eigenvalues.iter().enumerate() {
@@ -188,6 +191,7 @@ fn tiny_meshes_where_k_plus_margin_exceeds_n() {
     ];
     for k in 1..=6 {
         let e = solve(&xyz, &tri, k);
+        assert_eq!(e.completeness, Completeness::Dense);
         assert!(
             e.eigenvalues[0].abs() < 1e-10,
             "k = {k}: {:?}",

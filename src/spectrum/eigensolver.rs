@@ -1135,6 +1135,53 @@ mod tests {
         assert!(!inertia_confirms(&analysis, &l, &mass, &flat, 30));
     }
 
+    /// The residual check, 16 columns at a time, against a plain one-column-at-a-time
+    /// computation; a wrong pair in the partial last block is the one named.
+    #[test]
+    fn check_residuals_matches_a_column_by_column_reference_and_names_the_bad_pair() {
+        let (l, mass) = sphere_operators();
+        let k = 40;
+        let pairs = dense_eigenpairs(&l, &mass, k, &EigenOptions::default()).unwrap();
+        let (mut lambda, mut phi) = (pairs.eigenvalues, pairs.eigenvectors);
+        // A slightly wrong vector in the first block and a wrong value in the last.
+        let n = mass.len();
+        for i in 0..n {
+            phi[i * k + 3] += 1e-6 * ((i % 7) as f64 - 3.0);
+        }
+        lambda[37] *= 1.01;
+        let l_dense = l.to_dense();
+        let l_inf = (0..n)
+            .map(|j| l_dense.col(j).iter().map(|x| x.abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        let m_max = mass.iter().cloned().fold(0.0, f64::max);
+        let reference: Vec<f64> = (0..k)
+            .map(|c| {
+                let x = Mat::from_fn(n, 1, |i, _| phi[i * k + c]);
+                let lx = &l_dense * &x;
+                let (mut r2, mut p2) = (0.0, 0.0);
+                for i in 0..n {
+                    let r = lx[(i, 0)] - lambda[c] * mass[i] * x[(i, 0)];
+                    r2 += r * r;
+                    p2 += x[(i, 0)] * x[(i, 0)];
+                }
+                r2.sqrt() / ((l_inf + lambda[c].abs() * m_max) * p2.sqrt())
+            })
+            .collect();
+        let worst = reference.iter().cloned().fold(0.0, f64::max);
+        assert!(reference[37] == worst && reference[3] > 1e-9);
+        let ours = check_residuals(&l, &mass, &lambda, &phi, 1.0).unwrap();
+        assert!((ours - worst).abs() <= 1e-12 * worst, "{ours} vs {worst}");
+        let without_37: Vec<f64> = lambda[..37].to_vec();
+        let phi_36: Vec<f64> = phi.chunks_exact(k).flat_map(|r| r[..37].to_vec()).collect();
+        let first_block = check_residuals(&l, &mass, &without_37, &phi_36, 1.0).unwrap();
+        let worst_36 = reference[..37].iter().cloned().fold(0.0, f64::max);
+        assert!((first_block - worst_36).abs() <= 1e-12 * worst_36);
+        let message = check_residuals(&l, &mass, &lambda, &phi, 1e-8)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("eigenpair 37 "), "{message}");
+    }
+
     /// Cholesky QR: orthonormal, `w = q r` with `r` upper triangular; a block too close
     /// to rank deficient for it (condition number 1e12) still comes out orthonormal,
     /// through Householder QR.
