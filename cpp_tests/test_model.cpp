@@ -121,9 +121,12 @@ Extracted fetch(const LdfFeatures* f) {
   return e;
 }
 
-FeaturesPtr extract(const LdfModel* model, const LdfMesh* mesh) {
+FeaturesPtr extract(const LdfModel* model, const LdfMesh* mesh, bool basis = false) {
+  LdfExtractParams ep;
+  CHECK_OK(ldf_extract_params_default(&ep));
+  ep.basis = basis ? 1 : 0;
   LdfFeatures* f = nullptr;
-  CHECK_OK(ldf_extract(model, mesh, nullptr, &f));
+  CHECK_OK(ldf_extract(model, mesh, &ep, &f));
   return FeaturesPtr(f);
 }
 
@@ -230,9 +233,10 @@ int main(int, char** argv) {
   }
   chance /= double(ea.vertices.size());
 
-  auto accuracy = [&](const LdfMatchParams* mp, const std::string& label) {
+  auto accuracy = [&](const LdfMatchParams* mp, const std::string& label,
+                      const LdfFeatures* a = nullptr, const LdfFeatures* b = nullptr) {
     LdfMatches* raw = nullptr;
-    CHECK_OK(ldf_match(fa.get(), fb.get(), mp, &raw));
+    CHECK_OK(ldf_match(a ? a : fa.get(), b ? b : fb.get(), mp, &raw));
     MatchesPtr m(raw);
     const size_t n = ldf_matches_count(m.get());
     std::vector<uint32_t> src(n), dst(n), sp(n), tp(n);
@@ -272,6 +276,24 @@ int main(int, char** argv) {
         "spectral + orientation far above chance: " + num(acc_orient) + " vs " + num(chance));
   CHECK(acc_orient > acc_spectral, "the orientation test improves on spectral matching alone");
   CHECK(acc_raw >= 4 * chance, "raw matching above chance: " + num(acc_raw) + " vs " + num(chance));
+  // ZoomOut after raw + orientation, on features that carry the spectral basis.
+  FeaturesPtr za = extract(model.get(), train_meshes[0].get(), true);
+  FeaturesPtr zb = extract(model.get(), moved.get(), true);
+  if (!za || !zb) return summary(argv[0]);
+  CHECK(ldf_features_has_basis(za.get()) == 1 && ldf_features_has_basis(fa.get()) == 0,
+        "the basis is kept only when asked for");
+  mp.orient = 1;
+  const double acc_orient_raw = accuracy(&mp, "raw + orientation", za.get(), zb.get());
+  mp.zoomout = 1;
+  const double acc_zoom = accuracy(&mp, "raw + orientation + ZoomOut", za.get(), zb.get());
+  CHECK(acc_zoom >= 0.6 && acc_zoom >= 20 * chance,
+        "ZoomOut far above chance: " + num(acc_zoom) + " vs " + num(chance));
+  CHECK(acc_zoom >= acc_orient_raw - 0.05, "ZoomOut does not lose to its seeds: " + num(acc_zoom) +
+                                                " vs " + num(acc_orient_raw));
+  LdfMatches* no_basis = nullptr;
+  CHECK(ldf_match(fa.get(), fb.get(), &mp, &no_basis) == LDF_ERR_INVALID_ARG && no_basis == nullptr,
+        "ZoomOut without the bases is refused: " + last_error());
+  mp.zoomout = 0;
   std::printf("    extraction and matching in %.2f s\n", seconds_since(t_match));
 
   // ---- the model file ----------------------------------------------------------------

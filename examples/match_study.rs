@@ -11,8 +11,16 @@
 //!
 //! Variant keys: `f` (SI-HKS, LGA-BoF, LDF), `m` (raw, mutual, spectral), `orient`
 //! (0/1), the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`, and the
-//! `SpectralParams` fields `sp_cand`, `sp_sigma`. `mirror only`: the share of matches
-//! right as the mirror image and wrong as themselves.
+//! `SpectralParams` fields `sp_cand`, `sp_sigma`, and ZoomOut after the method and the
+//! orientation refinement: `zo` (0/1) with the `ZoomOutParams` fields `zo_start`,
+//! `zo_end`, `zo_step`, `zo_samples` (`ZOOMOUT_FROM_TRUTH=1` in the environment seeds it
+//! with the ground truth instead, which tells the refinement's own error from its start's).
+//! `mirror only`: the share of matches right as the mirror image and wrong as themselves.
+//! `--zo-study F`: for the first variant, ZoomOut from its start map with the signs of
+//! the map's columns 1..=F flipped every way (2^F starts), one line per start: pair,
+//! start, strict share, mean orientation score, `|C^T C - I|_F`, geodesic quality, and
+//! the SI-HKS, LGA-BoF and LDF distances between matched points (a study of how to pick
+//! a start without ground truth).
 //! `--recall K` first prints, per feature, how often a point's true image is among its
 //! K nearest in feature space (the best the refinement's re-matching can reach).
 //! `--picture FILE` draws the first variant's worst pairs as a PNG (each point of the first
@@ -37,6 +45,7 @@ use common::pipeline::{extract, oracle_matches, pair_errors_with, FEATURES};
 use common::plot::{point_panels, Dot, Panel};
 use common::score::fraction;
 use ldf::matching::orient::{orientation_scores, refine, OrientParams};
+use ldf::matching::zoomout::ZoomOutParams;
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams, PointSet};
 use ldf::model::Model;
 
@@ -44,6 +53,7 @@ struct Variant {
     text: String,
     feature: usize,
     params: MatchParams,
+    zoomout: Option<ZoomOutParams>,
 }
 
 fn parse_variant(text: &str) -> Variant {
@@ -54,6 +64,8 @@ fn parse_variant(text: &str) -> Variant {
     };
     let mut orient = OrientParams::default();
     let mut with_orient = false;
+    let mut zoom = ZoomOutParams::default();
+    let mut with_zoom = false;
     for kv in text.split(',') {
         let (k, v) = kv
             .split_once('=')
@@ -86,6 +98,11 @@ fn parse_variant(text: &str) -> Variant {
             "it" => orient.iterations = num() as usize,
             "sp_cand" => params.spectral.candidates = num() as usize,
             "sp_sigma" => params.spectral.sigma = num(),
+            "zo" => with_zoom = num() != 0.0,
+            "zo_start" => zoom.k_start = num() as usize,
+            "zo_end" => zoom.k_end = num() as usize,
+            "zo_step" => zoom.step = num() as usize,
+            "zo_samples" => zoom.samples = num() as usize,
             _ => panic!("unknown key '{k}'"),
         }
     }
@@ -94,6 +111,7 @@ fn parse_variant(text: &str) -> Variant {
         text: text.to_string(),
         feature,
         params,
+        zoomout: with_zoom.then_some(zoom),
     }
 }
 
@@ -211,6 +229,7 @@ fn main() {
     let mut recall = 0usize;
     let mut picture: Option<PathBuf> = None;
     let mut per_pair = false;
+    let mut zo_study = 0usize;
     while let Some(a) = args.next() {
         let mut value = || args.next().expect("option needs a value");
         match a.as_str() {
@@ -222,6 +241,7 @@ fn main() {
             "--recall" => recall = value().parse().expect("--recall K"),
             "--picture" => picture = Some(PathBuf::from(value())),
             "--per-pair" => per_pair = true,
+            "--zo-study" => zo_study = value().parse().expect("--zo-study FLIPS"),
             s if s.starts_with("--") => panic!("unknown option {s}"),
             s => dir = Some(PathBuf::from(s)),
         }
@@ -309,6 +329,10 @@ fn main() {
             println!("{name}: the true image among the {recall} nearest features for {:.1}% of the points", 100.0 * mean);
         }
     }
+    if zo_study > 0 {
+        zoomout_study(&ds, &extracted, &jobs, &variants[0], zo_study);
+        return;
+    }
     for (vi, v) in variants.iter().enumerate() {
         let t = Instant::now();
         let drawn = std::sync::Mutex::new(Vec::new());
@@ -323,7 +347,14 @@ fn main() {
                 let geometry = std::sync::Mutex::new(None);
                 let (s, m, _) =
                     pair_errors_with(&ds, &extracted[*x], &extracted[*y], v.feature, |a, b| {
-                        let matches = match_points(a, b, &v.params)?;
+                        let mut matches = match_points(a, b, &v.params)?;
+                        if let Some(z) = &v.zoomout {
+                            // ZOOMOUT_FROM_TRUTH=1: seeded by the ground truth instead.
+                            if std::env::var("ZOOMOUT_FROM_TRUTH").is_ok() {
+                                matches = oracle_matches(&ds, &extracted[*x], &extracted[*y]);
+                            }
+                            matches = ldf::matching::zoomout::refine(a, b, &matches, z)?;
+                        }
                         if let Some(o) = &v.params.orient {
                             *scores.lock().unwrap() = orientation_scores(a, b, &matches, o);
                         }
@@ -443,6 +474,88 @@ fn main() {
                 100.0 * c[0] as f64 / c[1].max(1) as f64,
                 100.0 * c[2] as f64 / c[3].max(1) as f64
             );
+        }
+    }
+}
+
+/// ZoomOut from the first variant's matches with the signs of the start map's columns
+/// 1..=flips flipped every way: each start's strict accuracy, and how often each
+/// selection energy picks a good one.
+fn zoomout_study(
+    ds: &Dataset,
+    extracted: &[common::pipeline::TestShape],
+    jobs: &[(String, usize, usize)],
+    v: &Variant,
+    flips: usize,
+) {
+    use common::pipeline::{feature_energy, seed_map, zoomout_matches_from};
+    let h = ds.headline;
+    let z = v.zoomout.clone().unwrap_or_default();
+    let o = v.params.orient.clone().unwrap_or_default();
+    // Per pair: per candidate (strict, mirror, feature energy, orientation, orthogonality).
+    let rows: Vec<(String, Vec<Vec<f64>>)> = jobs
+        .par_iter()
+        .map(|(class, x, y)| {
+            let (a, b) = (&extracted[*x], &extracted[*y]);
+            let cands = std::sync::Mutex::new(Vec::new());
+            pair_errors_with(ds, a, b, v.feature, |pa, pb| {
+                let seeds = match_points(pa, pb, &v.params)?;
+                let start = seed_map(a, b, &seeds, z.k_start)?;
+                let k0 = start.k;
+                for s in 0..(1usize << flips) {
+                    let mut c = start.clone();
+                    for j in 0..flips {
+                        if s >> j & 1 == 1 {
+                            for i in 0..k0 {
+                                c.c[i * k0 + j + 1] *= -1.0;
+                            }
+                        }
+                    }
+                    let (m, map) = zoomout_matches_from(a, b, &c, &z)?;
+                    let sc = orientation_scores(pa, pb, &m, &o);
+                    let or = sc.iter().sum::<f64>() / sc.len().max(1) as f64;
+                    let k = map.k;
+                    let mut orth = 0.0;
+                    for i in 0..k {
+                        for j in 0..k {
+                            let g: f64 = (0..k).map(|l| map.c[l * k + i] * map.c[l * k + j]).sum();
+                            orth += (g - (i == j) as u8 as f64).powi(2);
+                        }
+                    }
+                    let q = ldf::matching::orient::map_quality(pa, pb, &m, &o);
+                    let e = [
+                        or,
+                        orth.sqrt(),
+                        q,
+                        feature_energy(a, b, &m, 0),
+                        feature_energy(a, b, &m, 1),
+                        feature_energy(a, b, &m, 2),
+                    ];
+                    cands.lock().unwrap().push((m, e));
+                }
+                Ok(Vec::new())
+            })
+            .unwrap_or_else(|e| panic!("{e}"));
+            let cands = cands.into_inner().unwrap();
+            let scored: Vec<Vec<f64>> = cands
+                .into_iter()
+                .map(|(m, e)| {
+                    let (s, _, _) = pair_errors_with(ds, a, b, v.feature, |_, _| Ok(m.clone()))
+                        .unwrap_or_else(|e| panic!("{e}"));
+                    let mut row = vec![fraction(&s, h)];
+                    row.extend(e);
+                    row
+                })
+                .collect();
+            (class.clone(), scored)
+        })
+        .collect();
+    // One line per candidate: pair, candidate, strict, orientation, orthogonality,
+    // quality, SI-HKS, LGA-BoF and LDF energies.
+    for (i, (_, r)) in rows.iter().enumerate() {
+        for (c, x) in r.iter().enumerate() {
+            let cols: Vec<String> = x.iter().map(|v| format!("{v:.5}")).collect();
+            println!("cand {i} {c} {}", cols.join(" "));
         }
     }
 }

@@ -369,6 +369,11 @@ typedef struct LdfExtractParams {
   LdfProgressFn progress;
   // Passed back to `progress` unchanged.
   void *progress_user_data;
+  // 1: also keep the mesh's spectral basis (its eigenvectors, shared with the mesh's
+  // cache, and vertex areas) with the features, which `LdfMatchParams.zoomout` needs:
+  // `n x k` doubles stay alive as long as the features (the model's `k`, 100 by
+  // default: 10 MB at 12.5k vertices). 0 (the default): not kept.
+  int32_t basis;
 } LdfExtractParams;
 
 // Sampling-based geodesic queries: how many farthest point samples, from which seed,
@@ -425,6 +430,21 @@ typedef struct LdfOrientParams {
   size_t iterations;
 } LdfOrientParams;
 
+// The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
+// dense map between the shapes, seeded by the matches so far, grown in their spectral
+// bases one function at a time from `k_start` to `k_end`.
+typedef struct LdfZoomOutParams {
+  // The basis size of the fit to the seed matches; >= 1. Default 6.
+  size_t k_start;
+  // The final basis size; >= `k_start`, at most the features' basis width (the
+  // model's spectrum size). Default 40.
+  size_t k_end;
+  // Basis functions added per round; >= 1. Default 1.
+  size_t step;
+  // Vertices per shape used in the rounds; >= 1. Default 1000.
+  size_t samples;
+} LdfZoomOutParams;
+
 // How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
 // the defaults.
 typedef struct LdfMatchParams {
@@ -442,6 +462,15 @@ typedef struct LdfMatchParams {
   int32_t orient;
   // Used when `orient` is 1.
   struct LdfOrientParams orientation;
+  // 1: then refine by ZoomOut: every point of the first shape is matched again, to
+  // the point of the second nearest to its image under a smooth dense map seeded by
+  // the matches so far (confidence `1 - d1 / d2` of the spectral embedding
+  // distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
+  // On SCAPE it added 3 to 9 points of strict accuracy after the orientation test.
+  // 0: no ZoomOut (the default).
+  int32_t zoomout;
+  // Used when `zoomout` is 1.
+  struct LdfZoomOutParams zoomout_params;
 } LdfMatchParams;
 
 // What cleaning did, and the topology of the kept ("working") mesh.
@@ -746,6 +775,11 @@ int32_t ldf_features_kind(const struct LdfFeatures *features);
 // 1 if the features were extracted with geometry (distances, diameter, positions,
 // normals), 0 if not or for NULL or a dead handle. Thread-safe.
 int32_t ldf_features_has_geometry(const struct LdfFeatures *features);
+
+// 1 if the features carry the mesh's spectral basis (extracted with
+// `LdfExtractParams.basis = 1`, which ZoomOut matching needs), 0 if not or for NULL or
+// a dead handle. Thread-safe.
+int32_t ldf_features_has_basis(const struct LdfFeatures *features);
 
 // Copies the features, `ldf_features_count x ldf_features_dim` floats, row-major (row
 // `i` is point `i`, in the order of `ldf_features_vertices`), into `out`, which holds

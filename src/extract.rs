@@ -5,11 +5,15 @@
 //! other, the mesh's diameter, and the points' positions and normals (for the
 //! orientation test of [`crate::matching::orient`]).
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
 use crate::lgabof::bof_len;
-use crate::matching::PointSet;
+use crate::matching::zoomout::Basis;
+use crate::matching::{PointSet, Surface};
 use crate::model::Model;
 use crate::progress::{NoProgress, Progress, Span, Tracker};
+use crate::spectrum::Eigenpairs;
 use crate::Mesh;
 
 /// Which vector describes each feature point.
@@ -33,6 +37,12 @@ pub struct ExtractParams {
     /// Free for the model's own sampling (its distance fields are cached on the mesh);
     /// for other points one heat solve per point. At most [`MAX_GEOMETRY_POINTS`].
     pub geometry: bool,
+    /// Also keep the mesh's spectral basis (its eigenvectors and vertex areas) with the
+    /// features, which the ZoomOut refinement of matching needs
+    /// ([`crate::matching::zoomout`]). Free to compute (the spectrum is cached on the
+    /// mesh and shared, not copied) but it keeps `n x k` doubles alive as long as the
+    /// features (the model's `k`, 100 by default: 10 MB at 12.5k vertices). Default false.
+    pub basis: bool,
 }
 
 impl Default for ExtractParams {
@@ -40,6 +50,7 @@ impl Default for ExtractParams {
         ExtractParams {
             kind: FeatureKind::Ldf,
             geometry: true,
+            basis: false,
         }
     }
 }
@@ -70,6 +81,27 @@ pub struct Features {
     /// empty without geometry.
     pub positions: Vec<[f64; 3]>,
     pub normals: Vec<[f64; 3]>,
+    /// The mesh's spectrum and lumped vertex areas (working ids), when extraction was
+    /// asked for them ([`ExtractParams::basis`]).
+    pub basis: Option<SpectralBasis>,
+}
+
+/// A mesh's spectral basis as features carry it: the cached eigenpairs (shared with the
+/// mesh) and the lumped vertex areas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpectralBasis {
+    pub spectrum: Arc<Eigenpairs>,
+    pub mass: Arc<Vec<f64>>,
+}
+
+impl SpectralBasis {
+    pub fn basis(&self) -> Basis<'_> {
+        Basis {
+            eigenvectors: &self.spectrum.eigenvectors,
+            width: self.spectrum.eigenvalues.len(),
+            mass: &self.mass,
+        }
+    }
 }
 
 impl Features {
@@ -94,6 +126,10 @@ impl Features {
             diameter: self.diameter,
             positions: &self.positions,
             normals: &self.normals,
+            surface: self.basis.as_ref().map(|b| Surface {
+                basis: b.basis(),
+                vertices: &self.vertices,
+            }),
         }
     }
 }
@@ -209,6 +245,14 @@ impl Model {
                 "the feature extraction was cancelled".into(),
             ));
         }
+        let basis = if params.basis {
+            Some(SpectralBasis {
+                spectrum: mesh.spectrum(self.codebook.descriptor.spectrum_k.min(n))?,
+                mass: Arc::new(mesh.operators().mass.clone()),
+            })
+        } else {
+            None
+        };
         Ok(Features {
             vertices,
             dim,
@@ -217,6 +261,7 @@ impl Model {
             diameter,
             positions,
             normals,
+            basis,
         })
     }
 }

@@ -78,6 +78,7 @@ fn geometry_of(mesh: &Mesh, points: &[u32], model: &Model) -> Features {
             &ExtractParams {
                 kind: FeatureKind::Sihks,
                 geometry: true,
+                basis: false,
             },
             &NoProgress,
         )
@@ -171,6 +172,7 @@ fn orientation_refinement_undoes_mirrored_matches_on_a_symmetric_tube() {
                 &ExtractParams {
                     kind: FeatureKind::Sihks,
                     geometry: true,
+                    basis: false,
                 },
                 &NoProgress,
             )
@@ -301,6 +303,7 @@ fn normals_are_outward_on_closed_meshes_and_follow_the_corners_on_open_ones() {
     let params = ExtractParams {
         kind: FeatureKind::Sihks,
         geometry: true,
+        basis: false,
     };
     // A closed tube with every triangle's corners reversed: still outward normals.
     let (p, t) = articulated_tube_with([0.0; 3], RINGS, AROUND, &ASYMMETRIC_BUMPS);

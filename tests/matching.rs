@@ -245,6 +245,7 @@ fn bad_input_is_refused() {
                 method: MatchMethod::Raw,
                 spectral: p.clone(),
                 orient: None,
+                zoomout: None,
             },
         ));
     }

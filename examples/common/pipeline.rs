@@ -18,7 +18,7 @@ use ldf::extract::{ExtractParams, FeatureKind, Features};
 use ldf::geodesic::sampling::Fps;
 use ldf::matching::orient::OrientParams;
 use ldf::matching::symmetry::symmetric_pairs;
-use ldf::matching::{match_points, Match, MatchMethod, MatchParams};
+use ldf::matching::{match_points, Match, MatchMethod, MatchParams, ZoomOutParams};
 use ldf::model::{Model, ModelParams};
 use ldf::progress::NoProgress;
 use ldf::Mesh;
@@ -28,7 +28,14 @@ use super::score::{thresholds, Key, Tally, X_MAX};
 use super::{plot, ply};
 
 pub const FEATURES: [&str; 3] = ["SI-HKS", "LGA-BoF", "LDF"];
-pub const METHODS: [&str; 4] = ["raw", "raw+orient", "spectral", "spectral+orient"];
+pub const METHODS: [&str; 6] = [
+    "raw",
+    "raw+orient",
+    "raw+orient+zoomout",
+    "spectral",
+    "spectral+orient",
+    "spectral+orient+zoomout",
+];
 
 pub struct Options {
     pub model: ModelParams,
@@ -283,9 +290,11 @@ pub fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, Strin
     descriptor.compute(&mesh, &NoProgress).map_err(named)?;
     times.descriptors = t.elapsed().as_secs_f64();
     let t = Instant::now();
+    // With the spectral basis, for ZoomOut (shared with the mesh's cache, not copied).
     let with = |kind| ExtractParams {
         kind,
         geometry: true,
+        basis: true,
     };
     let bof = model
         .extract_with(&mesh, None, &with(FeatureKind::LgaBof), &NoProgress)
@@ -385,12 +394,13 @@ fn params(method: &str) -> MatchParams {
         } else {
             MatchMethod::Spectral
         },
-        orient: method.ends_with("orient").then(OrientParams::default),
+        orient: method.contains("orient").then(OrientParams::default),
+        zoomout: method.ends_with("zoomout").then(ZoomOutParams::default),
         ..MatchParams::default()
     }
 }
 
-type PairScores = (Vec<(Key, Vec<f64>)>, [f64; 4]);
+type PairScores = (Vec<(Key, Vec<f64>)>, [f64; METHODS.len()]);
 
 /// The geodesic errors (in units of `b`'s diameter), strict and mirror-tolerant, of
 /// matching feature `f` (as [`FEATURES`]) of `a` to `b` with `params`; and whether `b`'s
@@ -445,7 +455,7 @@ fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, 
     // Errors come in units of the diameter; the CSV also has them per sqrt(area).
     let per_root_area = b.fps.diameter / b.area.sqrt();
     let mut out = Vec::new();
-    let mut secs = [0.0; 4];
+    let mut secs = [0.0; METHODS.len()];
     for (f, feature) in FEATURES.iter().enumerate() {
         for (m, method) in METHODS.iter().enumerate() {
             let t = Instant::now();
@@ -749,10 +759,12 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
         ];
         for (hue, feature) in hues.iter().zip(FEATURES) {
             for method in METHODS {
-                let light = if method.ends_with("orient") {
+                let light = if method.ends_with("zoomout") {
                     0.0
+                } else if method.ends_with("orient") {
+                    0.25
                 } else {
-                    0.45
+                    0.5
                 };
                 let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let key = Key {
@@ -820,4 +832,73 @@ pub fn oracle_matches(ds: &Dataset, a: &TestShape, b: &TestShape) -> Vec<Match> 
             })
         })
         .collect()
+}
+
+fn basis(s: &TestShape) -> ldf::matching::zoomout::Basis<'_> {
+    s.features[2]
+        .basis
+        .as_ref()
+        .expect("features extracted with the basis")
+        .basis()
+}
+
+/// The least-squares functional map of size `k` of `seeds` (feature point matches).
+pub fn seed_map(
+    a: &TestShape,
+    b: &TestShape,
+    seeds: &[Match],
+    k: usize,
+) -> ldf::Result<ldf::matching::zoomout::FunctionalMap> {
+    let pairs: Vec<(u32, u32)> = seeds
+        .iter()
+        .map(|m| {
+            (
+                a.fps.samples[m.source as usize],
+                b.fps.samples[m.target as usize],
+            )
+        })
+        .collect();
+    ldf::matching::zoomout::FunctionalMap::fit_seeds(&basis(a), &basis(b), &pairs, k)
+}
+
+/// ZoomOut from `start`, as matches of every feature point of `a` to the feature point
+/// of `b` nearest (on `b`) to its image; and the final map.
+pub fn zoomout_matches_from(
+    a: &TestShape,
+    b: &TestShape,
+    start: &ldf::matching::zoomout::FunctionalMap,
+    params: &ldf::matching::zoomout::ZoomOutParams,
+) -> ldf::Result<(Vec<Match>, ldf::matching::zoomout::FunctionalMap)> {
+    let (ba, bb) = (basis(a), basis(b));
+    let map = ldf::matching::zoomout::zoomout_from(&ba, &bb, start, params)?;
+    let matches = map
+        .map_points_to(&ba, &bb, &a.fps.samples, &b.fps.samples)?
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| Match {
+            source: i as u32,
+            target: t,
+            confidence: 1.0,
+        })
+        .collect();
+    Ok((matches, map))
+}
+
+/// The mean squared feature distance (feature `f`, as [`FEATURES`]) between the matched
+/// points of `matches`.
+pub fn feature_energy(a: &TestShape, b: &TestShape, matches: &[Match], f: usize) -> f64 {
+    let (fa, fb) = (&a.features[f], &b.features[f]);
+    let dim = fa.dim;
+    matches
+        .iter()
+        .map(|m| {
+            let (r, t) = (m.source as usize, m.target as usize);
+            fa.data[r * dim..(r + 1) * dim]
+                .iter()
+                .zip(&fb.data[t * dim..(t + 1) * dim])
+                .map(|(p, q)| ((p - q) as f64).powi(2))
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / matches.len().max(1) as f64
 }

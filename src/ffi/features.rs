@@ -56,6 +56,11 @@ pub struct LdfExtractParams {
     pub progress: LdfProgressFn,
     /// Passed back to `progress` unchanged.
     pub progress_user_data: *mut c_void,
+    /// 1: also keep the mesh's spectral basis (its eigenvectors, shared with the mesh's
+    /// cache, and vertex areas) with the features, which `LdfMatchParams.zoomout` needs:
+    /// `n x k` doubles stay alive as long as the features (the model's `k`, 100 by
+    /// default: 10 MB at 12.5k vertices). 0 (the default): not kept.
+    pub basis: i32,
 }
 
 fn default_params() -> LdfExtractParams {
@@ -67,6 +72,7 @@ fn default_params() -> LdfExtractParams {
         geometry: i32::from(d.geometry),
         progress: None,
         progress_user_data: std::ptr::null_mut(),
+        basis: i32::from(d.basis),
     }
 }
 
@@ -99,7 +105,20 @@ fn extract_params(p: &LdfExtractParams) -> Result<ExtractParams> {
             )))
         }
     };
-    Ok(ExtractParams { kind, geometry })
+    let basis = match p.basis {
+        0 => false,
+        1 => true,
+        other => {
+            return Err(Error::InvalidArgument(format!(
+                "basis is {other}: use 1 (keep the spectral basis for ZoomOut) or 0"
+            )))
+        }
+    };
+    Ok(ExtractParams {
+        kind,
+        geometry,
+        basis,
+    })
 }
 
 /// The features of some vertices of one mesh, with the vertices (in the caller's
@@ -254,6 +273,16 @@ pub unsafe extern "C" fn ldf_features_kind(features: *const LdfFeatures) -> i32 
 pub unsafe extern "C" fn ldf_features_has_geometry(features: *const LdfFeatures) -> i32 {
     guard_or_here(0, || {
         features_ref(features, "features").map_or(0, |f| i32::from(f.features.has_geometry()))
+    })
+}
+
+/// 1 if the features carry the mesh's spectral basis (extracted with
+/// `LdfExtractParams.basis = 1`, which ZoomOut matching needs), 0 if not or for NULL or
+/// a dead handle. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_features_has_basis(features: *const LdfFeatures) -> i32 {
+    guard_or_here(0, || {
+        features_ref(features, "features").map_or(0, |f| i32::from(f.features.basis.is_some()))
     })
 }
 

@@ -7,7 +7,7 @@ use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::matching::symmetry::symmetric_pairs;
 use crate::matching::{
-    match_points, Match, MatchMethod, MatchParams, OrientParams, SpectralParams,
+    match_points, Match, MatchMethod, MatchParams, OrientParams, SpectralParams, ZoomOutParams,
 };
 
 /// Matching: each point of the first shape to its nearest feature on the second
@@ -71,6 +71,23 @@ pub struct LdfOrientParams {
     pub iterations: usize,
 }
 
+/// The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
+/// dense map between the shapes, seeded by the matches so far, grown in their spectral
+/// bases one function at a time from `k_start` to `k_end`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct LdfZoomOutParams {
+    /// The basis size of the fit to the seed matches; >= 1. Default 6.
+    pub k_start: usize,
+    /// The final basis size; >= `k_start`, at most the features' basis width (the
+    /// model's spectrum size). Default 40.
+    pub k_end: usize,
+    /// Basis functions added per round; >= 1. Default 1.
+    pub step: usize,
+    /// Vertices per shape used in the rounds; >= 1. Default 1000.
+    pub samples: usize,
+}
+
 /// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
 /// the defaults.
 #[repr(C)]
@@ -90,6 +107,15 @@ pub struct LdfMatchParams {
     pub orient: i32,
     /// Used when `orient` is 1.
     pub orientation: LdfOrientParams,
+    /// 1: then refine by ZoomOut: every point of the first shape is matched again, to
+    /// the point of the second nearest to its image under a smooth dense map seeded by
+    /// the matches so far (confidence `1 - d1 / d2` of the spectral embedding
+    /// distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
+    /// On SCAPE it added 3 to 9 points of strict accuracy after the orientation test.
+    /// 0: no ZoomOut (the default).
+    pub zoomout: i32,
+    /// Used when `zoomout` is 1.
+    pub zoomout_params: LdfZoomOutParams,
 }
 
 fn spectral_c(s: &SpectralParams) -> LdfSpectralParams {
@@ -112,6 +138,15 @@ fn orient_c(o: &OrientParams) -> LdfOrientParams {
     }
 }
 
+fn zoomout_c(z: &ZoomOutParams) -> LdfZoomOutParams {
+    LdfZoomOutParams {
+        k_start: z.k_start,
+        k_end: z.k_end,
+        step: z.step,
+        samples: z.samples,
+    }
+}
+
 fn method_code(m: MatchMethod) -> i32 {
     match m {
         MatchMethod::Raw => LDF_MATCH_RAW,
@@ -128,6 +163,8 @@ fn default_params() -> LdfMatchParams {
         spectral: spectral_c(&d.spectral),
         orient: i32::from(d.orient.is_some()),
         orientation: orient_c(&d.orient.unwrap_or_default()),
+        zoomout: i32::from(d.zoomout.is_some()),
+        zoomout_params: zoomout_c(&d.zoomout.unwrap_or_default()),
     }
 }
 
@@ -174,10 +211,20 @@ fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
     // since a bad value is a caller's bug that should not wait for `orient = 1`.
     orientation.validate()?;
     let orient = flag(p.orient, "orient")?.then_some(orientation);
+    let z = &p.zoomout_params;
+    let zoom = ZoomOutParams {
+        k_start: z.k_start,
+        k_end: z.k_end,
+        step: z.step,
+        samples: z.samples,
+    };
+    zoom.validate()?;
+    let zoomout = flag(p.zoomout, "zoomout")?.then_some(zoom);
     Ok(MatchParams {
         method,
         spectral,
         orient,
+        zoomout,
     })
 }
 

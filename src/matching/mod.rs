@@ -1,9 +1,10 @@
 //! Correspondence between the feature points of two shapes, and symmetry on one
 //! (method.md §5): [`raw`] (nearest feature, optionally mutual), [`spectral`]
 //! (Leordeanu & Hebert's spectral matching with geodesic consistency), [`symmetry`]
-//! (mutual second-best matches on one shape), and [`orient`] (a refinement that breaks
-//! the left-right ambiguity by the surfaces' orientation). [`match_points`] runs the
-//! method [`MatchParams`] names.
+//! (mutual second-best matches on one shape), [`orient`] (a refinement that breaks
+//! the left-right ambiguity by the surfaces' orientation), and [`zoomout`] (a refinement
+//! through a smooth dense map in the shapes' spectral bases). [`match_points`] runs the
+//! method [`MatchParams`] names, then the refinements it asks for.
 //!
 //! Inputs are plain matrices, so any per-point feature works (LDF, LGA-BoF, SI-HKS):
 //! `features` row-major `n x dim` `f32`, and for the geometric terms the `n x n`
@@ -14,10 +15,12 @@ pub mod orient;
 pub mod raw;
 pub mod spectral;
 pub mod symmetry;
+pub mod zoomout;
 
 use crate::error::{Error, Result};
 pub use orient::OrientParams;
 pub use spectral::SpectralParams;
+pub use zoomout::ZoomOutParams;
 
 /// One correspondence: feature point `source` of the first shape (an index into its
 /// points) to `target` of the second, with a confidence in `[0, 1]` (see each method).
@@ -43,6 +46,17 @@ pub struct PointSet<'a> {
     /// test is not used.
     pub positions: &'a [[f64; 3]],
     pub normals: &'a [[f64; 3]],
+    /// The shape's spectral basis and the points' vertices, for the ZoomOut refinement;
+    /// `None` when it is not used.
+    pub surface: Option<Surface<'a>>,
+}
+
+/// What the ZoomOut refinement needs of a shape besides its points.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface<'a> {
+    pub basis: zoomout::Basis<'a>,
+    /// Per point, its vertex (a row of the basis).
+    pub vertices: &'a [u32],
 }
 
 impl<'a> PointSet<'a> {
@@ -55,6 +69,7 @@ impl<'a> PointSet<'a> {
             diameter: 0.0,
             positions: &[],
             normals: &[],
+            surface: None,
         }
     }
 
@@ -72,6 +87,14 @@ impl<'a> PointSet<'a> {
         PointSet {
             positions,
             normals,
+            ..self
+        }
+    }
+
+    /// With the shape's spectral basis and the points' vertices (for ZoomOut).
+    pub fn with_surface(self, basis: zoomout::Basis<'a>, vertices: &'a [u32]) -> PointSet<'a> {
+        PointSet {
+            surface: Some(Surface { basis, vertices }),
             ..self
         }
     }
@@ -182,6 +205,12 @@ pub struct MatchParams {
     /// `None` leaves them as they are. Needs the points' geometry. Default: on, with
     /// [`OrientParams::default`].
     pub orient: Option<OrientParams>,
+    /// Then refine the map by ZoomOut ([`zoomout::refine`]): every point of the first
+    /// shape is matched again through a smooth dense map seeded by the matches so far.
+    /// Needs both shapes' [`Surface`]. Default: off (it needs the bases, which
+    /// extraction keeps only when asked; on SCAPE it lifts strict accuracy at 0.08 D by
+    /// 3 to 9 points after the orientation refinement: README, "Evaluation").
+    pub zoomout: Option<ZoomOutParams>,
 }
 
 impl Default for MatchParams {
@@ -195,6 +224,7 @@ impl Default for MatchParams {
             // On by default: on SCAPE it lifts strict accuracy at 0.08 D from about 50%
             // to 80-85% (README, "Evaluation").
             orient: Some(OrientParams::default()),
+            zoomout: None,
         }
     }
 }
@@ -206,15 +236,46 @@ pub fn match_points(a: &PointSet, b: &PointSet, params: &MatchParams) -> Result<
     if let Some(o) = &params.orient {
         o.validate()?;
     }
+    if let Some(z) = &params.zoomout {
+        z.validate()?;
+        if a.surface.is_none() || b.surface.is_none() {
+            return Err(Error::InvalidArgument(
+                "ZoomOut needs both shapes' spectral bases (extract the features with the \
+                 basis)"
+                    .into(),
+            ));
+        }
+    }
     let matches = match params.method {
         MatchMethod::Raw => raw::raw_matches(a, b, false)?,
         MatchMethod::Mutual => raw::raw_matches(a, b, true)?,
         MatchMethod::Spectral => spectral::spectral_matches(a, b, &params.spectral)?,
     };
-    match &params.orient {
-        Some(o) => orient::refine(a, b, &matches, o),
+    let matches = match &params.orient {
+        Some(o) => orient::refine(a, b, &matches, o)?,
+        None => matches,
+    };
+    match &params.zoomout {
+        Some(z) => zoomout::refine(a, b, &matches, z),
         None => Ok(matches),
     }
+}
+
+/// Every match's source a point of `a` and its target a point of `b`.
+fn check_matches(a: &PointSet, b: &PointSet, matches: &[Match]) -> Result<()> {
+    if let Some(m) = matches
+        .iter()
+        .find(|m| m.source as usize >= a.len() || m.target as usize >= b.len())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "match {} -> {} is out of range ({} and {} points)",
+            m.source,
+            m.target,
+            a.len(),
+            b.len()
+        )));
+    }
+    Ok(())
 }
 
 fn same_dim(a: &PointSet, b: &PointSet) -> Result<()> {

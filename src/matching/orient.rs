@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 
-use super::{nearest, same_dim, Match, PointSet};
+use super::{check_matches, nearest, same_dim, Match, PointSet};
 use crate::error::{Error, Result};
 use crate::mesh::geometry::{cross, dot, norm, sub};
 
@@ -151,18 +151,7 @@ pub fn refine(
     a.validate_frames("first shape")?;
     b.validate_frames("second shape")?;
     same_dim(a, b)?;
-    if let Some(m) = matches
-        .iter()
-        .find(|m| m.source as usize >= a.len() || m.target as usize >= b.len())
-    {
-        return Err(Error::InvalidArgument(format!(
-            "match {} -> {} is out of range ({} and {} points)",
-            m.source,
-            m.target,
-            a.len(),
-            b.len()
-        )));
-    }
+    check_matches(a, b, matches)?;
     let candidates = nearest(a, b, params.candidates.min(b.len()), |_, _| false);
     let inv_s2 = 1.0 / (params.sigma * params.sigma);
     let mut current = matches.to_vec();
@@ -249,6 +238,12 @@ pub fn refine(
 /// the orientation-consistent ones. A mirrored or scrambled map scores low; [`refine`]
 /// returns the best-scoring of its input and its rounds, so it never makes a map worse
 /// by this measure.
+/// [`quality`] of `matches` with their orientation scores computed here.
+pub fn map_quality(a: &PointSet, b: &PointSet, matches: &[Match], params: &OrientParams) -> f64 {
+    let scores = orientation_scores(a, b, matches, params);
+    quality(a, b, matches, &scores, params)
+}
+
 fn quality(
     a: &PointSet,
     b: &PointSet,

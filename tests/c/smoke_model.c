@@ -135,7 +135,7 @@ static void test_extract(const LdfModel *model, LdfMesh *m, LdfMesh *m2) {
 
     CHECK(ldf_extract_params_default(&ep) == LDF_OK);
     CHECK(ep.kind == LDF_FEATURE_LDF && ep.vertices == NULL && ep.n_vertices == 0 && ep.geometry == 1);
-    CHECK(ep.progress == NULL && ep.progress_user_data == NULL);
+    CHECK(ep.progress == NULL && ep.progress_user_data == NULL && ep.basis == 0);
     EXPECT_ERR(ldf_extract_params_default(NULL), LDF_ERR_NULL, "out");
 
     /* The model's own samples, NULL params. */
@@ -205,6 +205,9 @@ static void test_extract(const LdfModel *model, LdfMesh *m, LdfMesh *m2) {
     q = ep;
     q.geometry = 2;
     EXPECT_ERR(ldf_extract(model, m, &q, &untouched), LDF_ERR_INVALID_ARG, "geometry");
+    q = ep;
+    q.basis = -1;
+    EXPECT_ERR(ldf_extract(model, m, &q, &untouched), LDF_ERR_INVALID_ARG, "basis");
     q = ep;
     q.vertices = NULL;
     EXPECT_ERR(ldf_extract(model, m, &q, &untouched), LDF_ERR_NULL, "vertices");
@@ -285,6 +288,8 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     CHECK(mp.spectral.min_confidence >= 0 && mp.spectral.min_confidence < 1);
     CHECK(mp.orientation.radius > 0 && mp.orientation.radius <= 1 && mp.orientation.neighbours >= 2);
     CHECK(mp.orientation.candidates >= 1 && mp.orientation.sigma > 0 && mp.orientation.iterations >= 1);
+    CHECK(mp.zoomout == 0 && mp.zoomout_params.k_start >= 1 && mp.zoomout_params.k_end >= mp.zoomout_params.k_start);
+    CHECK(mp.zoomout_params.step >= 1 && mp.zoomout_params.samples >= 1);
     EXPECT_ERR(ldf_match_params_default(NULL), LDF_ERR_NULL, "out");
 
     CHECK(ldf_extract(model, ma, NULL, &a) == LDF_OK && ldf_extract(model, mb, NULL, &b) == LDF_OK);
@@ -319,6 +324,36 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     q.method = LDF_MATCH_SPECTRAL;
     CHECK(ldf_match(a, b, &q, &again) == LDF_OK && ldf_matches_count(again) == SAMPLES);
     ldf_matches_free(again);
+
+    /* ZoomOut after the orientation test: needs both shapes' bases. */
+    {
+        LdfExtractParams with_basis;
+        LdfFeatures *a_basis = NULL, *b_basis = NULL;
+        CHECK(ldf_extract_params_default(&with_basis) == LDF_OK);
+        with_basis.basis = 1;
+        CHECK(ldf_extract(model, ma, &with_basis, &a_basis) == LDF_OK && ldf_extract(model, mb, &with_basis, &b_basis) == LDF_OK);
+        CHECK(ldf_features_has_basis(a_basis) == 1 && ldf_features_has_basis(a) == 0 && ldf_features_has_basis(NULL) == 0);
+        CHECK(same_features(a, a_basis));
+        q = mp;
+        q.zoomout = 1;
+        q.zoomout_params.k_end = 20; /* the smoke model's spectrum is small */
+        CHECK(ldf_match(a_basis, b_basis, &q, &again) == LDF_OK && ldf_matches_count(again) == SAMPLES);
+        CHECK(ldf_matches_get(again, NULL, NULL, conf2, SAMPLES) == LDF_OK);
+        for (i = 0, ok = 1; i < SAMPLES; ++i) if (!(conf2[i] >= 0 && conf2[i] <= 1)) ok = 0;
+        CHECK(ok);
+        ldf_matches_free(again);
+        EXPECT_ERR(ldf_match(a, b_basis, &q, &untouched), LDF_ERR_INVALID_ARG, "basis");
+        q.zoomout_params.step = 0;
+        EXPECT_ERR(ldf_match(a_basis, b_basis, &q, &untouched), LDF_ERR_INVALID_ARG, "step");
+        q.zoomout_params.step = 1;
+        q.zoomout_params.k_end = 100000;
+        EXPECT_ERR(ldf_match(a_basis, b_basis, &q, &untouched), LDF_ERR_INVALID_ARG, "eigenvectors");
+        q.zoomout_params.k_end = 20;
+        q.zoomout = 2;
+        EXPECT_ERR(ldf_match(a_basis, b_basis, &q, &untouched), LDF_ERR_INVALID_ARG, "zoomout");
+        ldf_features_free(a_basis);
+        ldf_features_free(b_basis);
+    }
 
     /* The refinement is on by default and needs geometry: features without it say so. */
     q = mp;

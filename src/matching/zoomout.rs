@@ -1,0 +1,470 @@
+//! Dense refinement of a sparse correspondence by ZoomOut (Melzi et al., "ZoomOut:
+//! spectral upsampling for efficient shape correspondence", SIGGRAPH Asia 2019).
+//!
+//! A map `T: A -> B` pulls functions back, `f -> f o T`; in the shapes' Laplace–Beltrami
+//! bases (the first `k` eigenvectors, `M`-orthonormal) it is the `k x k` matrix `C` with
+//! `Phi_A C ~ Phi_B[T]` (row `x` of `Phi_A C` is approximately the spectral embedding of
+//! `T(x)`). ZoomOut alternates the two views while it raises `k`: the pointwise map from
+//! `C` (each point of `A` goes to the nearest row of `Phi_B` to its row of `Phi_A C`),
+//! then `C` one size up, fitted by least squares to that map. Started at a small `k`, where a
+//! noisy or partly wrong start still fits a good `C`, it ends with a smooth, near-isometric
+//! map at the full `k`: the matches' local errors go (a sparse start lands wherever its
+//! feature space put it; ZoomOut's map follows the shapes' intrinsic geometry).
+//!
+//! What it cannot do: leave the start's basin. A start that is mostly mirrored or turned
+//! stays so (intrinsic bases cannot tell a left hand from a right one); the caller's
+//! orientation-aware start ([`super::orient`]) is what decides that.
+//!
+//! Cost: the iterations run on `samples` points of each shape (spread by a stride over
+//! the vertex order, weighted by vertex area), so each is one `samples x samples x k`
+//! product; the final map of the caller's points is against every vertex of `B`.
+
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Mat, MatRef, Side};
+use rayon::prelude::*;
+
+use super::{check_matches, Match, PointSet};
+use crate::error::{Error, Result};
+
+/// A shape's spectral basis as ZoomOut reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Basis<'a> {
+    /// `n x width`, row-major: row `i` holds `phi_0(i) .. phi_{width-1}(i)`,
+    /// `M`-orthonormal columns, eigenvalues ascending.
+    pub eigenvectors: &'a [f64],
+    pub width: usize,
+    /// Lumped vertex areas (`n`), the least-squares weights.
+    pub mass: &'a [f64],
+}
+
+impl Basis<'_> {
+    fn n(&self) -> usize {
+        self.mass.len()
+    }
+
+    fn validate(&self, what: &str, k: usize) -> Result<()> {
+        let n = self.n();
+        if n == 0 || self.width == 0 || self.eigenvectors.len() != n * self.width {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: {} eigenvector values for {n} vertices and {} eigenvectors",
+                self.eigenvectors.len(),
+                self.width
+            )));
+        }
+        if self.width < k {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: ZoomOut up to k = {k} needs that many eigenvectors, the basis has {}",
+                self.width
+            )));
+        }
+        if let Some(x) = self.mass.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: vertex area {x} is not finite and positive"
+            )));
+        }
+        if self.eigenvectors.iter().any(|x| !x.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: an eigenvector value is not finite"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The first `k` columns of rows `rows`, packed `rows.len() x k`.
+    fn rows(&self, rows: &[u32], k: usize) -> Mat<f64> {
+        Mat::from_fn(rows.len(), k, |i, j| {
+            self.eigenvectors[rows[i] as usize * self.width + j]
+        })
+    }
+}
+
+/// What [`zoomout`] does. Defaults: `k` from 6 to 40 one function at a time, 1000
+/// points per shape (chosen with `examples/match_study.rs` on 40 SCAPE test pairs:
+/// steps of 2 lost 5 points of strict accuracy, 2000 points or `k` up to 60 gained
+/// nothing).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ZoomOutParams {
+    /// The basis size of the fit to the start (the seeds): small enough that a partly
+    /// wrong start still gives the right coarse map.
+    pub k_start: usize,
+    /// The final basis size (at most the bases' width).
+    pub k_end: usize,
+    /// Basis functions added per iteration.
+    pub step: usize,
+    /// Points per shape in the iterations (all vertices when the mesh has fewer).
+    pub samples: usize,
+}
+
+impl Default for ZoomOutParams {
+    fn default() -> Self {
+        ZoomOutParams {
+            k_start: 6,
+            k_end: 40,
+            step: 1,
+            samples: 1000,
+        }
+    }
+}
+
+impl ZoomOutParams {
+    pub fn validate(&self) -> Result<()> {
+        if self.k_start == 0 || self.k_end < self.k_start {
+            return Err(Error::InvalidArgument(format!(
+                "ZoomOut k from {} to {}: need 1 <= k_start <= k_end",
+                self.k_start, self.k_end
+            )));
+        }
+        if self.step == 0 {
+            return Err(Error::InvalidArgument(
+                "ZoomOut step must be at least 1".into(),
+            ));
+        }
+        if self.samples == 0 {
+            return Err(Error::InvalidArgument(
+                "ZoomOut samples must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The result of [`zoomout`]: the functional map at the final size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FunctionalMap {
+    pub k: usize,
+    /// `k x k`, row-major, with `Phi_A C ~ Phi_B[T]`.
+    pub c: Vec<f64>,
+}
+
+/// Rows of the query block per product (fixed, so results do not depend on threads).
+const QUERY_BLOCK: usize = 64;
+
+/// For each row of `queries` (`q x k`), the index of the nearest row of `targets`
+/// (`t x k`), ties to the lower index, with the squared distances to the nearest and the
+/// second nearest (infinite when there is one target).
+fn nearest_rows(queries: MatRef<'_, f64>, targets: MatRef<'_, f64>) -> Vec<(u32, f64, f64)> {
+    let (q, t) = (queries.nrows(), targets.nrows());
+    let norms = |m: MatRef<'_, f64>| -> Vec<f64> {
+        (0..m.nrows())
+            .map(|j| (0..m.ncols()).map(|c| m[(j, c)].powi(2)).sum())
+            .collect()
+    };
+    let target_norms = norms(targets);
+    let query_norms = norms(queries);
+    let blocks: Vec<usize> = (0..q).step_by(QUERY_BLOCK).collect();
+    blocks
+        .par_iter()
+        .flat_map_iter(|&r0| {
+            let r = QUERY_BLOCK.min(q - r0);
+            let mut g = Mat::<f64>::zeros(r, t);
+            crate::linalg::gemm(
+                g.as_mut(),
+                Accum::Replace,
+                queries.subrows(r0, r),
+                targets.transpose(),
+                1.0,
+            );
+            let (target_norms, query_norms) = (&target_norms, &query_norms);
+            (0..r)
+                .map(move |i| {
+                    let (mut best, mut second) = ((f64::INFINITY, 0u32), f64::INFINITY);
+                    for (j, &nj) in target_norms.iter().enumerate() {
+                        let d = nj - 2.0 * g[(i, j)];
+                        if d < best.0 {
+                            second = best.0;
+                            best = (d, j as u32);
+                        } else if d < second {
+                            second = d;
+                        }
+                    }
+                    let qn = query_norms[r0 + i];
+                    (best.1, (best.0 + qn).max(0.0), (second + qn).max(0.0))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// `C` (`k x k`) minimizing `sum_p w_p |Phi_A[p] C - Phi_B[t_p]|^2`. A ridge of `1e-9` of
+/// the Gram's mean diagonal keeps it solvable when the points cannot tell two functions
+/// apart.
+fn fit(
+    a: &Basis,
+    b: &Basis,
+    points: &[u32],
+    targets: &[u32],
+    weights: &[f64],
+    k: usize,
+) -> Result<Mat<f64>> {
+    let pa = a.rows(points, k);
+    let pb = b.rows(targets, k);
+    let wa = Mat::from_fn(points.len(), k, |i, j| weights[i] * pa[(i, j)]);
+    let mut gram = Mat::<f64>::zeros(k, k);
+    crate::linalg::gemm(
+        gram.as_mut(),
+        Accum::Replace,
+        wa.transpose(),
+        pa.as_ref(),
+        1.0,
+    );
+    let ridge = 1e-9 * (0..k).map(|i| gram[(i, i)]).sum::<f64>() / k as f64;
+    for i in 0..k {
+        gram[(i, i)] += ridge.max(f64::MIN_POSITIVE);
+    }
+    let mut rhs = Mat::<f64>::zeros(k, k);
+    crate::linalg::gemm(
+        rhs.as_mut(),
+        Accum::Replace,
+        wa.transpose(),
+        pb.as_ref(),
+        1.0,
+    );
+    let llt = gram.llt(Side::Lower).map_err(|_| {
+        Error::Numerical("ZoomOut: the least-squares Gram matrix is not positive definite".into())
+    })?;
+    Ok(llt.solve(rhs))
+}
+
+/// `count` vertices of an `n`-vertex mesh spread by a stride (all when `count >= n`).
+fn stride_points(n: usize, count: usize) -> Vec<u32> {
+    if count >= n {
+        return (0..n as u32).collect();
+    }
+    (0..count).map(|i| (i * n / count) as u32).collect()
+}
+
+/// Refines the correspondence `seeds` (vertex of `A`, vertex of `B`) into a functional
+/// map of size `params.k_end`. Deterministic whatever the thread count.
+pub fn zoomout(
+    a: &Basis,
+    b: &Basis,
+    seeds: &[(u32, u32)],
+    params: &ZoomOutParams,
+) -> Result<FunctionalMap> {
+    params.validate()?;
+    a.validate("first shape", params.k_end)?;
+    b.validate("second shape", params.k_end)?;
+    let start = FunctionalMap::fit_seeds(a, b, seeds, params.k_start)?;
+    zoomout_from(a, b, &start, params)
+}
+
+/// ZoomOut from the functional map `start` (of any size up to `params.k_end`).
+pub fn zoomout_from(
+    a: &Basis,
+    b: &Basis,
+    start: &FunctionalMap,
+    params: &ZoomOutParams,
+) -> Result<FunctionalMap> {
+    params.validate()?;
+    a.validate("first shape", params.k_end)?;
+    b.validate("second shape", params.k_end)?;
+    let mut k = start.k;
+    if k == 0 || k > params.k_end || start.c.len() != k * k {
+        return Err(Error::InvalidArgument(format!(
+            "a start map of size {k} ({} values) for ZoomOut up to {}",
+            start.c.len(),
+            params.k_end
+        )));
+    }
+    let mut c = Mat::from_fn(k, k, |i, j| start.c[i * k + j]);
+    let points = stride_points(a.n(), params.samples);
+    let weights: Vec<f64> = points.iter().map(|&p| a.mass[p as usize]).collect();
+    let candidates = stride_points(b.n(), params.samples);
+    while k < params.k_end {
+        let targets = map_on(a, b, &c, k, &points, &candidates);
+        k = (k + params.step).min(params.k_end);
+        c = fit(a, b, &points, &targets, &weights, k)?;
+    }
+    Ok(FunctionalMap::from_mat(&c))
+}
+
+/// The images of `points` of `A` among `candidates` of `B` by the functional map `c`:
+/// the candidate `y` whose `Phi_B[y] C^T` is nearest to `Phi_A[x]`, as an index into
+/// `candidates`, with the squared distances to it and to the second nearest. (Pushing
+/// `B`'s embedding through `C^T`, rather than `A`'s through `C`, is what makes the
+/// iterations converge: seeded by the ground truth at `k = 6`, the other form ended at
+/// 84% within 0.08 D on 40 SCAPE pairs, this one at 94-96%; pyFM's `FM_to_p2p` does the
+/// same.)
+fn nearest_under(
+    a: &Basis,
+    b: &Basis,
+    c: &Mat<f64>,
+    k: usize,
+    points: &[u32],
+    candidates: &[u32],
+) -> Vec<(u32, f64, f64)> {
+    let queries = a.rows(points, k);
+    let pb = b.rows(candidates, k);
+    let mut targets = Mat::<f64>::zeros(candidates.len(), k);
+    crate::linalg::gemm(
+        targets.as_mut(),
+        Accum::Replace,
+        pb.as_ref(),
+        c.transpose(),
+        1.0,
+    );
+    nearest_rows(queries.as_ref(), targets.as_ref())
+}
+
+/// [`nearest_under`] as vertices of `B`.
+fn map_on(
+    a: &Basis,
+    b: &Basis,
+    c: &Mat<f64>,
+    k: usize,
+    points: &[u32],
+    candidates: &[u32],
+) -> Vec<u32> {
+    nearest_under(a, b, c, k, points, candidates)
+        .into_iter()
+        .map(|(j, _, _)| candidates[j as usize])
+        .collect()
+}
+
+impl FunctionalMap {
+    fn from_mat(c: &Mat<f64>) -> FunctionalMap {
+        let k = c.nrows();
+        FunctionalMap {
+            k,
+            c: (0..k * k).map(|i| c[(i / k, i % k)]).collect(),
+        }
+    }
+
+    /// The least-squares map of size `k` of the matches `seeds` (vertex of `A`, vertex
+    /// of `B`), each weighted by its vertex area on `A`.
+    pub fn fit_seeds(
+        a: &Basis,
+        b: &Basis,
+        seeds: &[(u32, u32)],
+        k: usize,
+    ) -> Result<FunctionalMap> {
+        a.validate("first shape", k)?;
+        b.validate("second shape", k)?;
+        if seeds.is_empty() {
+            return Err(Error::InvalidArgument(
+                "ZoomOut needs at least one seed match".into(),
+            ));
+        }
+        if let Some(&(x, y)) = seeds
+            .iter()
+            .find(|&&(x, y)| x as usize >= a.n() || y as usize >= b.n())
+        {
+            return Err(Error::InvalidArgument(format!(
+                "seed match {x} -> {y} is out of range (the shapes have {} and {} vertices)",
+                a.n(),
+                b.n()
+            )));
+        }
+        let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
+        let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
+        Ok(FunctionalMap::from_mat(&fit(a, b, &sa, &sb, &weights, k)?))
+    }
+
+    /// The image on `B` (a vertex) of each of `points` of `A`, the nearest vertex of `B`
+    /// in the spectral embedding.
+    pub fn map_points(&self, a: &Basis, b: &Basis, points: &[u32]) -> Result<Vec<u32>> {
+        let all: Vec<u32> = (0..b.n() as u32).collect();
+        self.map_points_to(a, b, points, &all)
+    }
+
+    /// The image of each of `points` of `A` among `candidates` (vertices of `B`), the
+    /// nearest in the spectral embedding, as an index into `candidates`.
+    pub fn map_points_to(
+        &self,
+        a: &Basis,
+        b: &Basis,
+        points: &[u32],
+        candidates: &[u32],
+    ) -> Result<Vec<u32>> {
+        Ok(self
+            .nearest_candidates(a, b, points, candidates)?
+            .into_iter()
+            .map(|(j, _, _)| j)
+            .collect())
+    }
+
+    /// [`FunctionalMap::map_points_to`] with the squared embedding distances to the
+    /// nearest and the second nearest candidate.
+    fn nearest_candidates(
+        &self,
+        a: &Basis,
+        b: &Basis,
+        points: &[u32],
+        candidates: &[u32],
+    ) -> Result<Vec<(u32, f64, f64)>> {
+        a.validate("first shape", self.k)?;
+        b.validate("second shape", self.k)?;
+        if let Some(&p) = points.iter().find(|&&p| p as usize >= a.n()) {
+            return Err(Error::InvalidArgument(format!(
+                "point {p} is out of range (the first shape has {} vertices)",
+                a.n()
+            )));
+        }
+        if let Some(&p) = candidates.iter().find(|&&p| p as usize >= b.n()) {
+            return Err(Error::InvalidArgument(format!(
+                "candidate {p} is out of range (the second shape has {} vertices)",
+                b.n()
+            )));
+        }
+        if candidates.is_empty() {
+            return Err(Error::InvalidArgument(
+                "no candidate vertex on the second shape".into(),
+            ));
+        }
+        let k = self.k;
+        let c = Mat::from_fn(k, k, |i, j| self.c[i * k + j]);
+        Ok(nearest_under(a, b, &c, k, points, candidates))
+    }
+}
+
+/// The matching refinement: ZoomOut seeded by `matches` (points of `a` to points of
+/// `b`), then every point of `a` matched to the point of `b` nearest in the final
+/// map's spectral embedding, with confidence `1 - d_1 / d_2` (squared embedding
+/// distances to the nearest and the second nearest point of `b`). Both point sets need
+/// their [`super::Surface`].
+pub fn refine(
+    a: &PointSet,
+    b: &PointSet,
+    matches: &[Match],
+    params: &ZoomOutParams,
+) -> Result<Vec<Match>> {
+    let (Some(sa), Some(sb)) = (a.surface, b.surface) else {
+        return Err(Error::InvalidArgument(
+            "ZoomOut needs both shapes' spectral bases".into(),
+        ));
+    };
+    for (what, s, p) in [("first", &sa, a), ("second", &sb, b)] {
+        if s.vertices.len() != p.len() {
+            return Err(Error::InvalidArgument(format!(
+                "{what} shape: {} point vertices for {} points",
+                s.vertices.len(),
+                p.len()
+            )));
+        }
+    }
+    check_matches(a, b, matches)?;
+    let seeds: Vec<(u32, u32)> = matches
+        .iter()
+        .map(|m| {
+            (
+                sa.vertices[m.source as usize],
+                sb.vertices[m.target as usize],
+            )
+        })
+        .collect();
+    let map = zoomout(&sa.basis, &sb.basis, &seeds, params)?;
+    let near = map.nearest_candidates(&sa.basis, &sb.basis, sa.vertices, sb.vertices)?;
+    Ok(near
+        .into_iter()
+        .enumerate()
+        .map(|(i, (j, d1, d2))| Match {
+            source: i as u32,
+            target: j,
+            confidence: if d2 > 0.0 && d2.is_finite() {
+                (1.0 - d1 / d2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
+        })
+        .collect())
+}
