@@ -412,19 +412,26 @@ fn main() {
                     // pair is the start's fault or the refinement's.
                     let (a, b) = (&extracted[*x], &extracted[*y]);
                     let oracle = oracle_matches(&ds, a, b);
+                    let truth_orientation = std::sync::Mutex::new(0.0);
                     let from_truth = pair_errors_with(&ds, a, b, v.feature, |pa, pb| {
-                        refine(pa, pb, &oracle, v.params.orient.as_ref().unwrap_or(&OrientParams::default()))
+                        let o = v.params.orient.clone().unwrap_or_default();
+                        let sc = orientation_scores(pa, pb, &oracle, &o);
+                        *truth_orientation.lock().unwrap() =
+                            sc.iter().sum::<f64>() / sc.len().max(1) as f64;
+                        refine(pa, pb, &oracle, &o)
                     })
                     .unwrap_or_else(|e| panic!("{e}"))
                     .0;
+                    let truth_orientation = truth_orientation.into_inner().unwrap();
                     let name = |p: usize| ds.shapes[test[p]].name.clone();
                     println!(
-                        "pair {ji} {} -> {}: strict {:.1}%, mirror-only {:.1}%; refined from the truth: strict {:.1}%",
+                        "pair {ji} {} -> {}: strict {:.1}%, mirror-only {:.1}%; refined from the truth: strict {:.1}%; the truth's mean orientation score {:.2}",
                         name(*x),
                         name(*y),
                         100.0 * fraction(&s, h),
                         100.0 * mirror_only,
-                        100.0 * fraction(&from_truth, h)
+                        100.0 * fraction(&from_truth, h),
+                        truth_orientation
                     );
                 }
                 (class.clone(), fraction(&s, h), fraction(&m, h), mirror_only)
