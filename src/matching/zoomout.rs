@@ -5,11 +5,12 @@
 //! bases (the first `k` eigenvectors, `M`-orthonormal) it is the `k x k` matrix `C` with
 //! `Phi_A C ~ Phi_B[T]` (row `x` of `Phi_A C` is approximately the spectral embedding of
 //! `T(x)`). ZoomOut alternates the two views while it raises `k`: the pointwise map from
-//! `C` (each point of `A` goes to the nearest row of `Phi_B` to its row of `Phi_A C`),
-//! then `C` one size up, fitted by least squares to that map. Started at a small `k`, where a
-//! noisy or partly wrong start still fits a good `C`, it ends with a smooth, near-isometric
-//! map at the full `k`: the matches' local errors go (a sparse start lands wherever its
-//! feature space put it; ZoomOut's map follows the shapes' intrinsic geometry).
+//! `C` (each point `x` of `A` goes to the vertex `y` of `B` whose row of `Phi_B C^T` is
+//! nearest to `Phi_A[x]`), then `C` one size up, fitted by least squares to that map.
+//! Started at a small `k`, where a noisy or partly wrong start still fits a good `C`, it
+//! ends with a smooth, near-isometric map at the full `k`: the matches' local errors go
+//! (a sparse start lands wherever its feature space put it; ZoomOut's map follows the
+//! shapes' intrinsic geometry).
 //!
 //! What it cannot do: leave the start's basin. A start that is mostly mirrored or turned
 //! stays so (intrinsic bases cannot tell a left hand from a right one); the caller's
@@ -17,7 +18,9 @@
 //!
 //! Cost: the iterations run on `samples` points of each shape (spread by a stride over
 //! the vertex order, weighted by vertex area), so each is one `samples x samples x k`
-//! product; the final map of the caller's points is against every vertex of `B`.
+//! product; the final map of the caller's points is against the candidates they name
+//! (every vertex of `B` for [`FunctionalMap::map_points`], `B`'s points for [`refine`]).
+//! About 0.15-0.25 s per SCAPE pair (12.5k vertices) on 2 threads.
 
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatRef, Side};
