@@ -111,8 +111,9 @@ pub struct LdfMatchParams {
     /// the point of the second nearest to its image under a smooth dense map seeded by
     /// the matches so far (confidence `1 - d1 / d2` of the spectral embedding
     /// distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
-    /// On SCAPE it added 3 to 9 points of strict accuracy after the orientation test.
-    /// 0: no ZoomOut (the default).
+    /// It helps near-isometric pairs only (strict accuracy after the orientation test:
+    /// SCAPE +4 to +7 points for LDF and LGA-BoF, TOSCA -1.5 to 0, FAUST across
+    /// people -7 to +0.4). 0: no ZoomOut (the default).
     pub zoomout: i32,
     /// Used when `zoomout` is 1.
     pub zoomout_params: LdfZoomOutParams,

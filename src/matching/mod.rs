@@ -207,9 +207,11 @@ pub struct MatchParams {
     pub orient: Option<OrientParams>,
     /// Then refine the map by ZoomOut ([`zoomout::refine`]): every point of the first
     /// shape is matched again through a smooth dense map seeded by the matches so far.
-    /// Needs both shapes' [`Surface`]. Default: off (it needs the bases, which
-    /// extraction keeps only when asked; on SCAPE it lifts strict accuracy at 0.08 D by
-    /// 3 to 9 points after the orientation refinement: README, "Evaluation").
+    /// Needs both shapes' [`Surface`]. Default: off: it needs the bases, which
+    /// extraction keeps only when asked, and it helps near-isometric pairs only (after
+    /// the orientation refinement, strict accuracy: SCAPE +4 to +7 points for LDF and
+    /// LGA-BoF, 0 for SI-HKS; TOSCA -1.5 to 0; FAUST, across people, -7 to +0.4:
+    /// README, "Evaluation").
     pub zoomout: Option<ZoomOutParams>,
 }
 
