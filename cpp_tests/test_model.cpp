@@ -291,8 +291,11 @@ int main(int, char** argv) {
   CHECK(acc_zoom >= acc_orient_raw - 0.05, "ZoomOut does not lose to its seeds: " + num(acc_zoom) +
                                                 " vs " + num(acc_orient_raw));
   LdfMatches* no_basis = nullptr;
-  CHECK(ldf_match(fa.get(), fb.get(), &mp, &no_basis) == LDF_ERR_INVALID_ARG && no_basis == nullptr,
-        "ZoomOut without the bases is refused: " + last_error());
+  const LdfStatus no_basis_status = ldf_match(fa.get(), fb.get(), &mp, &no_basis);
+  const std::string no_basis_message = last_error();
+  CHECK(no_basis_status == LDF_ERR_INVALID_ARG && no_basis == nullptr &&
+            no_basis_message.find("bases") != std::string::npos,
+        "ZoomOut without the bases is refused: " + no_basis_message);
   mp.zoomout = 0;
   std::printf("    extraction and matching in %.2f s\n", seconds_since(t_match));
 
