@@ -193,3 +193,101 @@ fn zoomout_refuses_bad_input() {
         .to_string()
         .contains("out of range"));
 }
+
+/// Through `match_points`: raw matches of every 7th vertex by a feature that is the
+/// vertex's own number (so the raw map is the identity) except on a third of the points,
+/// whose features are swapped with a point a quarter of the list away; ZoomOut after the
+/// raw matches puts nearly all of them back.
+#[test]
+fn match_points_with_zoomout_repairs_wrong_raw_matches() {
+    use ldf::matching::{match_points, MatchMethod, MatchParams, PointSet};
+    let a = shape([0.3, -0.5, 0.4]);
+    let b = shape([-0.4, 0.6, -0.2]);
+    let points: Vec<u32> = (0..a.mass.len() as u32).step_by(7).collect();
+    let m = points.len();
+    let fa: Vec<f32> = (0..m).map(|i| i as f32).collect();
+    let fb: Vec<f32> = (0..m)
+        .map(|i| {
+            if i % 3 == 0 {
+                ((i + m / 4) % m) as f32
+            } else {
+                i as f32
+            }
+        })
+        .collect();
+    let pa = PointSet::new(&fa, 1).with_surface(basis(&a), &points);
+    let pb = PointSet::new(&fb, 1).with_surface(basis(&b), &points);
+    let mut params = MatchParams {
+        method: MatchMethod::Raw,
+        orient: None,
+        zoomout: None,
+        ..MatchParams::default()
+    };
+    let right = |matches: &[ldf::matching::Match]| {
+        matches.iter().filter(|x| x.source == x.target).count() as f64 / m as f64
+    };
+    let raw = right(&match_points(&pa, &pb, &params).unwrap());
+    params.zoomout = Some(ZoomOutParams {
+        k_end: 30,
+        samples: 400,
+        ..ZoomOutParams::default()
+    });
+    let refined = match_points(&pa, &pb, &params).unwrap();
+    assert_eq!(refined.len(), m);
+    assert!(refined
+        .iter()
+        .enumerate()
+        .all(|(i, x)| x.source == i as u32 && (0.0..=1.0).contains(&x.confidence)));
+    let zoomed = right(&refined);
+    println!("raw {raw:.3}, raw + ZoomOut {zoomed:.3} of {m} points on the true point");
+    assert!(raw < 0.7, "raw {raw:.3}");
+    assert!(zoomed >= 0.9, "raw + ZoomOut {zoomed:.3}");
+
+    // Refusals: a shape without its basis, a basis whose point list is not the points'.
+    let bare = PointSet::new(&fb, 1);
+    let message = match_points(&pa, &bare, &params).unwrap_err().to_string();
+    assert!(message.contains("bases"), "{message}");
+    let short = PointSet::new(&fb, 1).with_surface(basis(&b), &points[1..]);
+    let message = match_points(&pa, &short, &params).unwrap_err().to_string();
+    assert!(message.contains("point vertices"), "{message}");
+}
+
+#[test]
+fn zoomout_from_and_map_points_to_refuse_bad_input() {
+    use ldf::matching::zoomout::zoomout_from;
+    let a = shape([0.0, 0.0, 0.0]);
+    let p = ZoomOutParams {
+        k_end: 10,
+        ..ZoomOutParams::default()
+    };
+    let map = zoomout(&basis(&a), &basis(&a), &[(0, 0), (5, 5), (9, 9)], &p).unwrap();
+    for bad in [
+        FunctionalMap { k: 0, c: vec![] },
+        FunctionalMap {
+            k: 11,
+            c: vec![0.0; 121],
+        },
+        FunctionalMap {
+            k: 3,
+            c: vec![0.0; 8],
+        },
+    ] {
+        let message = zoomout_from(&basis(&a), &basis(&a), &bad, &p)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("start map"), "{message}");
+    }
+    let n = a.mass.len() as u32;
+    let err = |candidates: &[u32]| {
+        map.map_points_to(&basis(&a), &basis(&a), &[0, 1], candidates)
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(err(&[]).contains("no candidate"));
+    assert!(err(&[0, n]).contains("out of range"));
+    // A valid call answers with indices into the candidates.
+    let images = map
+        .map_points_to(&basis(&a), &basis(&a), &[0, 1], &[7, 0, 1])
+        .unwrap();
+    assert!(images.iter().all(|&j| j < 3));
+}

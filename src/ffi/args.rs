@@ -85,3 +85,14 @@ pub(crate) unsafe fn path_arg<'a>(path: *const std::ffi::c_char) -> Result<&'a s
         .to_str()
         .map_err(|_| Error::InvalidArgument("path is not valid UTF-8".into()))
 }
+
+/// A C `int` used as a boolean: 0 or 1, anything else refused by name.
+pub(crate) fn flag(value: i32, name: &str) -> Result<bool> {
+    match value {
+        0 => Ok(false),
+        1 => Ok(true),
+        other => Err(Error::InvalidArgument(format!(
+            "{name} is {other}: use 0 or 1"
+        ))),
+    }
+}

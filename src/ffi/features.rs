@@ -4,7 +4,7 @@
 
 use std::ffi::c_void;
 
-use super::args::{capacity, out_ptr, read_params, slice_mut};
+use super::args::{capacity, flag, out_ptr, read_params, slice_mut};
 use super::geodesic::working_ids;
 use super::mesh::{mesh_ref, LdfMesh};
 use super::model::{model_ref, LdfModel};
@@ -96,24 +96,8 @@ fn extract_params(p: &LdfExtractParams) -> Result<ExtractParams> {
             )))
         }
     };
-    let geometry = match p.geometry {
-        0 => false,
-        1 => true,
-        other => {
-            return Err(Error::InvalidArgument(format!(
-                "geometry is {other}: use 1 (distances, diameter, positions and normals) or 0"
-            )))
-        }
-    };
-    let basis = match p.basis {
-        0 => false,
-        1 => true,
-        other => {
-            return Err(Error::InvalidArgument(format!(
-                "basis is {other}: use 1 (keep the spectral basis for ZoomOut) or 0"
-            )))
-        }
-    };
+    let geometry = flag(p.geometry, "geometry")?;
+    let basis = flag(p.basis, "basis")?;
     Ok(ExtractParams {
         kind,
         geometry,

@@ -1,7 +1,7 @@
 //! The `LdfMatches` handle: correspondences between two shapes' features (raw, mutual,
 //! spectral, with the optional orientation refinement) and symmetric pairs on one.
 
-use super::args::{capacity, read_params, slice_mut};
+use super::args::{capacity, flag, read_params, slice_mut};
 use super::features::{features_ref, LdfFeatures};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
@@ -166,16 +166,6 @@ fn default_params() -> LdfMatchParams {
         orientation: orient_c(&d.orient.unwrap_or_default()),
         zoomout: i32::from(d.zoomout.is_some()),
         zoomout_params: zoomout_c(&d.zoomout.unwrap_or_default()),
-    }
-}
-
-fn flag(value: i32, name: &str) -> Result<bool> {
-    match value {
-        0 => Ok(false),
-        1 => Ok(true),
-        other => Err(Error::InvalidArgument(format!(
-            "{name} is {other}: use 0 or 1"
-        ))),
     }
 }
 

@@ -202,26 +202,18 @@ fn fit(
     let pa = a.rows(points, k);
     let pb = b.rows(targets, k);
     let wa = Mat::from_fn(points.len(), k, |i, j| weights[i] * pa[(i, j)]);
-    let mut gram = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(
-        gram.as_mut(),
-        Accum::Replace,
-        wa.transpose(),
-        pa.as_ref(),
-        1.0,
-    );
+    // (W Phi_A)^T x, for the normal equations' two sides.
+    let weighted_transpose_times = |x: MatRef<'_, f64>| {
+        let mut out = Mat::<f64>::zeros(k, k);
+        crate::linalg::gemm(out.as_mut(), Accum::Replace, wa.transpose(), x, 1.0);
+        out
+    };
+    let mut gram = weighted_transpose_times(pa.as_ref());
     let ridge = 1e-9 * (0..k).map(|i| gram[(i, i)]).sum::<f64>() / k as f64;
     for i in 0..k {
         gram[(i, i)] += ridge.max(f64::MIN_POSITIVE);
     }
-    let mut rhs = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(
-        rhs.as_mut(),
-        Accum::Replace,
-        wa.transpose(),
-        pb.as_ref(),
-        1.0,
-    );
+    let rhs = weighted_transpose_times(pb.as_ref());
     let llt = gram.llt(Side::Lower).map_err(|_| {
         Error::Numerical("ZoomOut: the least-squares Gram matrix is not positive definite".into())
     })?;
@@ -247,8 +239,8 @@ pub fn zoomout(
     params.validate()?;
     a.validate("first shape", params.k_end)?;
     b.validate("second shape", params.k_end)?;
-    let start = FunctionalMap::fit_seeds(a, b, seeds, params.k_start)?;
-    zoomout_from(a, b, &start, params)
+    let start = fit_seeds(a, b, seeds, params.k_start)?;
+    Ok(FunctionalMap::from_mat(&grow(a, b, start, params)?))
 }
 
 /// ZoomOut from the functional map `start` (of any size up to `params.k_end`).
@@ -261,7 +253,7 @@ pub fn zoomout_from(
     params.validate()?;
     a.validate("first shape", params.k_end)?;
     b.validate("second shape", params.k_end)?;
-    let mut k = start.k;
+    let k = start.k;
     if k == 0 || k > params.k_end || start.c.len() != k * k {
         return Err(Error::InvalidArgument(format!(
             "a start map of size {k} ({} values) for ZoomOut up to {}",
@@ -269,16 +261,46 @@ pub fn zoomout_from(
             params.k_end
         )));
     }
-    let mut c = Mat::from_fn(k, k, |i, j| start.c[i * k + j]);
+    let c = Mat::from_fn(k, k, |i, j| start.c[i * k + j]);
+    Ok(FunctionalMap::from_mat(&grow(a, b, c, params)?))
+}
+
+/// The least-squares map of size `k` of `seeds` (checked against the shapes), each seed
+/// weighted by its vertex area on `A`. The bases must be valid to `k`.
+fn fit_seeds(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize) -> Result<Mat<f64>> {
+    if seeds.is_empty() {
+        return Err(Error::InvalidArgument(
+            "ZoomOut needs at least one seed match".into(),
+        ));
+    }
+    if let Some(&(x, y)) = seeds
+        .iter()
+        .find(|&&(x, y)| x as usize >= a.n() || y as usize >= b.n())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "seed match {x} -> {y} is out of range (the shapes have {} and {} vertices)",
+            a.n(),
+            b.n()
+        )));
+    }
+    let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
+    let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
+    fit(a, b, &sa, &sb, &weights, k)
+}
+
+/// ZoomOut's rounds from `c` up to `params.k_end` (parameters and bases already
+/// checked).
+fn grow(a: &Basis, b: &Basis, mut c: Mat<f64>, params: &ZoomOutParams) -> Result<Mat<f64>> {
+    let mut k = c.nrows();
     let points = stride_points(a.n(), params.samples);
     let weights: Vec<f64> = points.iter().map(|&p| a.mass[p as usize]).collect();
     let candidates = stride_points(b.n(), params.samples);
     while k < params.k_end {
-        let targets = map_on(a, b, &c, k, &points, &candidates);
+        let targets = map_on(a, b, &c, &points, &candidates);
         k = (k + params.step).min(params.k_end);
         c = fit(a, b, &points, &targets, &weights, k)?;
     }
-    Ok(FunctionalMap::from_mat(&c))
+    Ok(c)
 }
 
 /// The images of `points` of `A` among `candidates` of `B` by the functional map `c`:
@@ -292,10 +314,10 @@ fn nearest_under(
     a: &Basis,
     b: &Basis,
     c: &Mat<f64>,
-    k: usize,
     points: &[u32],
     candidates: &[u32],
 ) -> Vec<(u32, f64, f64)> {
+    let k = c.nrows();
     let queries = a.rows(points, k);
     let pb = b.rows(candidates, k);
     let mut targets = Mat::<f64>::zeros(candidates.len(), k);
@@ -310,15 +332,8 @@ fn nearest_under(
 }
 
 /// [`nearest_under`] as vertices of `B`.
-fn map_on(
-    a: &Basis,
-    b: &Basis,
-    c: &Mat<f64>,
-    k: usize,
-    points: &[u32],
-    candidates: &[u32],
-) -> Vec<u32> {
-    nearest_under(a, b, c, k, points, candidates)
+fn map_on(a: &Basis, b: &Basis, c: &Mat<f64>, points: &[u32], candidates: &[u32]) -> Vec<u32> {
+    nearest_under(a, b, c, points, candidates)
         .into_iter()
         .map(|(j, _, _)| candidates[j as usize])
         .collect()
@@ -343,24 +358,7 @@ impl FunctionalMap {
     ) -> Result<FunctionalMap> {
         a.validate("first shape", k)?;
         b.validate("second shape", k)?;
-        if seeds.is_empty() {
-            return Err(Error::InvalidArgument(
-                "ZoomOut needs at least one seed match".into(),
-            ));
-        }
-        if let Some(&(x, y)) = seeds
-            .iter()
-            .find(|&&(x, y)| x as usize >= a.n() || y as usize >= b.n())
-        {
-            return Err(Error::InvalidArgument(format!(
-                "seed match {x} -> {y} is out of range (the shapes have {} and {} vertices)",
-                a.n(),
-                b.n()
-            )));
-        }
-        let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
-        let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
-        Ok(FunctionalMap::from_mat(&fit(a, b, &sa, &sb, &weights, k)?))
+        Ok(FunctionalMap::from_mat(&fit_seeds(a, b, seeds, k)?))
     }
 
     /// The image on `B` (a vertex) of each of `points` of `A`, the nearest vertex of `B`
@@ -397,27 +395,39 @@ impl FunctionalMap {
     ) -> Result<Vec<(u32, f64, f64)>> {
         a.validate("first shape", self.k)?;
         b.validate("second shape", self.k)?;
-        if let Some(&p) = points.iter().find(|&&p| p as usize >= a.n()) {
-            return Err(Error::InvalidArgument(format!(
-                "point {p} is out of range (the first shape has {} vertices)",
-                a.n()
-            )));
-        }
-        if let Some(&p) = candidates.iter().find(|&&p| p as usize >= b.n()) {
-            return Err(Error::InvalidArgument(format!(
-                "candidate {p} is out of range (the second shape has {} vertices)",
-                b.n()
-            )));
-        }
-        if candidates.is_empty() {
-            return Err(Error::InvalidArgument(
-                "no candidate vertex on the second shape".into(),
-            ));
-        }
         let k = self.k;
         let c = Mat::from_fn(k, k, |i, j| self.c[i * k + j]);
-        Ok(nearest_under(a, b, &c, k, points, candidates))
+        nearest_checked(a, b, &c, points, candidates)
     }
+}
+
+/// [`nearest_under`] once `points` and `candidates` are checked against the shapes
+/// (the bases must be valid to the size of `c`).
+fn nearest_checked(
+    a: &Basis,
+    b: &Basis,
+    c: &Mat<f64>,
+    points: &[u32],
+    candidates: &[u32],
+) -> Result<Vec<(u32, f64, f64)>> {
+    if let Some(&p) = points.iter().find(|&&p| p as usize >= a.n()) {
+        return Err(Error::InvalidArgument(format!(
+            "point {p} is out of range (the first shape has {} vertices)",
+            a.n()
+        )));
+    }
+    if let Some(&p) = candidates.iter().find(|&&p| p as usize >= b.n()) {
+        return Err(Error::InvalidArgument(format!(
+            "candidate {p} is out of range (the second shape has {} vertices)",
+            b.n()
+        )));
+    }
+    if candidates.is_empty() {
+        return Err(Error::InvalidArgument(
+            "no candidate vertex on the second shape".into(),
+        ));
+    }
+    Ok(nearest_under(a, b, c, points, candidates))
 }
 
 /// The matching refinement: ZoomOut seeded by `matches` (points of `a` to points of
@@ -446,6 +456,9 @@ pub fn refine(
         }
     }
     check_matches(a, b, matches)?;
+    params.validate()?;
+    sa.basis.validate("first shape", params.k_end)?;
+    sb.basis.validate("second shape", params.k_end)?;
     let seeds: Vec<(u32, u32)> = matches
         .iter()
         .map(|m| {
@@ -455,8 +468,9 @@ pub fn refine(
             )
         })
         .collect();
-    let map = zoomout(&sa.basis, &sb.basis, &seeds, params)?;
-    let near = map.nearest_candidates(&sa.basis, &sb.basis, sa.vertices, sb.vertices)?;
+    let start = fit_seeds(&sa.basis, &sb.basis, &seeds, params.k_start)?;
+    let c = grow(&sa.basis, &sb.basis, start, params)?;
+    let near = nearest_checked(&sa.basis, &sb.basis, &c, sa.vertices, sb.vertices)?;
     Ok(near
         .into_iter()
         .enumerate()
