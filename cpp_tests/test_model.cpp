@@ -290,12 +290,27 @@ int main(int, char** argv) {
         "ZoomOut far above chance: " + num(acc_zoom) + " vs " + num(chance));
   CHECK(acc_zoom >= acc_orient_raw - 0.05, "ZoomOut does not lose to its seeds: " + num(acc_zoom) +
                                                 " vs " + num(acc_orient_raw));
-  LdfMatches* no_basis = nullptr;
-  const LdfStatus no_basis_status = ldf_match(fa.get(), fb.get(), &mp, &no_basis);
-  const std::string no_basis_message = last_error();
-  CHECK(no_basis_status == LDF_ERR_INVALID_ARG && no_basis == nullptr &&
-            no_basis_message.find("bases") != std::string::npos,
-        "ZoomOut without the bases is refused: " + no_basis_message);
+  // A refused match: the invalid-argument status, no result, and a message naming `needle`.
+  auto refused = [&](const LdfFeatures* x, const LdfFeatures* y, const char* needle,
+                     const std::string& what) {
+    LdfMatches* out = nullptr;
+    const LdfStatus status = ldf_match(x, y, &mp, &out);
+    const std::string message = last_error();
+    CHECK(status == LDF_ERR_INVALID_ARG && out == nullptr &&
+              message.find(needle) != std::string::npos,
+          what + " is refused: " + message);
+    ldf_matches_free(out);
+  };
+  refused(fa.get(), fb.get(), "bases", "ZoomOut without the bases");
+  CHECK(mp.zoomout_params.flips == 0, "ZoomOut grows one start by default");
+  mp.zoomout_params.flips = 3;
+  const double acc_starts = accuracy(&mp, "raw + orientation + ZoomOut from 8 starts", za.get(), zb.get());
+  CHECK(acc_starts >= 0.6 && acc_starts >= acc_orient_raw - 0.05,
+        "ZoomOut from 8 starts far above chance and not below its seeds: " + num(acc_starts) +
+            " vs " + num(acc_orient_raw));
+  mp.zoomout_params.flips = 7;
+  refused(za.get(), zb.get(), "flips", "more than 6 ZoomOut flips");
+  mp.zoomout_params.flips = 0;
   mp.zoomout = 0;
   std::printf("    extraction and matching in %.2f s\n", seconds_since(t_match));
 

@@ -13,14 +13,17 @@
 //! (0/1), the `OrientParams` fields `rad`, `nb`, `thr`, `cand`, `sigma`, `it`, and the
 //! `SpectralParams` fields `sp_cand`, `sp_sigma`, and ZoomOut after the method and the
 //! orientation refinement: `zo` (0/1) with the `ZoomOutParams` fields `zo_start`,
-//! `zo_end`, `zo_step`, `zo_samples` (`ZOOMOUT_FROM_TRUTH=1` in the environment seeds it
+//! `zo_end`, `zo_step`, `zo_samples`, `zo_flips` (`ZOOMOUT_FROM_TRUTH=1` in the environment seeds it
 //! with the ground truth instead, which tells the refinement's own error from its start's).
 //! `mirror only`: the share of matches right as the mirror image and wrong as themselves.
 //! `--zo-study F`: for the first variant, ZoomOut from its start map with the signs of
 //! the map's columns 1..=F flipped every way (2^F starts), one line per start: pair,
-//! start, strict share, mean orientation score, `|C^T C - I|_F`, geodesic quality, and
-//! the SI-HKS, LGA-BoF and LDF distances between matched points (a study of how to pick
-//! a start without ground truth).
+//! start, strict share, mean orientation score, `|C^T C - I|_F`, geodesic quality, the
+//! SI-HKS, LGA-BoF and LDF distances between matched points, the final map's departure
+//! from commuting with the Laplacians, and the global and local geodesic distortion (a
+//! study of how to pick a start without ground truth; `ZO_STUDY_TRUTH=1` adds a `truth`
+//! line per pair, ZoomOut seeded by the ground truth, as a reference for the measures).
+//! The pick `ZoomOutParams::flips` makes was chosen from these lines.
 //! `--recall K` first prints, per feature, how often a point's true image is among its
 //! K nearest in feature space (the best the refinement's re-matching can reach).
 //! `--picture FILE` draws the first variant's worst pairs as a PNG (each point of the first
@@ -103,6 +106,7 @@ fn parse_variant(text: &str) -> Variant {
             "zo_end" => zoom.k_end = num() as usize,
             "zo_step" => zoom.step = num() as usize,
             "zo_samples" => zoom.samples = num() as usize,
+            "zo_flips" => zoom.flips = num() as usize,
             _ => panic!("unknown key '{k}'"),
         }
     }
@@ -509,15 +513,25 @@ fn zoomout_study(
                 let seeds = match_points(pa, pb, &v.params)?;
                 let start = seed_map(a, b, &seeds, z.k_start)?;
                 let k0 = start.k;
-                for s in 0..(1usize << flips) {
-                    let mut c = start.clone();
-                    for j in 0..flips {
-                        if s >> j & 1 == 1 {
-                            for i in 0..k0 {
-                                c.c[i * k0 + j + 1] *= -1.0;
+                let mut starts: Vec<_> = (0..(1usize << flips))
+                    .map(|s| {
+                        let mut c = start.clone();
+                        for j in 0..flips {
+                            if s >> j & 1 == 1 {
+                                for i in 0..k0 {
+                                    c.c[i * k0 + j + 1] *= -1.0;
+                                }
                             }
                         }
-                    }
+                        c
+                    })
+                    .collect();
+                // ZO_STUDY_TRUTH=1: the ground truth's map last, printed apart (a
+                // reference for the energies, not a candidate).
+                if std::env::var("ZO_STUDY_TRUTH").is_ok() {
+                    starts.push(seed_map(a, b, &oracle_matches(ds, a, b), z.k_start)?);
+                }
+                for c in starts {
                     let (m, map) = zoomout_matches_from(a, b, &c, &z)?;
                     let sc = orientation_scores(pa, pb, &m, &o);
                     let or = sc.iter().sum::<f64>() / sc.len().max(1) as f64;
@@ -530,6 +544,8 @@ fn zoomout_study(
                         }
                     }
                     let q = ldf::matching::orient::map_quality(pa, pb, &m, &o);
+                    let global = global_distortion(pa, pb, &m);
+                    let local = ldf::matching::zoomout::local_distortion(pa, pb, &m);
                     let e = [
                         or,
                         orth.sqrt(),
@@ -537,6 +553,9 @@ fn zoomout_study(
                         feature_energy(a, b, &m, 0),
                         feature_energy(a, b, &m, 1),
                         feature_energy(a, b, &m, 2),
+                        commutativity(a, b, &map),
+                        global,
+                        local,
                     ];
                     cands.lock().unwrap().push((m, e));
                 }
@@ -558,11 +577,62 @@ fn zoomout_study(
         })
         .collect();
     // One line per candidate: pair, candidate, strict, orientation, orthogonality,
-    // quality, SI-HKS, LGA-BoF and LDF energies.
+    // quality, SI-HKS, LGA-BoF and LDF energies, commutativity, global and local
+    // geodesic distortion.
+    let truth = std::env::var("ZO_STUDY_TRUTH").is_ok();
     for (i, (_, r)) in rows.iter().enumerate() {
         for (c, x) in r.iter().enumerate() {
             let cols: Vec<String> = x.iter().map(|v| format!("{v:.5}")).collect();
-            println!("cand {i} {c} {}", cols.join(" "));
+            let what = if truth && c + 1 == r.len() {
+                "truth"
+            } else {
+                "cand"
+            };
+            println!("{what} {i} {c} {}", cols.join(" "));
         }
     }
+}
+
+/// How far the final functional map is from commuting with the Laplacians:
+/// `sum C_li^2 (lambda_A_l - lambda_B_i)^2 / sum C_li^2 (lambda_A_l + lambda_B_i)^2`
+/// (scale-free: both spectra are in their own units, so each is divided by its mean
+/// over the map's size first).
+fn commutativity(
+    a: &common::pipeline::TestShape,
+    b: &common::pipeline::TestShape,
+    map: &ldf::matching::zoomout::FunctionalMap,
+) -> f64 {
+    let k = map.k;
+    let (la, lb) = (a.eigenvalues(), b.eigenvalues());
+    let norm = |l: &[f64]| -> Vec<f64> {
+        let mean = l[..k].iter().sum::<f64>() / k as f64;
+        l[..k].iter().map(|x| x / mean).collect()
+    };
+    let (la, lb) = (norm(la), norm(lb));
+    let (mut num, mut den) = (0.0, 0.0);
+    for (row, x) in map.c.chunks(k).zip(&la) {
+        for (c, y) in row.iter().zip(&lb) {
+            num += c * c * (x - y).powi(2);
+            den += c * c * (x + y).powi(2);
+        }
+    }
+    num / den.max(f64::MIN_POSITIVE)
+}
+
+/// Mean `|g_A(i, j) - g_B(T i, T j)|` (units of each shape's diameter) over all pairs of
+/// matched points.
+fn global_distortion(a: &PointSet, b: &PointSet, matches: &[Match]) -> f64 {
+    let (na, nb) = (a.features.len() / a.dim, b.features.len() / b.dim);
+    let ga = |i: usize, j: usize| a.distances[i * na + j] / a.diameter;
+    let gb = |i: usize, j: usize| b.distances[i * nb + j] / b.diameter;
+    let (mut sum, mut count) = (0.0, 0usize);
+    for x in matches {
+        for y in matches.iter().filter(|y| y.source > x.source) {
+            sum += (ga(x.source as usize, y.source as usize)
+                - gb(x.target as usize, y.target as usize))
+            .abs();
+            count += 1;
+        }
+    }
+    sum / count.max(1) as f64
 }

@@ -443,6 +443,13 @@ typedef struct LdfZoomOutParams {
   size_t step;
   // Vertices per shape used in the rounds; >= 1. Default 1000.
   size_t samples;
+  // 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
+  // starts (the start map's columns 1..=f with their signs flipped every way),
+  // keeping the result whose matches are orientation-consistent and least distort
+  // the local geodesic distances; `2^f` times the cost, and the features need their
+  // geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains 1-7
+  // points on SCAPE for LDF (README, "Evaluation").
+  size_t flips;
 } LdfZoomOutParams;
 
 // How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means

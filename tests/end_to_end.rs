@@ -85,6 +85,27 @@ fn geometry_of(mesh: &Mesh, points: &[u32], model: &Model) -> Features {
         .unwrap()
 }
 
+/// Point `i` of one shape matched to point `i` of the other, for `n` points.
+fn identity(n: usize) -> Vec<Match> {
+    (0..n as u32)
+        .map(|i| Match {
+            source: i,
+            target: i,
+            confidence: 1.0,
+        })
+        .collect()
+}
+
+/// The straight asymmetric tube, the same tube bent by `degrees`, a small model trained
+/// on the straight one, and its 120 farthest point samples (the same vertices on both).
+fn posed_pair(degrees: [f64; 3]) -> (Mesh, Mesh, Model, Vec<u32>) {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let b = tube(degrees, &ASYMMETRIC_BUMPS);
+    let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
+    let points = a.farthest_points(120, 0).unwrap();
+    (a, b, model, points)
+}
+
 fn small_params() -> ModelParams {
     let mut p = ModelParams::default();
     p.codebook.clustering.k = 24;
@@ -135,13 +156,7 @@ fn orientation_scores_tell_a_reflection_from_a_bend() {
     let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
     let points = a.farthest_points(120, 0).unwrap();
     let fa = geometry_of(&a, &points, &model);
-    let identity: Vec<Match> = (0..points.len() as u32)
-        .map(|i| Match {
-            source: i,
-            target: i,
-            confidence: 1.0,
-        })
-        .collect();
+    let identity = identity(points.len());
     let params = OrientParams::default();
     for (other, sign) in [(&bent, 1.0), (&mirror, -1.0)] {
         let fb = geometry_of(other, &points, &model);
@@ -340,10 +355,7 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     // A perfect map in, with features that keep every point's true image out of its
     // re-matching candidates: each round can only move points away from the truth, and
     // the quality guard must hand the input back unchanged.
-    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
-    let b = tube([30.0, -20.0, 25.0], &ASYMMETRIC_BUMPS);
-    let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
-    let points = a.farthest_points(120, 0).unwrap();
+    let (a, b, model, points) = posed_pair([30.0, -20.0, 25.0]);
     let n = points.len();
     let (mut fa, mut fb) = (
         geometry_of(&a, &points, &model),
@@ -354,13 +366,7 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     fa.data = (0..n).map(|i| i as f32).collect();
     fb.dim = 1;
     fb.data = (0..n).map(|t| ((t + n - n / 2) % n) as f32).collect();
-    let identity: Vec<Match> = (0..n as u32)
-        .map(|i| Match {
-            source: i,
-            target: i,
-            confidence: 1.0,
-        })
-        .collect();
+    let identity = identity(n);
     let params = OrientParams {
         candidates: 4,
         ..OrientParams::default()
@@ -372,4 +378,124 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     let refined = refine(&fa.point_set(), &fb.point_set(), &identity, &params).unwrap();
     let kept = refined.iter().filter(|m| m.source == m.target).count();
     assert!(kept as f64 > 0.95 * n as f64, "{kept} of {n} kept");
+}
+
+/// ZoomOut from several starts ([`ZoomOutParams::flips`]) leaves a *turned* start's
+/// basin: seeds that map the asymmetric tube end for end and round the other way (an
+/// orientation-preserving map, so the orientation test cannot refuse it, and bending
+/// is near-isometric, so only the varying radius and the bumps tell it from the truth)
+/// stay turned under one ZoomOut and are put right by the pick among flipped starts.
+#[test]
+fn zoomout_from_flipped_starts_undoes_a_turned_start() {
+    use ldf::matching::zoomout::{local_distortion, refine, ZoomOutParams};
+    let (a, b, model, points) = posed_pair([30.0, -25.0, 20.0]);
+    let with_basis = |m: &Mesh| {
+        model
+            .extract_with(
+                m,
+                Some(&points),
+                &ExtractParams {
+                    kind: FeatureKind::Sihks,
+                    geometry: true,
+                    basis: true,
+                },
+                &NoProgress,
+            )
+            .unwrap()
+    };
+    let (fa, fb) = (with_basis(&a), with_basis(&b));
+    let (pa, pb) = (fa.point_set(), fb.point_set());
+    // Vertex 0 and the last are the poles, then rings of AROUND vertices.
+    let last = (RINGS * AROUND + 1) as u32;
+    let turned = |v: u32| -> u32 {
+        match v {
+            0 => last,
+            v if v == last => 0,
+            v => {
+                let (i, j) = ((v as usize - 1) / AROUND, (v as usize - 1) % AROUND);
+                (1 + (RINGS - 1 - i) * AROUND + (AROUND - j) % AROUND) as u32
+            }
+        }
+    };
+    // Each point to the point of b nearest to its turned image.
+    let seeds: Vec<Match> = points
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let d = b.geodesic_distance(&[turned(v)]).unwrap();
+            let target = (0..points.len())
+                .min_by(|&x, &y| d[points[x] as usize].total_cmp(&d[points[y] as usize]))
+                .unwrap();
+            Match {
+                source: i as u32,
+                target: target as u32,
+                confidence: 1.0,
+            }
+        })
+        .collect();
+    let identity = identity(points.len());
+    let one = ZoomOutParams {
+        k_end: 30,
+        samples: 600,
+        flips: 0,
+        ..ZoomOutParams::default()
+    };
+    let single = refine(&pa, &pb, &seeds, &one).unwrap();
+    // The turn flips the sign of basis functions beyond the third here (3 flips, 8
+    // starts, stay at 3%): all 5 non-constant functions of the start, 32 starts.
+    let several = refine(
+        &pa,
+        &pb,
+        &seeds,
+        &ZoomOutParams {
+            flips: 5,
+            ..one.clone()
+        },
+    )
+    .unwrap();
+    let truth = |v: u32| v;
+    let (acc_one, acc_several) = (
+        accuracy(&single, &fa, &fb, truth, &b),
+        accuracy(&several, &fa, &fb, truth, &b),
+    );
+    let (d_truth, d_turned) = (
+        local_distortion(&pa, &pb, &identity),
+        local_distortion(&pa, &pb, &seeds),
+    );
+    println!(
+        "turned start: one ZoomOut {acc_one:.3}, 32 starts {acc_several:.3} within 0.08 D; \
+         local distortion of the truth {d_truth:.4}, of the turned seeds {d_turned:.4}"
+    );
+    assert!(acc_one < 0.5, "one ZoomOut {acc_one:.3}");
+    assert!(acc_several > 0.9, "32 starts {acc_several:.3}");
+    assert!(d_truth < 0.5 * d_turned, "{d_truth} against {d_turned}");
+    // The same point set against itself: no distortion at all.
+    assert_eq!(local_distortion(&pa, &pa, &identity), 0.0);
+
+    // Refusals: too many flips, flips reaching past the start's size, and flips without
+    // the points' geometry.
+    for bad in [
+        ZoomOutParams {
+            flips: 7,
+            k_start: 10,
+            ..one.clone()
+        },
+        ZoomOutParams {
+            flips: 6,
+            ..one.clone()
+        },
+    ] {
+        let message = refine(&pa, &pb, &seeds, &bad).unwrap_err().to_string();
+        assert!(message.contains("flips"), "{message}");
+    }
+    let bare = ldf::matching::PointSet::new(&fb.data, fb.dim)
+        .with_surface(fb.basis.as_ref().unwrap().basis(), &fb.vertices);
+    let flipped = ZoomOutParams { flips: 2, ..one };
+    let message = refine(&pa, &bare, &seeds, &flipped)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("distances") && message.contains("flips = 0"),
+        "{message}"
+    );
 }

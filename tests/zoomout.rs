@@ -227,9 +227,11 @@ fn match_points_with_zoomout_repairs_wrong_raw_matches() {
         matches.iter().filter(|x| x.source == x.target).count() as f64 / m as f64
     };
     let raw = right(&match_points(&pa, &pb, &params).unwrap());
+    // One start: these point sets carry no geometry to pick among several by.
     params.zoomout = Some(ZoomOutParams {
         k_end: 30,
         samples: 400,
+        flips: 0,
         ..ZoomOutParams::default()
     });
     let refined = match_points(&pa, &pb, &params).unwrap();

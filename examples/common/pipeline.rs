@@ -46,6 +46,8 @@ pub struct Options {
     pub out: PathBuf,
     /// Use this model instead of training one.
     pub model_path: Option<PathBuf>,
+    /// `ZoomOutParams::flips` of the ZoomOut rows (0: one start, the library default).
+    pub zoomout_flips: usize,
 }
 
 /// Seconds per stage of one test shape's extraction.
@@ -231,7 +233,7 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
     let results: Vec<(String, PairScores)> = jobs
         .par_iter()
         .map(|(class, (x, y))| {
-            let r = score_pair(ds, &shapes[*x], &shapes[*y]);
+            let r = score_pair(ds, &shapes[*x], &shapes[*y], opts.zoomout_flips);
             b.inc();
             r.map(|scores| (class.clone(), scores))
         })
@@ -387,7 +389,7 @@ fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, 
     }
 }
 
-fn params(method: &str) -> MatchParams {
+fn params(method: &str, zoomout_flips: usize) -> MatchParams {
     MatchParams {
         method: if method.starts_with("raw") {
             MatchMethod::Raw
@@ -395,7 +397,10 @@ fn params(method: &str) -> MatchParams {
             MatchMethod::Spectral
         },
         orient: method.contains("orient").then(OrientParams::default),
-        zoomout: method.ends_with("zoomout").then(ZoomOutParams::default),
+        zoomout: method.ends_with("zoomout").then(|| ZoomOutParams {
+            flips: zoomout_flips,
+            ..ZoomOutParams::default()
+        }),
         ..MatchParams::default()
     }
 }
@@ -451,7 +456,12 @@ pub fn pair_errors_with(
     Ok((strict, tolerant, has_mirror))
 }
 
-fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, String> {
+fn score_pair(
+    ds: &Dataset,
+    a: &TestShape,
+    b: &TestShape,
+    zoomout_flips: usize,
+) -> Result<PairScores, String> {
     // Errors come in units of the diameter; the CSV also has them per sqrt(area).
     let per_root_area = b.fps.diameter / b.area.sqrt();
     let mut out = Vec::new();
@@ -459,7 +469,8 @@ fn score_pair(ds: &Dataset, a: &TestShape, b: &TestShape) -> Result<PairScores, 
     for (f, feature) in FEATURES.iter().enumerate() {
         for (m, method) in METHODS.iter().enumerate() {
             let t = Instant::now();
-            let (strict, tolerant, has_mirror) = pair_errors(ds, a, b, f, &params(method))?;
+            let (strict, tolerant, has_mirror) =
+                pair_errors(ds, a, b, f, &params(method, zoomout_flips))?;
             secs[m] += t.elapsed().as_secs_f64();
             for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
                 let key = |mirror_tolerant| Key {
@@ -832,6 +843,18 @@ pub fn oracle_matches(ds: &Dataset, a: &TestShape, b: &TestShape) -> Vec<Match> 
             })
         })
         .collect()
+}
+
+impl TestShape {
+    /// The spectrum's eigenvalues (features extracted with the basis).
+    pub fn eigenvalues(&self) -> &[f64] {
+        &self.features[2]
+            .basis
+            .as_ref()
+            .expect("features extracted with the basis")
+            .spectrum
+            .eigenvalues
+    }
 }
 
 fn basis(s: &TestShape) -> ldf::matching::zoomout::Basis<'_> {

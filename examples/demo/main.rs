@@ -121,6 +121,7 @@ fn main() {
             out.join(&ds.name)
         },
         model_path: None,
+        zoomout_flips: 0,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

@@ -12,7 +12,8 @@
 //! Options: `--out DIR` (default `eval/<set>`), `--seed S` (split; default 0),
 //! `--max-pairs N` (test pairs per class, a seeded draw; default 0 = all),
 //! `--model FILE` (use a trained model), `--epochs N` (DBN epochs per layer),
-//! `--samples N` (feature points per shape; default 400).
+//! `--samples N` (feature points per shape; default 400), `--zoomout-flips F` (the
+//! ZoomOut rows from `2^F` starts, `ZoomOutParams::flips`; default 0, one start).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -30,9 +31,10 @@ fn main() {
     let mut seed = None;
     let mut max_pairs = 0;
     let mut model_path = None;
+    let mut zoomout_flips = 0;
     let mut params = ModelParams::default();
     let usage = "usage: evaluate [DATASET_DIR] [--out DIR] [--seed S] [--max-pairs N] \
-                 [--model FILE] [--epochs N] [--samples N]";
+                 [--model FILE] [--epochs N] [--samples N] [--zoomout-flips F]";
     while let Some(a) = args.next() {
         let mut value = |name: &str| {
             args.next()
@@ -49,6 +51,7 @@ fn main() {
             "--model" => model_path = Some(PathBuf::from(value("--model"))),
             "--epochs" => params.dbn.epochs = number(value("--epochs")) as usize,
             "--samples" => params.samples = number(value("--samples")) as usize,
+            "--zoomout-flips" => zoomout_flips = number(value("--zoomout-flips")) as usize,
             "-h" | "--help" => {
                 println!("{usage}");
                 return;
@@ -73,6 +76,7 @@ fn main() {
         pair_seed: 0,
         out: out.unwrap_or_else(|| PathBuf::from("eval").join(&ds.name)),
         model_path,
+        zoomout_flips,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

@@ -86,6 +86,13 @@ pub struct LdfZoomOutParams {
     pub step: usize,
     /// Vertices per shape used in the rounds; >= 1. Default 1000.
     pub samples: usize,
+    /// 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
+    /// starts (the start map's columns 1..=f with their signs flipped every way),
+    /// keeping the result whose matches are orientation-consistent and least distort
+    /// the local geodesic distances; `2^f` times the cost, and the features need their
+    /// geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains 1-7
+    /// points on SCAPE for LDF (README, "Evaluation").
+    pub flips: usize,
 }
 
 /// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
@@ -145,6 +152,7 @@ fn zoomout_c(z: &ZoomOutParams) -> LdfZoomOutParams {
         k_end: z.k_end,
         step: z.step,
         samples: z.samples,
+        flips: z.flips,
     }
 }
 
@@ -208,6 +216,7 @@ fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
         k_end: z.k_end,
         step: z.step,
         samples: z.samples,
+        flips: z.flips,
     };
     zoom.validate()?;
     let zoomout = flag(p.zoomout, "zoomout")?.then_some(zoom);

@@ -14,18 +14,24 @@
 //!
 //! What it cannot do: leave the start's basin. A start that is mostly mirrored or turned
 //! stays so (intrinsic bases cannot tell a left hand from a right one); the caller's
-//! orientation-aware start ([`super::orient`]) is what decides that.
+//! orientation-aware start ([`super::orient`]) is what decides that. [`refine`] can try
+//! several basins instead ([`ZoomOutParams::flips`]): the start map with the signs of its
+//! first non-constant columns flipped every way, ZoomOut from each, and the result whose
+//! matches are orientation-consistent and least distort the local geodesic distances
+//! kept (see [`local_distortion`] for why that measure).
 //!
 //! Cost: the iterations run on `samples` points of each shape (spread by a stride over
 //! the vertex order, weighted by vertex area), so each is one `samples x samples x k`
 //! product; the final map of the caller's points is against the candidates they name
 //! (every vertex of `B` for [`FunctionalMap::map_points`], `B`'s points for [`refine`]).
-//! About 0.15-0.25 s per SCAPE pair (12.5k vertices) on 2 threads.
+//! About 0.15-0.25 s per start and SCAPE pair (12.5k vertices) on 2 threads; one start
+//! by default ([`ZoomOutParams::flips`]).
 
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatRef, Side};
 use rayon::prelude::*;
 
+use super::orient::{orientation_scores, OrientParams};
 use super::{check_matches, Match, PointSet};
 use crate::error::{Error, Result};
 
@@ -84,7 +90,9 @@ impl Basis<'_> {
 /// What [`zoomout`] does. Defaults: `k` from 6 to 40 one function at a time, 1000
 /// points per shape (chosen with `examples/match_study.rs` on 40 SCAPE test pairs:
 /// steps of 2 lost 5 points of strict accuracy, 2000 points or `k` up to 60 gained
-/// nothing).
+/// nothing), one start (`flips = 0`: 8 starts, `flips = 3`, gain 1-7 points within
+/// 0.08 D on SCAPE for LDF, but lose 1.3 for SI-HKS from raw matches, at 8 times the
+/// cost, and are not measured on TOSCA and FAUST yet: README, "Evaluation").
 #[derive(Clone, Debug, PartialEq)]
 pub struct ZoomOutParams {
     /// The basis size of the fit to the start (the seeds): small enough that a partly
@@ -96,7 +104,23 @@ pub struct ZoomOutParams {
     pub step: usize,
     /// Points per shape in the iterations (all vertices when the mesh has fewer).
     pub samples: usize,
+    /// [`refine`] only: `0` grows the one start map. `f >= 1` grows `2^f` starts, the
+    /// start map with the signs of its columns `1..=f` flipped every way, and keeps,
+    /// among the results whose matches keep the orientation on the whole (a positive
+    /// mean orientation score, [`super::orient::orientation_scores`] with
+    /// [`OrientParams::default`]; among all results when none does), the one with the
+    /// least [`local_distortion`]. At most [`MAX_FLIPS`] and below `k_start`; needs
+    /// both point sets' geometry (distances, positions and normals). Costs `2^f`
+    /// ZoomOuts.
+    pub flips: usize,
 }
+
+/// The most sign flips [`ZoomOutParams::flips`] takes (64 ZoomOuts).
+pub const MAX_FLIPS: usize = 6;
+
+/// Point pairs closer than this (fraction of the first shape's diameter) enter
+/// [`local_distortion`].
+pub const LOCAL_DISTORTION_RADIUS: f64 = 0.15;
 
 impl Default for ZoomOutParams {
     fn default() -> Self {
@@ -105,6 +129,7 @@ impl Default for ZoomOutParams {
             k_end: 40,
             step: 1,
             samples: 1000,
+            flips: 0,
         }
     }
 }
@@ -126,6 +151,13 @@ impl ZoomOutParams {
             return Err(Error::InvalidArgument(
                 "ZoomOut samples must be at least 1".into(),
             ));
+        }
+        if self.flips > MAX_FLIPS || (self.flips > 0 && self.flips >= self.k_start) {
+            return Err(Error::InvalidArgument(format!(
+                "ZoomOut flips {}: at most {MAX_FLIPS}, and below k_start ({}): the start \
+                 map's columns 1..=flips are flipped",
+                self.flips, self.k_start
+            )));
         }
         Ok(())
     }
@@ -459,6 +491,19 @@ pub fn refine(
     params.validate()?;
     sa.basis.validate("first shape", params.k_end)?;
     sb.basis.validate("second shape", params.k_end)?;
+    if params.flips > 0 {
+        for (what, p) in [("first shape", a), ("second shape", b)] {
+            p.validate(what, true)
+                .and_then(|_| p.validate_frames(what))
+                .map_err(|e| {
+                    Error::InvalidArgument(format!(
+                        "ZoomOut from several starts (flips = {}) picks by the points' \
+                         geometry: {e}; flips = 0 grows the one start without it",
+                        params.flips
+                    ))
+                })?;
+        }
+    }
     let seeds: Vec<(u32, u32)> = matches
         .iter()
         .map(|m| {
@@ -469,10 +514,46 @@ pub fn refine(
         })
         .collect();
     let start = fit_seeds(&sa.basis, &sb.basis, &seeds, params.k_start)?;
-    let c = grow(&sa.basis, &sb.basis, start, params)?;
-    let near = nearest_checked(&sa.basis, &sb.basis, &c, sa.vertices, sb.vertices)?;
-    Ok(near
-        .into_iter()
+    let grown = |start: Mat<f64>| -> Result<Vec<Match>> {
+        let c = grow(&sa.basis, &sb.basis, start, params)?;
+        let near = nearest_checked(&sa.basis, &sb.basis, &c, sa.vertices, sb.vertices)?;
+        Ok(point_matches(near))
+    };
+    if params.flips == 0 {
+        return grown(start);
+    }
+    // Every start is grown in turn (each ZoomOut is parallel inside); the first of equal
+    // scores wins, so the pick does not depend on the thread count.
+    let orient = OrientParams::default();
+    let mut best: Option<(bool, f64, Vec<Match>)> = None;
+    for signs in 0..1usize << params.flips {
+        let mut c = start.clone();
+        for j in 0..params.flips {
+            if signs >> j & 1 == 1 {
+                for i in 0..c.nrows() {
+                    c[(i, j + 1)] = -c[(i, j + 1)];
+                }
+            }
+        }
+        let m = grown(c)?;
+        let scores = orientation_scores(a, b, &m, &orient);
+        let consistent = scores.iter().sum::<f64>() > 0.0;
+        let distortion = local_distortion(a, b, &m);
+        let better = match &best {
+            None => true,
+            Some((c0, d0, _)) => (consistent, -distortion) > (*c0, -*d0),
+        };
+        if better {
+            best = Some((consistent, distortion, m));
+        }
+    }
+    Ok(best.map(|b| b.2).unwrap_or_default())
+}
+
+/// Matches from each point's nearest and second-nearest candidate, with confidence
+/// `1 - d_1 / d_2`.
+fn point_matches(near: Vec<(u32, f64, f64)>) -> Vec<Match> {
+    near.into_iter()
         .enumerate()
         .map(|(i, (j, d1, d2))| Match {
             source: i as u32,
@@ -483,5 +564,49 @@ pub fn refine(
                 0.0
             },
         })
-        .collect())
+        .collect()
+}
+
+/// The mean relative distortion of the geodesic distances between nearby matched
+/// points: `|g_A(i, j) - g_B(T i, T j)| / g_A(i, j)` over the pairs of matched points
+/// of `a` closer than [`LOCAL_DISTORTION_RADIUS`] (distances in units of each shape's
+/// diameter); 0 without such pairs. Why this measure picks among ZoomOut's results: a
+/// map that is wrong over a region stretches the short distances there by a large
+/// factor, while a measure of absolute distortion over all pairs is dominated by the
+/// long distances, which a turned or partly mirrored body keeps nearly intact (on the
+/// asymmetric tube of `tests/end_to_end.rs`: 0.04 for the truth, 0.25 for the map turned
+/// end for end). Chosen with `match_study --zo-study 3` (8 starts from the LDF matches
+/// of 40 SCAPE pairs; results with a positive mean orientation score only): 88.6% of
+/// the matches within 0.08 D, against 80.2% for the one start and 84.6-86.6% for a pick
+/// by the global distortion, the Gaussian consistency of
+/// [`super::orient::map_quality`], the orientation score, the feature distances, or the
+/// maps' departure from orthogonality or from commuting with the Laplacians; checked on
+/// 60 pairs of 24 shapes (83.3% -> 87.3%). From SI-HKS matches, whose one start is
+/// already right more often, it neither gains nor loses (90.5% both).
+pub fn local_distortion(a: &PointSet, b: &PointSet, matches: &[Match]) -> f64 {
+    let (sum, count) = matches
+        .par_iter()
+        .map(|x| {
+            let (i, t) = (x.source as usize, x.target as usize);
+            matches.iter().filter(|y| (y.source as usize) > i).fold(
+                (0.0, 0usize),
+                |(sum, count), y| {
+                    let da = a.g(i, y.source as usize);
+                    if da > 0.0 && da < LOCAL_DISTORTION_RADIUS {
+                        let db = b.g(t, y.target as usize);
+                        (sum + (da - db).abs() / da, count + 1)
+                    } else {
+                        (sum, count)
+                    }
+                },
+            )
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold((0.0, 0usize), |(s, c), (x, y)| (s + x, c + y));
+    if count == 0 {
+        0.0
+    } else {
+        sum / count as f64
+    }
 }
