@@ -291,7 +291,7 @@ int main(int, char** argv) {
   CHECK(acc_zoom >= acc_orient_raw - 0.05, "ZoomOut does not lose to its seeds: " + num(acc_zoom) +
                                                 " vs " + num(acc_orient_raw));
   // A refused match: the invalid-argument status, no result, and a message naming `needle`.
-  auto refused = [&](const LdfFeatures* x, const LdfFeatures* y, const char* needle,
+  auto refused_match = [&](const LdfFeatures* x, const LdfFeatures* y, const char* needle,
                      const std::string& what) {
     LdfMatches* out = nullptr;
     const LdfStatus status = ldf_match(x, y, &mp, &out);
@@ -301,7 +301,7 @@ int main(int, char** argv) {
           what + " is refused: " + message);
     ldf_matches_free(out);
   };
-  refused(fa.get(), fb.get(), "bases", "ZoomOut without the bases");
+  refused_match(fa.get(), fb.get(), "bases", "ZoomOut without the bases");
   CHECK(mp.zoomout_params.flips == 0, "ZoomOut grows one start by default");
   mp.zoomout_params.flips = 3;
   const double acc_starts = accuracy(&mp, "raw + orientation + ZoomOut from 8 starts", za.get(), zb.get());
@@ -309,7 +309,7 @@ int main(int, char** argv) {
         "ZoomOut from 8 starts far above chance and not below its seeds: " + num(acc_starts) +
             " vs " + num(acc_orient_raw));
   mp.zoomout_params.flips = 7;
-  refused(za.get(), zb.get(), "flips", "more than 6 ZoomOut flips");
+  refused_match(za.get(), zb.get(), "flips", "more than 6 ZoomOut flips");
   mp.zoomout_params.flips = 0;
   mp.zoomout = 0;
   std::printf("    extraction and matching in %.2f s\n", seconds_since(t_match));

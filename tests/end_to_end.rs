@@ -440,6 +440,19 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
         flips: 0,
         ..ZoomOutParams::default()
     };
+    // From right seeds, several starts keep the right map.
+    let from_truth = refine(
+        &pa,
+        &pb,
+        &identity,
+        &ZoomOutParams {
+            flips: 3,
+            ..one.clone()
+        },
+    )
+    .unwrap();
+    let acc_truth = accuracy(&from_truth, &fa, &fb, |v| v, &b);
+    assert!(acc_truth > 0.9, "from the truth, 8 starts: {acc_truth:.3}");
     let single = refine(&pa, &pb, &seeds, &one).unwrap();
     // The turn flips the sign of basis functions beyond the third here (3 flips, 8
     // starts, stay at 3%): all 5 non-constant functions of the start, 32 starts.

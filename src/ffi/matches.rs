@@ -91,7 +91,7 @@ pub struct LdfZoomOutParams {
     /// keeping the result whose matches are orientation-consistent and least distort
     /// the local geodesic distances; `2^f` times the cost, and the features need their
     /// geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains 1-7
-    /// points on SCAPE for LDF (README, "Evaluation").
+    /// points on SCAPE for LDF but loses about 10 on TOSCA (README, "ZoomOut").
     pub flips: usize,
 }
 

@@ -91,8 +91,8 @@ impl Basis<'_> {
 /// points per shape (chosen with `examples/match_study.rs` on 40 SCAPE test pairs:
 /// steps of 2 lost 5 points of strict accuracy, 2000 points or `k` up to 60 gained
 /// nothing), one start (`flips = 0`: 8 starts, `flips = 3`, gain 1-7 points within
-/// 0.08 D on SCAPE for LDF, but lose 1.3 for SI-HKS from raw matches, at 8 times the
-/// cost, and are not measured on TOSCA and FAUST yet: README, "Evaluation").
+/// 0.08 D on SCAPE for LDF, but lose 1.3 for SI-HKS from raw matches, and about 10
+/// points on TOSCA, at 8 times the cost: README, "ZoomOut").
 #[derive(Clone, Debug, PartialEq)]
 pub struct ZoomOutParams {
     /// The basis size of the fit to the start (the seeds): small enough that a partly
@@ -109,7 +109,8 @@ pub struct ZoomOutParams {
     /// among the results whose matches keep the orientation on the whole (a positive
     /// mean orientation score, [`super::orient::orientation_scores`] with
     /// [`OrientParams::default`]; among all results when none does), the one with the
-    /// least [`local_distortion`]. At most [`MAX_FLIPS`] and below `k_start`; needs
+    /// least [`local_distortion`], the unflipped start's unless another's is lower by
+    /// more than [`REPLACE_MARGIN`]. At most [`MAX_FLIPS`] and below `k_start`; needs
     /// both point sets' geometry (distances, positions and normals). Costs `2^f`
     /// ZoomOuts.
     pub flips: usize,
@@ -121,6 +122,12 @@ pub const MAX_FLIPS: usize = 6;
 /// Point pairs closer than this (fraction of the first shape's diameter) enter
 /// [`local_distortion`].
 pub const LOCAL_DISTORTION_RADIUS: f64 = 0.15;
+
+/// With several starts, another start's result replaces the unflipped start's only when
+/// its [`local_distortion`] is lower by more than this fraction. On the SCAPE study
+/// pairs (README, "ZoomOut") margins of 0 to 0.15 pick equally well, 0.2 loses 1.5
+/// points; the C++ test's coarse tube needs one above 0.007.
+pub const REPLACE_MARGIN: f64 = 0.15;
 
 impl Default for ZoomOutParams {
     fn default() -> Self {
@@ -525,7 +532,7 @@ pub fn refine(
     // Every start is grown in turn (each ZoomOut is parallel inside); the first of equal
     // scores wins, so the pick does not depend on the thread count.
     let orient = OrientParams::default();
-    let mut best: Option<(bool, f64, Vec<Match>)> = None;
+    let mut results = Vec::with_capacity(1 << params.flips);
     for signs in 0..1usize << params.flips {
         let mut c = start.clone();
         for j in 0..params.flips {
@@ -536,18 +543,28 @@ pub fn refine(
             }
         }
         let m = grown(c)?;
-        let scores = orientation_scores(a, b, &m, &orient);
-        let consistent = scores.iter().sum::<f64>() > 0.0;
-        let distortion = local_distortion(a, b, &m);
-        let better = match &best {
-            None => true,
-            Some((c0, d0, _)) => (consistent, -distortion) > (*c0, -*d0),
-        };
-        if better {
-            best = Some((consistent, distortion, m));
+        let consistent = orientation_scores(a, b, &m, &orient).iter().sum::<f64>() > 0.0;
+        results.push((consistent, local_distortion(a, b, &m), m));
+    }
+    // Among the orientation-consistent results (all, when none is), the least distorted,
+    // the first of equals.
+    let any_consistent = results.iter().any(|r| r.0);
+    let pool: Vec<usize> = (0..results.len())
+        .filter(|&i| results[i].0 || !any_consistent)
+        .collect();
+    let mut best = pool[0];
+    for &i in &pool[1..] {
+        if results[i].1 < results[best].1 {
+            best = i;
         }
     }
-    Ok(best.map(|b| b.2).unwrap_or_default())
+    // The unflipped start keeps its result unless another is clearly less distorted:
+    // between near-equal distortions the measure is noise (on a coarse tube a turned
+    // map came within 0.7% of the right one), and the caller's start is the better bet.
+    if pool[0] == 0 && results[best].1 >= (1.0 - REPLACE_MARGIN) * results[0].1 {
+        best = 0;
+    }
+    Ok(results.swap_remove(best).2)
 }
 
 /// Matches from each point's nearest and second-nearest candidate, with confidence
