@@ -90,8 +90,8 @@ pub struct LdfZoomOutParams {
     /// starts (the start map's columns 1..=f with their signs flipped every way),
     /// keeping the result whose matches are orientation-consistent and least distort
     /// the local geodesic distances; `2^f` times the cost, and the features need their
-    /// geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains 1-7
-    /// points on SCAPE for LDF but loses about 10 on TOSCA (README, "ZoomOut").
+    /// geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains up to
+    /// 5.5 points on SCAPE but loses about 10 on TOSCA (README, "ZoomOut").
     pub flips: usize,
 }
 

@@ -212,7 +212,7 @@ pub struct MatchParams {
     /// the orientation refinement, strict accuracy: SCAPE +4 to +7 points for LDF and
     /// LGA-BoF, 0 for SI-HKS; TOSCA -1.5 to 0; FAUST, across people, -7 to +0.4:
     /// README, "Evaluation"). [`ZoomOutParams::flips`] grows several starts and keeps
-    /// the least distorted (SCAPE, LDF: 86.3% within 0.08 D from spectral matches; but
+    /// the least distorted (SCAPE, LDF: 85.0% within 0.08 D, 84.4% from one start; but
     /// about 10 points lost on TOSCA).
     pub zoomout: Option<ZoomOutParams>,
 }

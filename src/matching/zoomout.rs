@@ -90,9 +90,9 @@ impl Basis<'_> {
 /// What [`zoomout`] does. Defaults: `k` from 6 to 40 one function at a time, 1000
 /// points per shape (chosen with `examples/match_study.rs` on 40 SCAPE test pairs:
 /// steps of 2 lost 5 points of strict accuracy, 2000 points or `k` up to 60 gained
-/// nothing), one start (`flips = 0`: 8 starts, `flips = 3`, gain 1-7 points within
-/// 0.08 D on SCAPE for LDF, but lose 1.3 for SI-HKS from raw matches, and about 10
-/// points on TOSCA, at 8 times the cost: README, "ZoomOut").
+/// nothing), one start (`flips = 0`: 8 starts, `flips = 3`, gain 0.6-5.5 points within
+/// 0.08 D on SCAPE, but lose up to 1.7 from raw matches (LGA-BoF), and about 10 points
+/// on TOSCA, at 8 times the cost: README, "ZoomOut").
 #[derive(Clone, Debug, PartialEq)]
 pub struct ZoomOutParams {
     /// The basis size of the fit to the start (the seeds): small enough that a partly
