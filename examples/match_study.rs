@@ -545,7 +545,7 @@ fn zoomout_study(
                     }
                     let q = ldf::matching::orient::map_quality(pa, pb, &m, &o);
                     let global = global_distortion(pa, pb, &m);
-                    let local = ldf::matching::zoomout::local_distortion(pa, pb, &m);
+                    let local = ldf::matching::zoomout::local_distortion(pa, pb, &m)?;
                     let e = [
                         or,
                         orth.sqrt(),

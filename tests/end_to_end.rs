@@ -472,8 +472,8 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
         accuracy(&several, &fa, &fb, truth, &b),
     );
     let (d_truth, d_turned) = (
-        local_distortion(&pa, &pb, &identity),
-        local_distortion(&pa, &pb, &seeds),
+        local_distortion(&pa, &pb, &identity).unwrap(),
+        local_distortion(&pa, &pb, &seeds).unwrap(),
     );
     println!(
         "turned start: one ZoomOut {acc_one:.3}, 32 starts {acc_several:.3} within 0.08 D; \
@@ -483,7 +483,7 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
     assert!(acc_several > 0.9, "32 starts {acc_several:.3}");
     assert!(d_truth < 0.5 * d_turned, "{d_truth} against {d_turned}");
     // The same point set against itself: no distortion at all.
-    assert_eq!(local_distortion(&pa, &pa, &identity), 0.0);
+    assert_eq!(local_distortion(&pa, &pa, &identity).unwrap(), 0.0);
 
     // Refusals: too many flips, flips reaching past the start's size, and flips without
     // the points' geometry.
@@ -511,4 +511,16 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
         message.contains("distances") && message.contains("flips = 0"),
         "{message}"
     );
+    // local_distortion refuses the same bare set, and a match naming no point.
+    let bare_message = local_distortion(&pa, &bare, &identity)
+        .unwrap_err()
+        .to_string();
+    assert!(bare_message.contains("distances"), "{bare_message}");
+    let beyond = [Match {
+        source: 0,
+        target: points.len() as u32,
+        confidence: 1.0,
+    }];
+    let range_message = local_distortion(&pa, &pb, &beyond).unwrap_err().to_string();
+    assert!(range_message.contains("out of range"), "{range_message}");
 }

@@ -544,7 +544,7 @@ pub fn refine(
         }
         let m = grown(c)?;
         let consistent = orientation_scores(a, b, &m, &orient).iter().sum::<f64>() > 0.0;
-        results.push((consistent, local_distortion(a, b, &m), m));
+        results.push((consistent, distortion_of(a, b, &m), m));
     }
     // Among the orientation-consistent results (all, when none is), the least distorted,
     // the first of equals.
@@ -594,13 +594,24 @@ fn point_matches(near: Vec<(u32, f64, f64)>) -> Vec<Match> {
 /// asymmetric tube of `tests/end_to_end.rs`: 0.04 for the truth, 0.25 for the map turned
 /// end for end). Chosen with `match_study --zo-study 3` (8 starts from the LDF matches
 /// of 40 SCAPE pairs; results with a positive mean orientation score only): 88.6% of
-/// the matches within 0.08 D, against 80.2% for the one start and 84.6-86.6% for a pick
+/// the matches within 0.08 D, against 80.2% for the one start and 84.5-86.6% for a pick
 /// by the global distortion, the Gaussian consistency of
 /// [`super::orient::map_quality`], the orientation score, the feature distances, or the
 /// maps' departure from orthogonality or from commuting with the Laplacians; checked on
 /// 60 pairs of 24 shapes (83.3% -> 87.3%). From SI-HKS matches, whose one start is
 /// already right more often, it neither gains nor loses (90.5% both).
-pub fn local_distortion(a: &PointSet, b: &PointSet, matches: &[Match]) -> f64 {
+///
+/// Both point sets need their distances and diameter, and every match must name points
+/// of them; otherwise an error says which is missing.
+pub fn local_distortion(a: &PointSet, b: &PointSet, matches: &[Match]) -> Result<f64> {
+    a.validate("first shape", true)?;
+    b.validate("second shape", true)?;
+    check_matches(a, b, matches)?;
+    Ok(distortion_of(a, b, matches))
+}
+
+/// [`local_distortion`] of checked point sets and matches.
+fn distortion_of(a: &PointSet, b: &PointSet, matches: &[Match]) -> f64 {
     let (sum, count) = matches
         .par_iter()
         .map(|x| {
