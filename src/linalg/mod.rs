@@ -1,13 +1,15 @@
-//! Shared linear algebra kernels: the sparse Cholesky and the one sequential dense product.
+//! Shared linear algebra kernels: the sparse Cholesky, the sequential dense product, and
+//! the thin products of the eigensolver's Gram–Schmidt ([`thin`]).
 
 pub mod cholesky;
+pub(crate) mod thin;
 
 use faer::linalg::matmul::matmul;
 use faer::traits::ComplexField;
 use faer::{Accum, MatMut, MatRef, Par};
 
 /// `dst (+)= alpha * lhs * rhs` on the calling thread. Every dense product in libldf
-/// goes through here: callers parallelize over fixed blocks themselves, so a result's
+/// goes through here, except the Gram–Schmidt products of [`thin`]: callers parallelize over fixed blocks themselves, so a result's
 /// bits never depend on the thread count (faer's own parallel split would make them).
 #[inline]
 pub(crate) fn gemm<T: ComplexField>(

@@ -27,7 +27,9 @@
 //!
 //! The products with the `n`-row basis run in parallel over fixed blocks of rows
 //! (partial sums added in block order), everything else is sequential, so the bits do
-//! not depend on the thread count.
+//! not depend on the thread count. Gram–Schmidt's two products (`B^T x`, `x - B c`) go
+//! through our thin kernels ([`crate::linalg::thin`]: 1.2x on the whole solve, SCAPE
+//! and TOSCA david0), the thick-restart rotation through faer's `matmul`.
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis):
 //! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
@@ -56,6 +58,7 @@
 //!   `Error::Numerical`, never a silent wrong answer.
 
 use crate::linalg::gemm;
+use crate::linalg::thin::{basis_transpose_times, column_slice, subtract_basis_times, Row, LANES};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Side};
@@ -133,6 +136,8 @@ pub enum Completeness {
 const BLOCK: usize = 8;
 /// Block size of the completeness search, which looks for a few pairs only.
 const PROBE_BLOCK: usize = 8;
+// The Gram–Schmidt kernels take blocks of exactly `LANES` columns.
+const _: () = assert!(BLOCK == LANES && PROBE_BLOCK == LANES);
 
 /// `M^1/2 A^-1 M^1/2`, optionally deflated by an orthonormal basis `Y` (`P OP P`,
 /// `P = I - Y Y^T`), applied to blocks of `W` columns.
@@ -203,23 +208,34 @@ impl ShiftInvert<'_> {
         if !self.meter.tick(W) {
             return Err(cancelled());
         }
-        let n = self.n();
         let to_factor = self.analysis.to_factor();
         let s = self.scaled_sqrt_mass;
-        out.copy_from(x);
-        self.project(out.rb_mut());
-        // Scale and permute into the factor's order, solve, and back.
-        for c in 0..W {
-            let col = out.rb().col(c);
-            for i in 0..n {
-                lanes[to_factor[i] as usize][c] = col[i] * s[i];
+        if self.deflate.is_some() {
+            out.copy_from(x);
+            self.project(out.rb_mut());
+        }
+        // Scale and permute into the factor's order (one row of lanes per vertex), solve,
+        // and back.
+        {
+            let src = if self.deflate.is_some() { out.rb() } else { x };
+            let cols: [&[f64]; W] = std::array::from_fn(|c| column_slice(src.col(c)));
+            for (i, (&f, &si)) in to_factor.iter().zip(s).enumerate() {
+                let lane = &mut lanes[f as usize];
+                for c in 0..W {
+                    lane[c] = cols[c][i] * si;
+                }
             }
         }
         self.analysis.solve_block(self.factor, lanes);
         for c in 0..W {
-            let mut col = out.rb_mut().col_mut(c);
-            for i in 0..n {
-                col[i] = lanes[to_factor[i] as usize][c] * s[i];
+            let col = out
+                .rb_mut()
+                .col_mut(c)
+                .try_as_col_major_mut()
+                .expect("the operator's output block is a column-major Mat")
+                .as_slice_mut();
+            for ((v, &f), &si) in col.iter_mut().zip(to_factor).zip(s) {
+                *v = lanes[f as usize][c] * si;
             }
         }
         self.project(out);
@@ -273,19 +289,69 @@ fn tall_times_small(dst: MatMut<'_, f64>, src: MatRef<'_, f64>, u: MatRef<'_, f6
 }
 
 /// Block Gram–Schmidt against `basis` (orthonormal columns): `x <- x - basis (basis^T
-/// x)`, adding the coefficients to `coeffs`. Both products run in parallel over fixed
-/// row blocks; the partial `basis^T x` are summed in block order.
-fn project_out(basis: MatRef<'_, f64>, mut x: MatMut<'_, f64>, mut coeffs: MatMut<'_, f64>) {
-    let ct = transpose_times(x.rb(), basis);
-    let c = ct.transpose();
-    row_blocks(x.rb_mut(), ROW_BLOCK)
-        .into_par_iter()
+/// x)`, adding the coefficients to `coeffs`, for a block of [`LANES`] columns.
+fn project_out(basis: MatRef<'_, f64>, x: MatMut<'_, f64>, coeffs: MatMut<'_, f64>) {
+    let mut rows = to_rows(x.rb());
+    project_out_rows(basis, &mut rows, coeffs);
+    from_rows(&rows, x);
+}
+
+/// [`project_out`] on a block stored row by row, through the thin kernels (faster than
+/// faer's `matmul` on these shapes: [`crate::linalg::thin`]). Both products run in
+/// parallel over fixed row blocks; the partial `basis^T x` are summed in block order.
+fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_, f64>) {
+    let partials: Vec<Vec<Row>> = x
+        .par_chunks(ROW_BLOCK)
         .enumerate()
-        .for_each(|(i, xb)| {
-            let rows = xb.nrows();
-            gemm(xb, Accum::Add, basis.subrows(i * ROW_BLOCK, rows), c, -1.0);
-        });
-    coeffs += c;
+        .map(|(i, xb)| basis_transpose_times(basis.subrows(i * ROW_BLOCK, xb.len()), xb))
+        .collect();
+    let mut c = vec![[0.0; LANES]; basis.ncols()];
+    for p in &partials {
+        for (cj, pj) in c.iter_mut().zip(p) {
+            for l in 0..LANES {
+                cj[l] += pj[l];
+            }
+        }
+    }
+    x.par_chunks_mut(ROW_BLOCK).enumerate().for_each(|(i, xb)| {
+        subtract_basis_times(xb, basis.subrows(i * ROW_BLOCK, xb.len()), &c);
+    });
+    for (j, cj) in c.iter().enumerate() {
+        for l in 0..LANES {
+            coeffs[(j, l)] += cj[l];
+        }
+    }
+}
+
+/// The block's rows, `[f64; LANES]` each.
+fn to_rows(x: MatRef<'_, f64>) -> Vec<Row> {
+    let mut rows = vec![[0.0; LANES]; x.nrows()];
+    for l in 0..LANES {
+        for (row, v) in rows.iter_mut().zip(x.col(l).iter()) {
+            row[l] = *v;
+        }
+    }
+    rows
+}
+
+/// The Euclidean norms of a row-stored block's columns.
+fn row_norms(rows: &[Row]) -> Vec<f64> {
+    let mut sums = [0.0; LANES];
+    for row in rows {
+        for l in 0..LANES {
+            sums[l] += row[l] * row[l];
+        }
+    }
+    sums.iter().map(|s| s.sqrt()).collect()
+}
+
+/// Writes rows back into a column-major block.
+fn from_rows(rows: &[Row], mut x: MatMut<'_, f64>) {
+    for l in 0..LANES {
+        for (v, row) in x.rb_mut().col_mut(l).iter_mut().zip(rows) {
+            *v = row[l];
+        }
+    }
 }
 
 /// `x^T basis` for `n`-row `x` and `basis`, as partial products over fixed row blocks
@@ -402,22 +468,23 @@ fn extend_basis(
 ) -> Result<(Mat<f64>, Mat<f64>)> {
     let (n, b) = (w.nrows(), w.ncols());
     let mut coeffs = Mat::<f64>::zeros(basis.ncols(), b);
-    let norms = |w: &Mat<f64>| -> Vec<f64> { (0..b).map(|c| column_norm(w.col(c))).collect() };
-    let before = norms(w);
     // In exact arithmetic the image of the newest block is orthogonal to all but the
     // last two blocks: take those (large) components out first, so the pass against the
     // whole basis removes only small ones and usually needs no repeat (below).
     let m = basis.ncols();
     let local = (2 * b).min(m);
+    let mut rows = to_rows(w.as_ref());
+    let before = row_norms(&rows);
     if local < m {
-        project_out(
+        project_out_rows(
             basis.subcols(m - local, local),
-            w.as_mut(),
+            &mut rows,
             coeffs.rb_mut().subrows_mut(m - local, local),
         );
     }
-    let before_global = norms(w);
-    project_out(basis, w.as_mut(), coeffs.as_mut());
+    let before_global = row_norms(&rows);
+    project_out_rows(basis, &mut rows, coeffs.as_mut());
+    from_rows(&rows, w.as_mut());
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
     for c in 0..b {
