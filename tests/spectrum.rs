@@ -231,9 +231,11 @@ fn neumann_square_finds_every_member_of_its_double_eigenvalues() {
     check_neumann_rectangle(1.0, 1.0, (60, 60), 22);
 }
 
+/// 4 608 vertices: several of the eigensolver's fixed row blocks (2 048 rows), so the
+/// parallel products and their ordered partial sums are exercised.
 #[test]
 fn the_same_bits_whatever_the_thread_count() {
-    let (p, t) = torus(1.0, 0.4, 48, 24);
+    let (p, t) = torus(1.0, 0.4, 96, 48);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

@@ -63,6 +63,7 @@ use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Side};
 
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
@@ -262,8 +263,11 @@ impl Rng {
 }
 
 /// Rows per parallel task in the products with the `n`-row basis. Fixed, so the
-/// partial sums, and with them the bits, do not depend on the number of threads.
-const ROW_BLOCK: usize = 4096;
+/// partial sums, and with them the bits, do not depend on the number of threads. 2 048
+/// rather than 4 096: SCAPE's 12 500 rows then split 4 + 3 over two threads, not 2 + 2
+/// with one block nearly empty (two threads 0.51 -> 0.46 s, best of 6; one thread the
+/// same; 1 024 was slower on one thread).
+const ROW_BLOCK: usize = 2048;
 
 /// `x` split into consecutive blocks of `rows` rows (the last one shorter).
 fn row_blocks(mut x: MatMut<'_, f64>, rows: usize) -> Vec<MatMut<'_, f64>> {
@@ -822,6 +826,8 @@ fn lanczos_pairs(
     let floor = f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
     let main_tol =
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
+    // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
+    let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
     let (mut theta, mut y) = lanczos::<BLOCK>(
         &op,
         wanted,
@@ -829,9 +835,16 @@ fn lanczos_pairs(
         options,
         options.seed,
         &|theta, y| {
-            // The pencil residuals of the k pairs the caller gets, as `finish` checks them.
+            // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
+            // kept, so that `finish` need not redo them when nothing changes after.
             let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
-            check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
+            match check_residuals(l, mass, &lambda, &phi, options.max_residual) {
+                Ok(worst) => {
+                    *checked.borrow_mut() = Some((theta[..k].to_vec(), lambda, phi, worst));
+                    true
+                }
+                Err(_) => false,
+            }
         },
     )?;
     if theta.len() < k {
@@ -899,6 +912,17 @@ fn lanczos_pairs(
 
     let solves =
         main_meter.count.load(Ordering::Relaxed) + probe_meter.count.load(Ordering::Relaxed);
+    let completeness = if confirmed {
+        Completeness::InertiaCount
+    } else {
+        Completeness::DeflatedSearch
+    };
+    // The first k pairs are still the ones the main run's check accepted (nothing was
+    // recovered in between): their pencil form and residuals are already there.
+    let accepted = checked
+        .into_inner()
+        .filter(|(accepted, ..)| recovered == 0 && accepted[..] == theta[..k])
+        .map(|(_, lambda, phi, worst)| (lambda, phi, worst));
     finish(
         l,
         mass,
@@ -907,17 +931,14 @@ fn lanczos_pairs(
         &theta,
         &y,
         |t| sigma - sigma / t,
-        (
-            recovered,
-            solves,
-            if confirmed {
-                Completeness::InertiaCount
-            } else {
-                Completeness::DeflatedSearch
-            },
-        ),
+        (recovered, solves, completeness),
+        accepted,
     )
 }
+
+/// Pairs that passed the residual check: theta, then lambda, the row-major
+/// eigenvectors and the worst relative residual, as [`finish`] would compute them.
+type CheckedPairs = (Vec<f64>, Vec<f64>, Vec<f64>, f64);
 
 /// Whether no eigenvalue below `lambda[k - 1]` is missing from `lambda` (ascending, the
 /// converged pairs of the main run, more than `k` of them): `tau` goes in the widest
@@ -990,11 +1011,13 @@ fn dense_eigenpairs(
         &y,
         |t| -t,
         (0, 0, Completeness::Dense),
+        None,
     )
 }
 
 /// Turns `k` transformed pairs (theta descending, columns of `y` in `M^1/2` form) into
-/// checked eigenpairs of the pencil.
+/// checked eigenpairs of the pencil; `accepted` is that conversion and check when the
+/// caller already has them for exactly these pairs.
 #[allow(clippy::too_many_arguments)]
 fn finish(
     l: &SparseColMat<usize, f64>,
@@ -1005,11 +1028,20 @@ fn finish(
     y: &Mat<f64>,
     lambda_of: impl Fn(f64) -> f64,
     (recovered, solves, completeness): (usize, usize, Completeness),
+    accepted: Option<(Vec<f64>, Vec<f64>, f64)>,
 ) -> Result<Eigenpairs> {
     let n = mass.len();
-    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    let (eigenvalues, eigenvectors) = to_pencil(theta, y.as_ref(), k, &sqrt_mass, lambda_of);
-    let max_residual = check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
+    let (eigenvalues, eigenvectors, max_residual) = match accepted {
+        Some(pairs) => pairs,
+        None => {
+            let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+            let (eigenvalues, eigenvectors) =
+                to_pencil(theta, y.as_ref(), k, &sqrt_mass, lambda_of);
+            let max_residual =
+                check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
+            (eigenvalues, eigenvectors, max_residual)
+        }
+    };
     Ok(Eigenpairs {
         eigenvalues,
         eigenvectors,
@@ -1256,14 +1288,16 @@ mod tests {
     fn thin_qr_is_orthonormal_and_reproduces_the_block() {
         let mut rng = Rng(11);
         for decay in [1.0, 1e-12f64] {
-            let w = Mat::from_fn(3000, 16, |_, c| rng.next() * decay.powf(c as f64 / 15.0));
+            let w = Mat::from_fn(3000, LANES, |_, c| {
+                rng.next() * decay.powf(c as f64 / (LANES - 1) as f64)
+            });
             let (q, r) = thin_qr(w.as_ref());
             let gram = q.transpose() * &q;
-            let off = (&gram - Mat::<f64>::identity(16, 16)).norm_max();
+            let off = (&gram - Mat::<f64>::identity(LANES, LANES)).norm_max();
             assert!(off <= 1e-13, "decay {decay}: |q^T q - I| = {off:e}");
             let err = (&q * &r - &w).norm_max() / w.norm_max();
             assert!(err <= 1e-13, "decay {decay}: |q r - w| / |w| = {err:e}");
-            for i in 0..16 {
+            for i in 0..LANES {
                 for j in 0..i {
                     assert_eq!(r[(i, j)], 0.0, "r below its diagonal at ({i}, {j})");
                 }
