@@ -6,7 +6,7 @@
 //! faer packs and tiles them like square ones. Measured on one thread, `n = 12 500`,
 //! `m = 240` (SCAPE, the eigensolver's full basis), same machine, best of 50:
 //! `B^T x` 2.0-2.7 ms with faer against 1.3-1.9 ms here, `x - B c` 5.1-5.7 ms
-//! against 2.1-2.7 ms; `n = 52 000`: 10.0 / 7.4 ms and 21.6 / 7.2 ms. The kernels are
+//! against 1.5-2.7 ms; `n = 52 000`: 10.0 / 7.4 ms and 21.6 / 7.2 ms. The kernels are
 //! plain loops over `[f64; 8]` rows that the compiler vectorizes; they are compiled
 //! for the machine's vector unit (AVX2 and FMA, AVX-512, NEON) by `pulp`'s runtime
 //! dispatch, which faer already uses and re-exports, so the code stays safe Rust.
@@ -29,7 +29,7 @@ pub(crate) type Row = [f64; LANES];
 /// registers of 4) and the row in registers; 4 was 15% slower, 8 and 12 spilled.
 const TRANSPOSE_GROUP: usize = 6;
 /// Basis columns per pass of `x - B c`: the row is loaded and stored once per 12
-/// columns (4: 3.5 ms, 8: 2.7, 12: 2.1, 16: 3.3 on SCAPE's basis).
+/// columns (4: 3.5 ms, 8: 2.7, 12: 2.1, 16: 3.3 on SCAPE's basis, in one run).
 const UPDATE_GROUP: usize = 12;
 
 /// A column as a slice. Every block these products see is a column range (and row
