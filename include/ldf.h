@@ -23,7 +23,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
-/* Version of the library this header belongs to (generated from Cargo.toml). */
+/* Version of the library this header belongs to (written from Cargo.toml). */
 #define LDF_VERSION_MAJOR 0
 #define LDF_VERSION_MINOR 1
 #define LDF_VERSION_PATCH 0

@@ -9,8 +9,9 @@ use faer::traits::ComplexField;
 use faer::{Accum, MatMut, MatRef, Par};
 
 /// `dst (+)= alpha * lhs * rhs` on the calling thread. Every dense product in libldf
-/// goes through here, except the Gram–Schmidt products of [`thin`]: callers parallelize over fixed blocks themselves, so a result's
-/// bits never depend on the thread count (faer's own parallel split would make them).
+/// goes through here, except the Gram–Schmidt products of [`thin`]: callers
+/// parallelize over fixed blocks themselves, so a result's bits never depend on the
+/// thread count (faer's own parallel split would make them).
 #[inline]
 pub(crate) fn gemm<T: ComplexField>(
     dst: MatMut<'_, T>,

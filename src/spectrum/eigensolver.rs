@@ -338,7 +338,11 @@ fn to_rows(x: MatRef<'_, f64>) -> Vec<Row> {
     rows
 }
 
-/// The Euclidean norms of a row-stored block's columns.
+/// The Euclidean norms of a row-stored block's columns, summed plainly (so it vectorizes
+/// over the lanes and its bits depend on the data only). faer's `norm_l2` guards against
+/// overflow by scaling, and on these tall columns it took a fifth of the whole solve
+/// (perf, SCAPE mesh000); the columns here hold values of order one (basis vectors and
+/// their images under an operator of norm 1), far from overflow or underflow.
 fn row_norms(rows: &[Row]) -> Vec<f64> {
     let mut sums = [0.0; LANES];
     for row in rows {
@@ -428,29 +432,6 @@ fn thin_qr(w: MatRef<'_, f64>) -> (Mat<f64>, Mat<f64>) {
     })
 }
 
-/// The Euclidean norm of a column, summed plainly in 8 fixed lanes (so it vectorizes and
-/// its bits do not depend on anything but the data). faer's `norm_l2` guards against
-/// overflow by scaling, and on these tall columns it took a fifth of the whole solve
-/// (perf, SCAPE mesh000); the columns here hold values of order one (basis vectors and
-/// their images under an operator of norm 1), far from overflow or underflow.
-fn column_norm(x: faer::ColRef<'_, f64>) -> f64 {
-    let sum_squares = |s: &[f64]| {
-        let mut lanes = [0.0f64; 8];
-        let mut chunks = s.chunks_exact(8);
-        for c in &mut chunks {
-            for (l, v) in lanes.iter_mut().zip(c) {
-                *l += v * v;
-            }
-        }
-        let tail: f64 = chunks.remainder().iter().map(|v| v * v).sum();
-        lanes.iter().sum::<f64>() + tail
-    };
-    match x.try_as_col_major() {
-        Some(c) => sum_squares(c.as_slice()).sqrt(),
-        None => x.iter().map(|v| v * v).sum::<f64>().sqrt(),
-    }
-}
-
 /// A column whose norm falls below this fraction of its norm before the projection
 /// carries nothing but rounding: the Krylov space is (numerically) invariant in that
 /// direction, and the column is replaced by a fresh random one.
@@ -488,11 +469,12 @@ fn extend_basis(
     }
     let before_global = row_norms(&rows);
     project_out_rows(basis, &mut rows, coeffs.as_mut());
+    let after = row_norms(&rows);
     from_rows(&rows, w.as_mut());
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
     for c in 0..b {
-        let after = column_norm(w.col(c));
+        let after = after[c];
         // NaN counts as broken down too.
         if after.is_nan() || after <= BREAKDOWN * before[c] || after == 0.0 {
             broken[c] = true;
@@ -534,9 +516,7 @@ fn extend_basis(
     // than 1/sqrt(2) of its norm: the Daniel–Gragg–Kaufman–Stewart test), which bounds
     // the loss of orthogonality by a small multiple of the rounding error.
     let mild = !broken.iter().any(|&x| x)
-        && (0..b).all(|c| {
-            column_norm(remainder.col(c)) > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]
-        });
+        && (0..b).all(|c| after[c] > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]);
     for pass in 1.. {
         if mild {
             break;
@@ -835,6 +815,14 @@ fn lanczos_pairs(
         options,
         options.seed,
         &|theta, y| {
+            // A pair the test seam drops was never seen here either, as in a real skip.
+            #[cfg(test)]
+            let seen = tests::seam::dropped(theta, y);
+            #[cfg(test)]
+            let (theta, y) = match &seen {
+                Some((t, m)) => (&t[..], m.as_ref()),
+                None => (theta, y),
+            };
             // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
             // kept, so that `finish` need not redo them when nothing changes after.
             let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
@@ -917,11 +905,11 @@ fn lanczos_pairs(
     } else {
         Completeness::DeflatedSearch
     };
-    // The first k pairs are still the ones the main run's check accepted (nothing was
-    // recovered in between): their pencil form and residuals are already there.
+    // Where the first k pairs are still the ones the main run's check accepted (a pair
+    // recovered below them changes them), their pencil form and residuals are there.
     let accepted = checked
         .into_inner()
-        .filter(|(accepted, ..)| recovered == 0 && accepted[..] == theta[..k])
+        .filter(|(accepted, ..)| accepted[..] == theta[..k])
         .map(|(_, lambda, phi, worst)| (lambda, phi, worst));
     finish(
         l,
@@ -1165,7 +1153,7 @@ mod tests {
     /// A seam for the completeness tests: drops one pair from the main run's result, as
     /// if the block Lanczos run had skipped it.
     pub(super) mod seam {
-        use faer::Mat;
+        use faer::{Mat, MatRef};
         use std::cell::Cell;
 
         thread_local! {
@@ -1174,11 +1162,20 @@ mod tests {
         }
 
         pub fn drop_pair(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
-            let Some(i) = DROP_LOWEST.get() else { return };
+            if let Some((t, m)) = dropped(theta, y.as_ref()) {
+                (*theta, *y) = (t, m);
+            }
+        }
+
+        /// The pairs without the dropped one, when one is to be dropped.
+        pub fn dropped(theta: &[f64], y: MatRef<'_, f64>) -> Option<(Vec<f64>, Mat<f64>)> {
+            let i = DROP_LOWEST.get()?;
             // theta descending: the lowest eigenvalue comes first.
-            theta.remove(i);
             let kept: Vec<usize> = (0..y.ncols()).filter(|&c| c != i).collect();
-            *y = Mat::from_fn(y.nrows(), kept.len(), |r, c| y[(r, kept[c])]);
+            Some((
+                kept.iter().map(|&c| theta[c]).collect(),
+                Mat::from_fn(y.nrows(), kept.len(), |r, c| y[(r, kept[c])]),
+            ))
         }
     }
 
@@ -1288,16 +1285,14 @@ mod tests {
     fn thin_qr_is_orthonormal_and_reproduces_the_block() {
         let mut rng = Rng(11);
         for decay in [1.0, 1e-12f64] {
-            let w = Mat::from_fn(3000, LANES, |_, c| {
-                rng.next() * decay.powf(c as f64 / (LANES - 1) as f64)
-            });
+            let w = Mat::from_fn(3000, 16, |_, c| rng.next() * decay.powf(c as f64 / 15.0));
             let (q, r) = thin_qr(w.as_ref());
             let gram = q.transpose() * &q;
-            let off = (&gram - Mat::<f64>::identity(LANES, LANES)).norm_max();
+            let off = (&gram - Mat::<f64>::identity(16, 16)).norm_max();
             assert!(off <= 1e-13, "decay {decay}: |q^T q - I| = {off:e}");
             let err = (&q * &r - &w).norm_max() / w.norm_max();
             assert!(err <= 1e-13, "decay {decay}: |q r - w| / |w| = {err:e}");
-            for i in 0..LANES {
+            for i in 0..16 {
                 for j in 0..i {
                     assert_eq!(r[(i, j)], 0.0, "r below its diagonal at ({i}, {j})");
                 }
@@ -1305,25 +1300,21 @@ mod tests {
         }
     }
 
-    /// The plain norm must agree with faer's careful one, on contiguous columns of every
-    /// length around the 8-lane chunking and on a strided row view.
+    /// The plain norms must agree with faer's careful one, for blocks of every length
+    /// around a few row counts (an empty block included).
     #[test]
-    fn column_norm_agrees_with_faer() {
+    fn row_norms_agree_with_faer() {
         let mut rng = Rng(7);
         for n in [0, 1, 7, 8, 9, 15, 16, 17, 1000, 12_501] {
-            let m = Mat::from_fn(n, 2, |_, _| rng.next());
-            for c in 0..2 {
-                let (ours, faers) = (column_norm(m.col(c)), m.col(c).norm_l2());
+            let m = Mat::from_fn(n, LANES, |_, _| rng.next());
+            let ours = row_norms(&to_rows(m.as_ref()));
+            for (c, ours) in ours.iter().enumerate() {
+                let faers = m.col(c).norm_l2();
                 assert!(
                     (ours - faers).abs() <= 1e-14 * faers.max(1.0),
-                    "n = {n}: {ours} vs {faers}"
+                    "n = {n}, column {c}: {ours} vs {faers}"
                 );
             }
         }
-        let m = Mat::from_fn(3, 40, |r, c| (r * 40 + c) as f64 - 50.0);
-        let strided = m.row(1).transpose();
-        assert!(strided.try_as_col_major().is_none());
-        let expected = strided.norm_l2();
-        assert!((column_norm(strided) - expected).abs() <= 1e-14 * expected);
     }
 }
