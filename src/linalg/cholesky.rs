@@ -8,8 +8,11 @@
 //! entry costs one contiguous, vectorized update of `W` lanes (faer's simplicial solve
 //! takes 4 strided columns per pass). Measured per field, one thread, SCAPE 12.5k /
 //! TOSCA david0 52k: 4 lanes 0.45 / 4.6 ms, 8 lanes 0.33 / 2.9 ms, 16 lanes 0.29 /
-//! 2.0 ms. Each lane's arithmetic is independent of `W` and of the other lanes, so the
-//! bits of a solution do not depend on how right-hand sides are grouped.
+//! 2.0 ms (plain loops then; compiled for the vector unit with fused multiply-adds and
+//! interleaved partial sums since, see `BlockSolve`: a single heat-method source on
+//! SCAPE went from 2.0-2.2 to 1.2 ms). Each lane's arithmetic is independent of `W` and
+//! of the other lanes, so the bits of a solution do not depend on how right-hand sides
+//! are grouped.
 //!
 //! One [`Analysis`] (symbolic structure, 32-bit indices) can serve several numeric
 //! factors of matrices with the same pattern ([`Analysis::factor`]).
@@ -20,6 +23,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::traits::pulp::{Arch, Simd, WithSimd};
 use faer::{Par, Side};
 
 use crate::error::{Error, Result};
@@ -246,34 +250,86 @@ impl Analysis {
             self.n,
             "solve_block: the block has the wrong length"
         );
-        let (col_ptr, row_idx, values) = (&self.col_ptr, &self.row_idx, &factor.values);
+        Arch::new().dispatch(BlockSolve {
+            col_ptr: &self.col_ptr,
+            row_idx: &self.row_idx,
+            values: &factor.values,
+            x,
+        });
+    }
+}
+
+/// The two passes of [`Analysis::solve_block`], compiled for the machine's vector unit
+/// by `pulp`'s runtime dispatch (as [`crate::linalg::thin`]), with fused multiply-adds.
+/// The backward pass sums each row of `L^T` in [`SOLVE_CHAINS`] interleaved partial
+/// sums (entry `e` of the row into sum `e % SOLVE_CHAINS`, added in order at the end):
+/// one running sum is a chain of dependent fused multiply-adds, bound by their latency.
+/// Every lane's arithmetic is the same whatever `W` and the other lanes, so the bits of
+/// a solution do not depend on how right-hand sides are grouped (nor on the vector unit:
+/// without FMA hardware `f64::mul_add` is the correctly rounded library call).
+struct BlockSolve<'a, const W: usize> {
+    col_ptr: &'a [u32],
+    row_idx: &'a [u32],
+    values: &'a [f64],
+    x: &'a mut [[f64; W]],
+}
+
+/// Interleaved partial sums per row in the backward pass of the blocked solve (added
+/// pairwise at the end, so exactly 4).
+const SOLVE_CHAINS: usize = 4;
+const _: () = assert!(SOLVE_CHAINS == 4);
+
+impl<const W: usize> WithSimd for BlockSolve<'_, W> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _simd: S) {
+        let BlockSolve {
+            col_ptr,
+            row_idx,
+            values,
+            x,
+        } = self;
         for j in 0..x.len() {
             let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
             let inv_d = 1.0 / values[start];
-            let mut xj = x[j];
-            for v in &mut xj {
-                *v *= inv_d;
-            }
+            let xj = x[j].map(|v| v * inv_d);
             x[j] = xj;
             for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
                 let xi = &mut x[i as usize];
                 for l in 0..W {
-                    xi[l] -= lij * xj[l];
+                    xi[l] = (-lij).mul_add(xj[l], xi[l]);
                 }
             }
         }
         for j in (0..x.len()).rev() {
             let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
-            let mut s = x[j];
-            for (&i, &lij) in row_idx[start + 1..end].iter().zip(&values[start + 1..end]) {
+            let mut sums = [[0.0f64; W]; SOLVE_CHAINS];
+            let rows = &row_idx[start + 1..end];
+            let lvals = &values[start + 1..end];
+            let whole = rows.len() / SOLVE_CHAINS * SOLVE_CHAINS;
+            for (ri, li) in rows[..whole]
+                .chunks_exact(SOLVE_CHAINS)
+                .zip(lvals[..whole].chunks_exact(SOLVE_CHAINS))
+            {
+                for c in 0..SOLVE_CHAINS {
+                    let xi = &x[ri[c] as usize];
+                    for l in 0..W {
+                        sums[c][l] = li[c].mul_add(xi[l], sums[c][l]);
+                    }
+                }
+            }
+            for (c, (&i, &lij)) in rows[whole..].iter().zip(&lvals[whole..]).enumerate() {
                 let xi = &x[i as usize];
                 for l in 0..W {
-                    s[l] -= lij * xi[l];
+                    sums[c][l] = lij.mul_add(xi[l], sums[c][l]);
                 }
             }
             let inv_d = 1.0 / values[start];
-            for v in &mut s {
-                *v *= inv_d;
+            let mut s = x[j];
+            for l in 0..W {
+                let total = (sums[0][l] + sums[1][l]) + (sums[2][l] + sums[3][l]);
+                s[l] = (s[l] - total) * inv_d;
             }
             x[j] = s;
         }

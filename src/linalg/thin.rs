@@ -1,6 +1,7 @@
 //! The two products of block Gram–Schmidt against a tall basis `B` (`n x m`, column
 //! major): `c = B^T x` and `x <- x - B c`, for a block `x` of [`LANES`] columns stored
-//! row by row (`[f64; LANES]` per row, the layout of the blocked solves).
+//! row by row (`[f64; LANES]` per row, the layout of the blocked solves); and the two
+//! of a Cholesky QR of such a block, `x^T x` and `x <- x t` with `t` small.
 //!
 //! Why not faer's `matmul`: with 8 columns on one side these products are skinny, and
 //! faer packs and tiles them like square ones. Measured on one thread, `n = 12 500`,
@@ -55,16 +56,74 @@ pub(crate) fn basis_transpose_times(basis: MatRef<'_, f64>, x: &[Row]) -> Vec<Ro
     Arch::new().dispatch(TransposeTimes { cols: &cols, x })
 }
 
-/// `x <- x - B c`, `c` with one row per basis column.
-pub(crate) fn subtract_basis_times(x: &mut [Row], basis: MatRef<'_, f64>, c: &[Row]) {
-    assert_eq!(basis.nrows(), x.len(), "thin products: row counts differ");
+/// `x <- x - sum_j cols[j] c[j]` for any list of basis columns (each of `x.len()`
+/// rows), `c` with one row per column: `x - B c` over a subset of `B`'s columns.
+pub(crate) fn subtract_columns_times(x: &mut [Row], cols: &[&[f64]], c: &[Row]) {
     assert_eq!(
-        basis.ncols(),
+        cols.len(),
         c.len(),
         "thin products: one coefficient row per column"
     );
-    let cols = columns(basis);
-    Arch::new().dispatch(SubtractTimes { cols: &cols, x, c });
+    assert!(
+        cols.iter().all(|col| col.len() >= x.len()),
+        "thin products: a column is shorter than the block"
+    );
+    Arch::new().dispatch(SubtractTimes { cols, x, c });
+}
+
+/// `x^T x` of a row-stored block, summed over the rows in order: entry `[a][b]` is
+/// lane `a` dotted with lane `b`.
+pub(crate) fn rows_gram(x: &[Row]) -> [Row; LANES] {
+    Arch::new().dispatch(RowsGram { x })
+}
+
+/// `x <- x t` for a `LANES x LANES` matrix `t` given by its rows: each row of the block
+/// becomes that row times `t`.
+pub(crate) fn rows_times_small(x: &mut [Row], t: &[Row; LANES]) {
+    Arch::new().dispatch(RowsTimesSmall { x, t });
+}
+
+struct RowsGram<'a> {
+    x: &'a [Row],
+}
+
+impl WithSimd for RowsGram<'_> {
+    type Output = [Row; LANES];
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _simd: S) -> [Row; LANES] {
+        let mut acc = [[0.0f64; LANES]; LANES];
+        for xi in self.x {
+            for a in 0..LANES {
+                for b in 0..LANES {
+                    acc[a][b] = xi[a].mul_add(xi[b], acc[a][b]);
+                }
+            }
+        }
+        acc
+    }
+}
+
+struct RowsTimesSmall<'a> {
+    x: &'a mut [Row],
+    t: &'a [Row; LANES],
+}
+
+impl WithSimd for RowsTimesSmall<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _simd: S) {
+        for xi in self.x.iter_mut() {
+            let mut out = [0.0f64; LANES];
+            for (&xa, ta) in xi.iter().zip(self.t) {
+                for (o, &tab) in out.iter_mut().zip(ta) {
+                    *o = xa.mul_add(tab, *o);
+                }
+            }
+            *xi = out;
+        }
+    }
 }
 
 struct TransposeTimes<'a> {
@@ -161,6 +220,33 @@ mod tests {
     use super::*;
     use faer::Mat;
 
+    /// The Gram matrix and the product with a small matrix against plain sums (exact on
+    /// small integers).
+    #[test]
+    fn row_block_products_match_plain_sums() {
+        let n = 37;
+        let x: Vec<Row> = (0..n)
+            .map(|i| std::array::from_fn(|l| ((i * 3 + l * 5) % 11) as f64 - 5.0))
+            .collect();
+        let gram = rows_gram(&x);
+        for a in 0..LANES {
+            for b in 0..LANES {
+                let want: f64 = x.iter().map(|r| r[a] * r[b]).sum();
+                assert_eq!(gram[a][b], want, "gram at ({a}, {b})");
+            }
+        }
+        let t: [Row; LANES] =
+            std::array::from_fn(|a| std::array::from_fn(|b| ((a * 5 + b * 3) % 7) as f64 - 3.0));
+        let mut y = x.clone();
+        rows_times_small(&mut y, &t);
+        for i in 0..n {
+            for b in 0..LANES {
+                let want: f64 = (0..LANES).map(|a| x[i][a] * t[a][b]).sum();
+                assert_eq!(y[i][b], want, "x t at ({i}, {b})");
+            }
+        }
+    }
+
     /// Both products against plain sums, for every group remainder (m = 1..=14) and a
     /// row count that is not a multiple of anything.
     #[test]
@@ -179,7 +265,7 @@ mod tests {
                 }
             }
             let mut y = x.clone();
-            subtract_basis_times(&mut y, b.as_ref(), &c);
+            subtract_columns_times(&mut y, &columns(b.as_ref()), &c);
             for i in 0..n {
                 for l in 0..LANES {
                     let want = x[i][l] - (0..m).map(|j| b[(i, j)] * c[j][l]).sum::<f64>();

@@ -29,7 +29,10 @@
 //! (partial sums added in block order), everything else is sequential, so the bits do
 //! not depend on the thread count. Gram–Schmidt's two products (`B^T x`, `x - B c`) go
 //! through our thin kernels ([`crate::linalg::thin`]: 1.2x on the whole solve, SCAPE
-//! and TOSCA david0), the thick-restart rotation through faer's `matmul`.
+//! and TOSCA david0), the update only over the basis columns whose coefficients are
+//! above their own rounding level, and the block stays row-stored from the solve to its
+//! QR (also on the thin kernels): together 5-10% on the whole solve (one thread, FAUST to
+//! david0). The thick-restart rotation goes through faer's `matmul`.
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis):
 //! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
@@ -58,7 +61,10 @@
 //!   `Error::Numerical`, never a silent wrong answer.
 
 use crate::linalg::gemm;
-use crate::linalg::thin::{basis_transpose_times, column_slice, subtract_basis_times, Row, LANES};
+use crate::linalg::thin::{
+    basis_transpose_times, column_slice, rows_gram, rows_times_small, subtract_columns_times, Row,
+    LANES,
+};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Side};
@@ -135,13 +141,12 @@ pub enum Completeness {
 /// Block size of the main run: one pass over the factor serves this many right-hand
 /// sides (why 8: the module's docs).
 const BLOCK: usize = 8;
-/// Block size of the completeness search, which looks for a few pairs only.
-const PROBE_BLOCK: usize = 8;
-// The Gram–Schmidt kernels take blocks of exactly `LANES` columns.
-const _: () = assert!(BLOCK == LANES && PROBE_BLOCK == LANES);
+// The Gram–Schmidt kernels take blocks of exactly `LANES` columns (the completeness
+// search too).
+const _: () = assert!(BLOCK == LANES);
 
 /// `M^1/2 A^-1 M^1/2`, optionally deflated by an orthonormal basis `Y` (`P OP P`,
-/// `P = I - Y Y^T`), applied to blocks of `W` columns.
+/// `P = I - Y Y^T`), applied to blocks of [`LANES`] columns.
 struct ShiftInvert<'a> {
     analysis: &'a Analysis,
     factor: &'a Factor,
@@ -197,49 +202,35 @@ impl ShiftInvert<'_> {
         }
     }
 
-    /// `out <- OP x` for the `W` columns of `x`; `lanes` is the solve's workspace.
-    /// Fails only when the caller cancelled.
-    #[allow(clippy::needless_range_loop)]
-    fn apply<const W: usize>(
-        &self,
-        x: MatRef<'_, f64>,
-        mut out: MatMut<'_, f64>,
-        lanes: &mut [[f64; W]],
-    ) -> Result<()> {
-        if !self.meter.tick(W) {
+    /// `out <- OP x` for the [`LANES`] columns of `x`, `out` row by row (the layout the
+    /// Gram–Schmidt that follows works in); `lanes` is the solve's workspace. Fails only
+    /// when the caller cancelled.
+    fn apply(&self, x: MatRef<'_, f64>, out: &mut [Row], lanes: &mut [Row]) -> Result<()> {
+        if !self.meter.tick(LANES) {
             return Err(cancelled());
         }
         let to_factor = self.analysis.to_factor();
         let s = self.scaled_sqrt_mass;
-        if self.deflate.is_some() {
-            out.copy_from(x);
-            self.project(out.rb_mut());
-        }
+        let projected = self.deflate.map(|_| {
+            let mut p = x.to_owned();
+            self.project(p.as_mut());
+            p
+        });
         // Scale and permute into the factor's order (one row of lanes per vertex), solve,
         // and back.
-        {
-            let src = if self.deflate.is_some() { out.rb() } else { x };
-            let cols: [&[f64]; W] = std::array::from_fn(|c| column_slice(src.col(c)));
-            for (i, (&f, &si)) in to_factor.iter().zip(s).enumerate() {
-                let lane = &mut lanes[f as usize];
-                for c in 0..W {
-                    lane[c] = cols[c][i] * si;
-                }
-            }
+        let src = projected.as_ref().map_or(x, |p| p.as_ref());
+        let cols: [&[f64]; LANES] = std::array::from_fn(|c| column_slice(src.col(c)));
+        for (i, (&f, &si)) in to_factor.iter().zip(s).enumerate() {
+            lanes[f as usize] = std::array::from_fn(|c| cols[c][i] * si);
         }
         self.analysis.solve_block(self.factor, lanes);
-        for c in 0..W {
-            let col = out
-                .rb_mut()
-                .col_mut(c)
-                .try_as_col_major_mut()
-                .expect("the operator's output block is a column-major Mat")
-                .as_slice_mut();
-            for ((v, &f), &si) in col.iter_mut().zip(to_factor).zip(s) {
-                *v = lanes[f as usize][c] * si;
-            }
+        for ((row, &f), &si) in out.iter_mut().zip(to_factor).zip(s) {
+            *row = lanes[f as usize].map(|v| v * si);
         }
-        self.project(out);
+        if let Some(y) = self.deflate {
+            let mut junk = Mat::<f64>::zeros(y.ncols(), LANES);
+            project_out_rows(y, out, junk.as_mut());
+        }
         Ok(())
     }
 }
@@ -292,17 +283,19 @@ fn tall_times_small(dst: MatMut<'_, f64>, src: MatRef<'_, f64>, u: MatRef<'_, f6
         });
 }
 
-/// Block Gram–Schmidt against `basis` (orthonormal columns): `x <- x - basis (basis^T
-/// x)`, adding the coefficients to `coeffs`, for a block of [`LANES`] columns.
-fn project_out(basis: MatRef<'_, f64>, x: MatMut<'_, f64>, coeffs: MatMut<'_, f64>) {
-    let mut rows = to_rows(x.rb());
-    project_out_rows(basis, &mut rows, coeffs);
-    from_rows(&rows, x);
-}
-
-/// [`project_out`] on a block stored row by row, through the thin kernels (faster than
-/// faer's `matmul` on these shapes: [`crate::linalg::thin`]). Both products run in
+/// Block Gram–Schmidt against `basis` (orthonormal columns) of a block stored row by
+/// row: `x <- x - basis (basis^T x)`, adding the coefficients to `coeffs`, through the
+/// thin kernels (faster than faer's `matmul` on these shapes: [`crate::linalg::thin`]). Both products run in
 /// parallel over fixed row blocks; the partial `basis^T x` are summed in block order.
+///
+/// Only the columns with a coefficient above the rounding level of its own computation
+/// (`sqrt(n) eps ||x_l||` in some lane `l`: the error of a dot product of `n` terms) are
+/// subtracted; the others are left in `x` and out of `coeffs`, so `x_in = basis coeffs +
+/// x_out` still holds exactly, and `x_out` keeps at most that rounding-level component
+/// along them, which a full subtraction would leave too (its coefficients are wrong by
+/// as much). Many basis columns have every lane's coefficient at that level (SCAPE
+/// mesh000: 3 in 8 of the columns of the passes against the whole basis, k = 100), and
+/// their share of the update is skipped.
 fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_, f64>) {
     let partials: Vec<Vec<Row>> = x
         .par_chunks(ROW_BLOCK)
@@ -317,10 +310,18 @@ fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_
             }
         }
     }
+    let level = (x.len() as f64).sqrt() * f64::EPSILON;
+    let floor = row_norms(x).map(|norm| level * norm);
+    let kept: Vec<usize> = (0..c.len())
+        .filter(|&j| (0..LANES).any(|l| c[j][l].abs() > floor[l]))
+        .collect();
+    let kept_c: Vec<Row> = kept.iter().map(|&j| c[j]).collect();
     x.par_chunks_mut(ROW_BLOCK).enumerate().for_each(|(i, xb)| {
-        subtract_basis_times(xb, basis.subrows(i * ROW_BLOCK, xb.len()), &c);
+        let rows = basis.subrows(i * ROW_BLOCK, xb.len());
+        let cols: Vec<&[f64]> = kept.iter().map(|&j| column_slice(rows.col(j))).collect();
+        subtract_columns_times(xb, &cols, &kept_c);
     });
-    for (j, cj) in c.iter().enumerate() {
+    for (&j, cj) in kept.iter().zip(&kept_c) {
         for l in 0..LANES {
             coeffs[(j, l)] += cj[l];
         }
@@ -343,14 +344,14 @@ fn to_rows(x: MatRef<'_, f64>) -> Vec<Row> {
 /// overflow by scaling, and on these tall columns it took a fifth of the whole solve
 /// (perf, SCAPE mesh000); the columns here hold values of order one (basis vectors and
 /// their images under an operator of norm 1), far from overflow or underflow.
-fn row_norms(rows: &[Row]) -> Vec<f64> {
+fn row_norms(rows: &[Row]) -> [f64; LANES] {
     let mut sums = [0.0; LANES];
     for row in rows {
         for l in 0..LANES {
             sums[l] += row[l] * row[l];
         }
     }
-    sums.iter().map(|s| s.sqrt()).collect()
+    sums.map(f64::sqrt)
 }
 
 /// Writes rows back into a column-major block.
@@ -362,74 +363,76 @@ fn from_rows(rows: &[Row], mut x: MatMut<'_, f64>) {
     }
 }
 
-/// `x^T basis` for `n`-row `x` and `basis`, as partial products over fixed row blocks
-/// (in parallel) summed in block order: the bits do not depend on the thread count.
-fn transpose_times(x: MatRef<'_, f64>, basis: MatRef<'_, f64>) -> Mat<f64> {
-    let (n, m, b) = (basis.nrows(), basis.ncols(), x.ncols());
-    // The small block is the packed operand, not the basis.
-    let partials: Vec<Mat<f64>> = (0..n.div_ceil(ROW_BLOCK))
-        .into_par_iter()
-        .map(|i| {
-            let (r0, rows) = (i * ROW_BLOCK, ROW_BLOCK.min(n - i * ROW_BLOCK));
-            let mut ct = Mat::<f64>::zeros(b, m);
-            gemm(
-                ct.as_mut(),
-                Accum::Replace,
-                x.subrows(r0, rows).transpose(),
-                basis.subrows(r0, rows),
-                1.0,
-            );
-            ct
-        })
-        .collect();
-    let mut ct = Mat::<f64>::zeros(b, m);
-    for p in &partials {
-        ct += p;
-    }
-    ct
-}
-
 /// The smallest ratio of `R`'s diagonal entries to its largest that Cholesky QR accepts:
 /// it bounds the block's condition number by about 1e5, where two passes of Cholesky QR
 /// are as orthogonal as Householder's (Yamamoto et al., 2015: CholeskyQR2 is stable up
 /// to a condition number of about eps^-1/2 = 7e7).
 const CHOLESKY_QR_MIN_RATIO: f64 = 1e-5;
 
-/// A thin QR of the tall block `w` (`w = q r`, `q` orthonormal, `r` upper triangular).
-/// Two passes of Cholesky QR (`r = chol(w^T w)`, `q = w r^-1`): all matrix-matrix
-/// products on the tall block, where faer's Householder QR works column by column (of
-/// a 12 500 x 16 block it took 9 ms, a sixth of the whole eigen-solve then: SCAPE
-/// mesh000). A block too close to rank deficient for it goes to Householder QR.
-fn thin_qr(w: MatRef<'_, f64>) -> (Mat<f64>, Mat<f64>) {
-    let cholesky_pass = |x: MatRef<'_, f64>| -> Option<(Mat<f64>, Mat<f64>)> {
-        let gram = transpose_times(x, x);
-        let lower = gram.llt(Side::Lower).ok()?.L().to_owned();
-        let diag: Vec<f64> = (0..lower.ncols()).map(|i| lower[(i, i)]).collect();
-        let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
-            (lo.min(d), hi.max(d))
-        });
-        if !(lo.is_finite() && lo > CHOLESKY_QR_MIN_RATIO * hi) {
-            return None;
+/// A thin QR of a row-stored block of [`LANES`] columns, in place: `x <- q` with
+/// orthonormal columns, returns the upper triangular `r` (`x_in = q r`). Two passes of
+/// Cholesky QR (`r = chol(x^T x)`, `q = x r^-1`) through the row-stored thin kernels:
+/// faer's Householder QR works column by column (of a 12 500 x 16 block it took 9 ms, a
+/// sixth of the whole eigen-solve then: SCAPE mesh000), and its `matmul` on the
+/// column-major block cost about 1 ms per QR on SCAPE. A block too close to rank
+/// deficient for Cholesky QR goes to Householder QR.
+fn thin_qr_rows(x: &mut [Row]) -> Mat<f64> {
+    match cholesky_pass_rows(x) {
+        None => householder_rows(x),
+        // x is now x_in r1^-1; its own QR gives x_in = q (r2 r1).
+        Some(r1) => &cholesky_pass_rows(x).unwrap_or_else(|| householder_rows(x)) * &r1,
+    }
+}
+
+/// Householder QR of a row-stored block, in place (`x <- q`), returning `r`.
+fn householder_rows(x: &mut [Row]) -> Mat<f64> {
+    let mut w = Mat::<f64>::zeros(x.len(), LANES);
+    from_rows(x, w.as_mut());
+    let qr = w.qr();
+    x.copy_from_slice(&to_rows(qr.compute_thin_Q().as_ref()));
+    qr.thin_R().to_owned()
+}
+
+/// One pass of Cholesky QR on a row-stored block, in place (`x <- x r^-1`): `r`, or
+/// `None` (and `x` untouched) when the block is too ill-conditioned for it. The Gram
+/// matrix is summed over fixed row blocks in block order, so the bits do not depend on
+/// the thread count.
+fn cholesky_pass_rows(x: &mut [Row]) -> Option<Mat<f64>> {
+    let partials: Vec<[Row; LANES]> = x.par_chunks(ROW_BLOCK).map(rows_gram).collect();
+    let mut gram = Mat::<f64>::zeros(LANES, LANES);
+    for p in &partials {
+        for a in 0..LANES {
+            for b in 0..LANES {
+                gram[(a, b)] += p[a][b];
+            }
         }
-        // r^-1 = (L^-1)^T, from L X = I.
-        let mut inverse = Mat::<f64>::identity(lower.nrows(), lower.ncols());
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            lower.as_ref(),
-            inverse.as_mut(),
-            faer::Par::Seq,
-        );
-        let mut q = Mat::<f64>::zeros(x.nrows(), x.ncols());
-        tall_times_small(q.as_mut(), x, inverse.transpose());
-        Some((q, lower.transpose().to_owned()))
-    };
-    let two_passes = cholesky_pass(w).and_then(|(q1, r1)| {
-        let (q, r2) = cholesky_pass(q1.as_ref())?;
-        Some((q, &r2 * &r1))
+    }
+    let (r, inverse) = cholesky_factor(gram)?;
+    let t: [Row; LANES] = std::array::from_fn(|a| std::array::from_fn(|b| inverse[(a, b)]));
+    x.par_chunks_mut(ROW_BLOCK)
+        .for_each(|xb| rows_times_small(xb, &t));
+    Some(r)
+}
+
+/// `(r, r^-1)` with `r^T r = gram` (`r` upper triangular), or `None` when `r`'s
+/// diagonal spreads more than [`CHOLESKY_QR_MIN_RATIO`] allows.
+fn cholesky_factor(gram: Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
+    let lower = gram.llt(Side::Lower).ok()?.L().to_owned();
+    let diag: Vec<f64> = (0..lower.ncols()).map(|i| lower[(i, i)]).collect();
+    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+        (lo.min(d), hi.max(d))
     });
-    two_passes.unwrap_or_else(|| {
-        let qr = w.qr();
-        (qr.compute_thin_Q(), qr.thin_R().to_owned())
-    })
+    if !(lo.is_finite() && lo > CHOLESKY_QR_MIN_RATIO * hi) {
+        return None;
+    }
+    // r^-1 = (L^-1)^T, from L X = I.
+    let mut inverse = Mat::<f64>::identity(lower.nrows(), lower.ncols());
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        lower.as_ref(),
+        inverse.as_mut(),
+        faer::Par::Seq,
+    );
+    Some((lower.transpose().to_owned(), inverse.transpose().to_owned()))
 }
 
 /// A column whose norm falls below this fraction of its norm before the projection
@@ -441,36 +444,34 @@ const BREAKDOWN: f64 = 64.0 * f64::EPSILON;
 /// columns orthogonal to `basis`, and `w_in = basis * coeffs + w * b`, up to the
 /// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt:
 /// first against the last two blocks, then against the whole basis, each pass followed
-/// by a QR of the block ([`thin_qr`]), and again ("twice is enough") only where the DGKS
+/// by a QR of the block ([`thin_qr_rows`]), and again ("twice is enough") only where the DGKS
 /// test says orthogonality may have been lost (about 1 step in 40 on SCAPE); all
 /// matrix-matrix products. Broken-down columns (the invariant-subspace case that makes
 /// plain Lanczos stall) are replaced by seeded random vectors. Bounded: at most 4
 /// passes against the whole basis, then an error.
 fn extend_basis(
     basis: MatRef<'_, f64>,
-    w: &mut Mat<f64>,
+    rows: &mut [Row],
     rng: &mut Rng,
 ) -> Result<(Mat<f64>, Mat<f64>)> {
-    let (n, b) = (w.nrows(), w.ncols());
+    let b = LANES;
     let mut coeffs = Mat::<f64>::zeros(basis.ncols(), b);
     // In exact arithmetic the image of the newest block is orthogonal to all but the
     // last two blocks: take those (large) components out first, so the pass against the
     // whole basis removes only small ones and usually needs no repeat (below).
     let m = basis.ncols();
     let local = (2 * b).min(m);
-    let mut rows = to_rows(w.as_ref());
-    let before = row_norms(&rows);
+    let before = row_norms(rows);
     if local < m {
         project_out_rows(
             basis.subcols(m - local, local),
-            &mut rows,
+            rows,
             coeffs.rb_mut().subrows_mut(m - local, local),
         );
     }
-    let before_global = row_norms(&rows);
-    project_out_rows(basis, &mut rows, coeffs.as_mut());
-    let after = row_norms(&rows);
-    from_rows(&rows, w.as_mut());
+    let before_global = row_norms(rows);
+    project_out_rows(basis, rows, coeffs.as_mut());
+    let after = row_norms(rows);
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
     for c in 0..b {
@@ -480,34 +481,31 @@ fn extend_basis(
             broken[c] = true;
         }
     }
-    let remainder = w.clone();
-    if broken.iter().any(|&x| x) {
+    let any_broken = broken.iter().any(|&x| x);
+    let remainder = if any_broken {
+        rows.to_vec()
+    } else {
+        Vec::new()
+    };
+    if any_broken {
         for c in 0..b {
             if broken[c] {
-                for i in 0..n {
-                    w[(i, c)] = rng.next();
+                for row in rows.iter_mut() {
+                    row[c] = rng.next();
                 }
             }
         }
         let mut junk = Mat::<f64>::zeros(basis.ncols(), b);
-        project_out(basis, w.as_mut(), junk.as_mut());
-        project_out(basis, w.as_mut(), junk.as_mut());
+        project_out_rows(basis, rows, junk.as_mut());
+        project_out_rows(basis, rows, junk.as_mut());
     }
-    let (mut q, mut r) = thin_qr(w.as_ref());
+    let mut r = thin_qr_rows(rows);
     // w_in = basis coeffs + remainder, remainder = q r except in the broken columns,
     // whose coefficient on q is q^T remainder_c (rounding-level).
     for c in 0..b {
         if broken[c] {
-            let mut t = Mat::<f64>::zeros(b, 1);
-            gemm(
-                t.as_mut(),
-                Accum::Replace,
-                q.transpose(),
-                remainder.subcols(c, 1),
-                1.0,
-            );
-            for i in 0..b {
-                r[(i, c)] = t[(i, 0)];
+            for a in 0..b {
+                r[(a, c)] = rows.iter().zip(&remainder).map(|(q, w)| q[a] * w[c]).sum();
             }
         }
     }
@@ -515,16 +513,15 @@ fn extend_basis(
     // when the pass against the whole basis removed little (every column kept more
     // than 1/sqrt(2) of its norm: the Daniel–Gragg–Kaufman–Stewart test), which bounds
     // the loss of orthogonality by a small multiple of the rounding error.
-    let mild = !broken.iter().any(|&x| x)
+    let mild = !any_broken
         && (0..b).all(|c| after[c] > std::f64::consts::FRAC_1_SQRT_2 * before_global[c]);
     for pass in 1.. {
         if mild {
             break;
         }
         let mut c2 = Mat::<f64>::zeros(basis.ncols(), b);
-        project_out(basis, q.as_mut(), c2.as_mut());
-        let (q2, r2) = thin_qr(q.as_ref());
-        q = q2;
+        project_out_rows(basis, rows, c2.as_mut());
+        let r2 = thin_qr_rows(rows);
         // q_old = basis c2 + q_new r2, so w_in = basis (coeffs + c2 r) + q_new (r2 r).
         gemm(coeffs.as_mut(), Accum::Add, c2.as_ref(), r.as_ref(), 1.0);
         r = &r2 * &r;
@@ -540,7 +537,6 @@ fn extend_basis(
             ));
         }
     }
-    *w = q;
     Ok((coeffs, r))
 }
 
@@ -548,7 +544,7 @@ fn extend_basis(
 /// `op` with Ritz residuals `||op y - theta y|| <= max(floor, min(tolerance, relative
 /// theta))`; returns `(theta, Y)`, theta descending. The relative part matters for the
 /// small theta (high lambda): the pencil's residual is the operator's divided by theta.
-fn lanczos<const W: usize>(
+fn lanczos(
     op: &ShiftInvert<'_>,
     count: usize,
     (tolerance, relative, mut floor): (f64, f64, f64),
@@ -560,6 +556,7 @@ fn lanczos<const W: usize>(
     // above, and how much of it a Ritz vector feels depends on the mesh): when the
     // pairs it lets through fail `accept` (the true residual check), the floor is
     // lowered 16 times and the iteration goes on from the same basis, at most 3 times.
+    const W: usize = LANES;
     let mut floor_cuts = 0;
     let n = op.n();
     // Basis size: room for the wanted pairs, the kept extra Ritz vectors and a few
@@ -583,16 +580,16 @@ fn lanczos<const W: usize>(
     let mut rng = Rng(seed);
     let mut w = Mat::from_fn(n, W, |_, _| rng.next());
     op.project(w.as_mut());
-    let (_, _) = extend_basis(v.subcols(0, 0), &mut w, &mut rng)?;
-    v.subcols_mut(0, W).copy_from(&w);
+    let mut image = to_rows(w.as_ref());
+    let (_, _) = extend_basis(v.subcols(0, 0), &mut image, &mut rng)?;
+    from_rows(&image, v.subcols_mut(0, W));
     // Columns `active - W .. active` are the block whose image is not taken yet.
     let mut active = W;
-    let mut lanes = vec![[0.0; W]; n];
-    let mut image = Mat::<f64>::zeros(n, W);
+    let mut lanes = vec![[0.0; LANES]; n];
     for _restart in 0..=options.max_restarts {
         while active <= max_dim {
             let p = active - W;
-            op.apply(v.subcols(p, W), image.as_mut(), &mut lanes)?;
+            op.apply(v.subcols(p, W), &mut image, &mut lanes)?;
             let (coeffs, b) = extend_basis(v.subcols(0, active), &mut image, &mut rng)?;
             for c in 0..W {
                 for r in 0..p {
@@ -605,7 +602,7 @@ fn lanczos<const W: usize>(
                     h[(p + c, active + r)] = b[(r, c)];
                 }
             }
-            v.subcols_mut(active, W).copy_from(&image);
+            from_rows(&image, v.subcols_mut(active, W));
             active += W;
         }
         let m = active - W;
@@ -808,7 +805,7 @@ fn lanczos_pairs(
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
     let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
-    let (mut theta, mut y) = lanczos::<BLOCK>(
+    let (mut theta, mut y) = lanczos(
         &op,
         wanted,
         (main_tol, options.tolerance / 8.0, floor),
@@ -870,7 +867,7 @@ fn lanczos_pairs(
             let extra = 8.min(n - theta.len());
             // The deflated operator's top is about theta_k, not 1: scale the tolerance.
             let tol = (options.tolerance * theta[k - 1]).max(floor);
-            let (t2, y2) = lanczos::<PROBE_BLOCK>(
+            let (t2, y2) = lanczos(
                 &probe,
                 extra,
                 (tol, options.tolerance, floor),
@@ -1278,21 +1275,27 @@ mod tests {
         assert!(message.contains("eigenpair 37 "), "{message}");
     }
 
-    /// Cholesky QR: orthonormal, `w = q r` with `r` upper triangular; a block too close
-    /// to rank deficient for it (condition number 1e12) still comes out orthonormal,
-    /// through Householder QR.
+    /// Cholesky QR: orthonormal, `w = q r` with `r` upper triangular, for a well
+    /// conditioned block, a moderately ill-conditioned one (1e4, still Cholesky QR) and one
+    /// too close to rank deficient for it (1e12: Householder QR), over more than one
+    /// row block.
     #[test]
     fn thin_qr_is_orthonormal_and_reproduces_the_block() {
         let mut rng = Rng(11);
-        for decay in [1.0, 1e-12f64] {
-            let w = Mat::from_fn(3000, 16, |_, c| rng.next() * decay.powf(c as f64 / 15.0));
-            let (q, r) = thin_qr(w.as_ref());
+        let n = ROW_BLOCK + 952;
+        for decay in [1.0, 1e-4, 1e-12f64] {
+            let last = (LANES - 1) as f64;
+            let w = Mat::from_fn(n, LANES, |_, c| rng.next() * decay.powf(c as f64 / last));
+            let mut rows = to_rows(w.as_ref());
+            let r = thin_qr_rows(&mut rows);
+            let mut q = Mat::<f64>::zeros(n, LANES);
+            from_rows(&rows, q.as_mut());
             let gram = q.transpose() * &q;
-            let off = (&gram - Mat::<f64>::identity(16, 16)).norm_max();
+            let off = (&gram - Mat::<f64>::identity(LANES, LANES)).norm_max();
             assert!(off <= 1e-13, "decay {decay}: |q^T q - I| = {off:e}");
             let err = (&q * &r - &w).norm_max() / w.norm_max();
             assert!(err <= 1e-13, "decay {decay}: |q r - w| / |w| = {err:e}");
-            for i in 0..16 {
+            for i in 0..LANES {
                 for j in 0..i {
                     assert_eq!(r[(i, j)], 0.0, "r below its diagonal at ({i}, {j})");
                 }
