@@ -403,6 +403,76 @@ mod tests {
         assert_eq!(two.rounding, 4.0 * one.rounding);
     }
 
+    /// A grid Laplacian plus the identity: the blocked solve solves it (residual at
+    /// rounding level), with the same bits whatever the block width, on a factor whose
+    /// columns are long enough to use every partial sum and every remainder.
+    #[test]
+    fn solve_block_solves_with_the_same_bits_in_any_block_width() {
+        let (w, h) = (23usize, 19usize);
+        let n = w * h;
+        let mut t = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let mut degree = 0.0;
+                for (nx, ny) in [
+                    (x + 1, y),
+                    (x.wrapping_sub(1), y),
+                    (x, y + 1),
+                    (x, y.wrapping_sub(1)),
+                ] {
+                    if nx < w && ny < h {
+                        t.push(Triplet::new(i, ny * w + nx, -1.0));
+                        degree += 1.0;
+                    }
+                }
+                t.push(Triplet::new(i, i, degree + 1.0));
+            }
+        }
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap();
+        let analysis = Analysis::new(a.as_ref(), "test").unwrap();
+        let factor = analysis.factor(a.val()).unwrap();
+        let longest = analysis
+            .col_ptr
+            .windows(2)
+            .map(|c| c[1] - c[0])
+            .max()
+            .unwrap();
+        assert!(
+            longest as usize > 2 * SOLVE_CHAINS + 2,
+            "longest column {longest}"
+        );
+        let rhs = |i: usize, l: usize| ((i * 7 + l * 3) % 13) as f64 - 6.0;
+        let mut block: Vec<[f64; 8]> = (0..n).map(|i| std::array::from_fn(|l| rhs(i, l))).collect();
+        analysis.solve_block(&factor, &mut block);
+        let to_factor = analysis.to_factor();
+        for l in 0..8 {
+            let mut one: Vec<[f64; 1]> = (0..n).map(|i| [rhs(i, l)]).collect();
+            analysis.solve_block(&factor, &mut one);
+            let mut three: Vec<[f64; 3]> = (0..n).map(|i| [0.0, rhs(i, l), 1.0]).collect();
+            analysis.solve_block(&factor, &mut three);
+            for i in 0..n {
+                assert_eq!(
+                    one[i][0].to_bits(),
+                    block[i][l].to_bits(),
+                    "lane {l}, row {i}"
+                );
+                assert_eq!(
+                    three[i][1].to_bits(),
+                    block[i][l].to_bits(),
+                    "lane {l}, row {i}"
+                );
+            }
+            // A x = b in the input's order.
+            let mut r: Vec<f64> = (0..n).map(|i| -rhs(to_factor[i] as usize, l)).collect();
+            for e in &t {
+                r[e.row] += e.val * block[to_factor[e.col] as usize][l];
+            }
+            let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(worst <= 1e-12, "lane {l}: residual {worst:e}");
+        }
+    }
+
     /// A zero pivot leaves the count undetermined without pivoting: no answer, not a
     /// wrong one.
     #[test]

@@ -1303,6 +1303,53 @@ mod tests {
         }
     }
 
+    /// One Gram–Schmidt pass: `x_in = basis coeffs + x_out` to rounding, `x_out`
+    /// orthogonal to the basis to rounding, and the columns whose true coefficients are
+    /// below rounding level in every lane skipped (left out of `coeffs`), over more than
+    /// one row block.
+    #[test]
+    fn project_out_rows_keeps_the_decomposition_and_skips_rounding_level_columns() {
+        let mut rng = Rng(5);
+        let (n, m, significant) = (ROW_BLOCK + 300, 20, 12);
+        let q = Mat::from_fn(n, m, |_, _| rng.next()).qr().compute_thin_Q();
+        let mut z = Mat::from_fn(n, LANES, |_, _| rng.next());
+        for _ in 0..2 {
+            let c = q.transpose() * &z;
+            z -= &q * &c;
+        }
+        let c_true = Mat::from_fn(m, LANES, |j, l| {
+            if j < significant {
+                (j + l) as f64 * 0.25 - 1.0
+            } else {
+                1e-18 * (l + 1) as f64
+            }
+        });
+        let x_in = &z + &q * &c_true;
+        let mut rows = to_rows(x_in.as_ref());
+        let mut coeffs = Mat::<f64>::zeros(m, LANES);
+        project_out_rows(q.as_ref(), &mut rows, coeffs.as_mut());
+        for j in 0..m {
+            for l in 0..LANES {
+                if j < significant {
+                    let err = (coeffs[(j, l)] - c_true[(j, l)]).abs();
+                    assert!(err <= 1e-12, "coefficient ({j}, {l}) off by {err:e}");
+                } else {
+                    assert_eq!(coeffs[(j, l)], 0.0, "column {j} should have been skipped");
+                }
+            }
+        }
+        let mut x_out = Mat::<f64>::zeros(n, LANES);
+        from_rows(&rows, x_out.as_mut());
+        let scale = x_in.norm_max();
+        let orth = (q.transpose() * &x_out).norm_max() / scale;
+        assert!(orth <= 1e-13, "|basis^T x_out| = {orth:e}");
+        let rebuilt = (&(&q * &coeffs + &x_out) - &x_in).norm_max() / scale;
+        assert!(
+            rebuilt <= 1e-13,
+            "|basis coeffs + x_out - x_in| = {rebuilt:e}"
+        );
+    }
+
     /// The plain norms must agree with faer's careful one, for blocks of every length
     /// around a few row counts (an empty block included).
     #[test]
