@@ -407,6 +407,7 @@ mod tests {
     /// rounding level), with the same bits whatever the block width, on a factor whose
     /// columns are long enough to use every partial sum and every remainder.
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn solve_block_solves_with_the_same_bits_in_any_block_width() {
         let (w, h) = (23usize, 19usize);
         let n = w * h;
