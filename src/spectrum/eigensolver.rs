@@ -187,18 +187,11 @@ impl ShiftInvert<'_> {
         self.scaled_sqrt_mass.len()
     }
 
-    /// `x <- P x`.
-    fn project(&self, mut x: MatMut<'_, f64>) {
+    /// `x <- P x` for a row-stored block (Gram–Schmidt against `Y`).
+    fn project(&self, x: &mut [Row]) {
         if let Some(y) = self.deflate {
-            let mut coeffs = Mat::<f64>::zeros(y.ncols(), x.ncols());
-            gemm(
-                coeffs.as_mut(),
-                Accum::Replace,
-                y.transpose(),
-                x.as_ref(),
-                1.0,
-            );
-            gemm(x.rb_mut(), Accum::Add, y, coeffs.as_ref(), -1.0);
+            let mut coeffs = Mat::<f64>::zeros(y.ncols(), LANES);
+            project_out_rows(y, x, coeffs.as_mut());
         }
     }
 
@@ -211,26 +204,25 @@ impl ShiftInvert<'_> {
         }
         let to_factor = self.analysis.to_factor();
         let s = self.scaled_sqrt_mass;
-        let projected = self.deflate.map(|_| {
-            let mut p = x.to_owned();
-            self.project(p.as_mut());
-            p
-        });
         // Scale and permute into the factor's order (one row of lanes per vertex), solve,
         // and back.
-        let src = projected.as_ref().map_or(x, |p| p.as_ref());
-        let cols: [&[f64]; LANES] = std::array::from_fn(|c| column_slice(src.col(c)));
-        for (i, (&f, &si)) in to_factor.iter().zip(s).enumerate() {
-            lanes[f as usize] = std::array::from_fn(|c| cols[c][i] * si);
+        if self.deflate.is_some() {
+            let mut projected = to_rows(x);
+            self.project(&mut projected);
+            for ((row, &f), &si) in projected.iter().zip(to_factor).zip(s) {
+                lanes[f as usize] = row.map(|v| v * si);
+            }
+        } else {
+            let cols: [&[f64]; LANES] = std::array::from_fn(|c| column_slice(x.col(c)));
+            for (i, (&f, &si)) in to_factor.iter().zip(s).enumerate() {
+                lanes[f as usize] = std::array::from_fn(|c| cols[c][i] * si);
+            }
         }
         self.analysis.solve_block(self.factor, lanes);
         for ((row, &f), &si) in out.iter_mut().zip(to_factor).zip(s) {
             *row = lanes[f as usize].map(|v| v * si);
         }
-        if let Some(y) = self.deflate {
-            let mut junk = Mat::<f64>::zeros(y.ncols(), LANES);
-            project_out_rows(y, out, junk.as_mut());
-        }
+        self.project(out);
         Ok(())
     }
 }
@@ -295,8 +287,13 @@ fn tall_times_small(dst: MatMut<'_, f64>, src: MatRef<'_, f64>, u: MatRef<'_, f6
 /// along them, which a full subtraction would leave too (its coefficients are wrong by
 /// as much). Many basis columns have every lane's coefficient at that level (SCAPE
 /// mesh000: 3 in 8 of the columns of the passes against the whole basis, k = 100), and
-/// their share of the update is skipped.
-fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_, f64>) {
+/// their share of the update is skipped. Returns the block's column norms before the
+/// pass (the skip's reference, and the caller's for its breakdown and DGKS tests).
+fn project_out_rows(
+    basis: MatRef<'_, f64>,
+    x: &mut [Row],
+    mut coeffs: MatMut<'_, f64>,
+) -> [f64; LANES] {
     let partials: Vec<Vec<Row>> = x
         .par_chunks(ROW_BLOCK)
         .enumerate()
@@ -311,7 +308,8 @@ fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_
         }
     }
     let level = (x.len() as f64).sqrt() * f64::EPSILON;
-    let floor = row_norms(x).map(|norm| level * norm);
+    let norms = row_norms(x);
+    let floor = norms.map(|norm| level * norm);
     let kept: Vec<usize> = (0..c.len())
         .filter(|&j| (0..LANES).any(|l| c[j][l].abs() > floor[l]))
         .collect();
@@ -326,6 +324,7 @@ fn project_out_rows(basis: MatRef<'_, f64>, x: &mut [Row], mut coeffs: MatMut<'_
             coeffs[(j, l)] += cj[l];
         }
     }
+    norms
 }
 
 /// The block's rows, `[f64; LANES]` each.
@@ -440,8 +439,9 @@ fn cholesky_factor(gram: Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
 /// direction, and the column is replaced by a fresh random one.
 const BREAKDOWN: f64 = 64.0 * f64::EPSILON;
 
-/// Extends the orthonormal `basis` by the block `w`: on return `w` holds orthonormal
-/// columns orthogonal to `basis`, and `w_in = basis * coeffs + w * b`, up to the
+/// Extends the orthonormal `basis` by the row-stored block `rows`: on return `rows`
+/// holds orthonormal columns orthogonal to `basis`, and `rows_in = basis * coeffs +
+/// rows * b`, up to the
 /// dropped rounding-level parts of broken-down columns. Block classical Gram–Schmidt:
 /// first against the last two blocks, then against the whole basis, each pass followed
 /// by a QR of the block ([`thin_qr_rows`]), and again ("twice is enough") only where the DGKS
@@ -461,16 +461,16 @@ fn extend_basis(
     // whole basis removes only small ones and usually needs no repeat (below).
     let m = basis.ncols();
     let local = (2 * b).min(m);
-    let before = row_norms(rows);
-    if local < m {
+    let before = if local < m {
         project_out_rows(
             basis.subcols(m - local, local),
             rows,
             coeffs.rb_mut().subrows_mut(m - local, local),
-        );
-    }
-    let before_global = row_norms(rows);
-    project_out_rows(basis, rows, coeffs.as_mut());
+        )
+    } else {
+        row_norms(rows)
+    };
+    let before_global = project_out_rows(basis, rows, coeffs.as_mut());
     let after = row_norms(rows);
     // Breakdown: keep the tiny remainder's coefficients out, start a random direction.
     let mut broken = vec![false; b];
@@ -578,9 +578,9 @@ fn lanczos(
     let mut v = Mat::<f64>::zeros(n, cap);
     let mut h = Mat::<f64>::zeros(cap, cap);
     let mut rng = Rng(seed);
-    let mut w = Mat::from_fn(n, W, |_, _| rng.next());
-    op.project(w.as_mut());
-    let mut image = to_rows(w.as_ref());
+    // Drawn column by column (the order of the numbers is the start vector's bits).
+    let mut image = to_rows(Mat::from_fn(n, W, |_, _| rng.next()).as_ref());
+    op.project(&mut image);
     let (_, _) = extend_basis(v.subcols(0, 0), &mut image, &mut rng)?;
     from_rows(&image, v.subcols_mut(0, W));
     // Columns `active - W .. active` are the block whose image is not taken yet.
