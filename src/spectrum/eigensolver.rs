@@ -34,7 +34,15 @@
 //! QR (also on the thin kernels): together 5-10% on the whole solve (one thread, FAUST to
 //! david0). The thick-restart rotation goes through faer's `matmul`.
 //!
-//! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis):
+//! Where memory allows ([`BASIS_BYTES`]), the first fill of the basis may grow to
+//! [`FIRST_FILL`] times the wanted count, with Rayleigh–Ritz looks on the way (at twice
+//! the count, then where the count of converged pairs says the rest should be): on the
+//! data sets' meshes the `k = 100` solve then ends without a single restart, saving the
+//! rotations (SCAPE mesh000: 408 -> 384 solves, no rotation against three of
+//! `12 500 x 240 x 180` each).
+//!
+//! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis:
+//! the larger first fill would take more than [`BASIS_BYTES`]):
 //! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
 //! much again for the row-major result), the factor (about 12 bytes per entry, ~100 MB
 //! for a typical mesh; the inertia count's `L D L^T` needs as much again for a moment)
@@ -559,21 +567,7 @@ fn lanczos(
     const W: usize = LANES;
     let mut floor_cuts = 0;
     let n = op.n();
-    // Basis size: room for the wanted pairs, the kept extra Ritz vectors and a few
-    // blocks of new directions, a multiple of the block size, smaller than n.
-    let mut max_dim = (2 * count).max(count + 4 * W).div_ceil(W) * W;
-    if max_dim + 2 * W > n {
-        max_dim = (n.saturating_sub(2 * W) / W) * W;
-    }
-    if max_dim < count + W {
-        return Err(Error::Numerical(format!(
-            "the eigensolver needs a basis of {} vectors on a mesh of {n} vertices",
-            count + 2 * W
-        )));
-    }
-    // Kept at a restart: the wanted pairs plus half of the rest (Wu & Simon's advice),
-    // leaving at least one block to expand.
-    let keep = (count + (max_dim - count) / 2).min(max_dim - W);
+    let (max_dim, keep) = basis_size(count, n)?;
     let cap = max_dim + W;
     let mut v = Mat::<f64>::zeros(n, cap);
     let mut h = Mat::<f64>::zeros(cap, cap);
@@ -586,8 +580,10 @@ fn lanczos(
     // Columns `active - W .. active` are the block whose image is not taken yet.
     let mut active = W;
     let mut lanes = vec![[0.0; LANES]; n];
-    for _restart in 0..=options.max_restarts {
-        while active <= max_dim {
+    // Where the first fill of the basis looks at its Ritz pairs before it is full.
+    let mut next_check = first_check(count, max_dim);
+    for restart in 0..=options.max_restarts {
+        loop {
             let p = active - W;
             op.apply(v.subcols(p, W), &mut image, &mut lanes)?;
             let (coeffs, b) = extend_basis(v.subcols(0, active), &mut image, &mut rng)?;
@@ -604,8 +600,144 @@ fn lanczos(
             }
             from_rows(&image, v.subcols_mut(active, W));
             active += W;
+            // Full when the next block would not fit (`keep` need not be a multiple of
+            // the block).
+            if active > max_dim {
+                break;
+            }
+            let m = active - W;
+            if restart > 0 || m < next_check {
+                continue;
+            }
+            // An early look (first fill only): stop here when every wanted pair has
+            // converged, else guess how much further to go.
+            let ritz = Ritz::of(h.as_ref(), m)?;
+            let converged = ritz.converged(count, (tolerance, relative, floor));
+            if converged >= count {
+                let y = ritz.vectors(v.subcols(0, m), count);
+                if floor_cuts == 3 || accept(&ritz.theta[..count], y.as_ref()) {
+                    return Ok((ritz.theta[..count].to_vec(), y));
+                }
+                floor /= 16.0;
+                floor_cuts += 1;
+            }
+            next_check = m + further_columns(count - converged.min(count));
         }
         let m = active - W;
+        let ritz = Ritz::of(h.as_ref(), m)?;
+        let converged = ritz.converged(count, (tolerance, relative, floor));
+        if converged >= count {
+            let y = ritz.vectors(v.subcols(0, m), count);
+            if floor_cuts == 3 || accept(&ritz.theta[..count], y.as_ref()) {
+                return Ok((ritz.theta[..count].to_vec(), y));
+            }
+            floor /= 16.0;
+            floor_cuts += 1;
+        }
+        // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
+        // each through its own small temporary (no n x keep copy); the pending block
+        // moves after them.
+        let uk = ritz.u.subcols(0, keep);
+        row_blocks(v.as_mut(), ROW_BLOCK)
+            .into_par_iter()
+            .for_each(|vb| {
+                let mut t = Mat::<f64>::zeros(vb.nrows(), keep);
+                gemm(t.as_mut(), Accum::Replace, vb.rb().subcols(0, m), uk, 1.0);
+                vb.subcols_mut(0, keep).copy_from(&t);
+            });
+        let pending = v.subcols(m, W).to_owned();
+        v.subcols_mut(keep, W).copy_from(&pending);
+        h.fill(0.0);
+        for j in 0..keep {
+            h[(j, j)] = ritz.theta[j];
+            for r in 0..W {
+                h[(keep + r, j)] = ritz.coupled[(r, j)];
+                h[(j, keep + r)] = ritz.coupled[(r, j)];
+            }
+        }
+        active = keep + W;
+    }
+    Err(Error::Numerical(format!(
+        "the eigensolver did not converge {count} eigenpairs within {} restarts",
+        options.max_restarts
+    )))
+}
+
+/// The most bytes the Lanczos basis may take for the first fill to grow to
+/// [`FIRST_FILL`] times the wanted count (beyond it the basis is the classical twice
+/// the count, and restarts come sooner): 512 MiB, so `k = 100` takes the larger basis
+/// up to about 150k vertices and the memory stated above for 200k holds.
+const BASIS_BYTES: usize = 512 << 20;
+
+/// How far the basis may grow, in multiples of the wanted count, when memory allows.
+/// Block Lanczos on shift-invert converges the 120 pairs of `k = 100` within 2.7 to
+/// 3.2 times as many columns without a restart (TOSCA david0 320, cat0 368, SCAPE
+/// mesh000 and FAUST tr_reg_000 384): a basis that holds them saves every thick-restart
+/// rotation (an `n x m x keep` product each, the largest single cost of the restarted
+/// run), for a few more Rayleigh–Ritz looks on the way.
+const FIRST_FILL: f64 = 3.5;
+
+/// `(max_dim, keep)`: the basis size (a multiple of the block, smaller than `n`) and
+/// the columns kept at a thick restart.
+fn basis_size(count: usize, n: usize) -> Result<(usize, usize)> {
+    const W: usize = LANES;
+    // Room for the wanted pairs, the kept extra Ritz vectors and a few blocks of new
+    // directions; as much as [`FIRST_FILL`] asks when that fits [`BASIS_BYTES`].
+    let classical = (2 * count).max(count + 4 * W).div_ceil(W) * W;
+    #[cfg(test)]
+    let (fill, budget) = (
+        tests::seam::FIRST_FILL.get().unwrap_or(FIRST_FILL),
+        tests::seam::BASIS_BYTES.get().unwrap_or(BASIS_BYTES),
+    );
+    #[cfg(not(test))]
+    let (fill, budget) = (FIRST_FILL, BASIS_BYTES);
+    let roomy = ((fill * count as f64) as usize).div_ceil(W) * W;
+    let mut max_dim = if (roomy + W) * n * 8 <= budget {
+        roomy.max(classical)
+    } else {
+        classical
+    };
+    if max_dim + 2 * W > n {
+        max_dim = (n.saturating_sub(2 * W) / W) * W;
+    }
+    if max_dim < count + W {
+        return Err(Error::Numerical(format!(
+            "the eigensolver needs a basis of {} vectors on a mesh of {n} vertices",
+            count + 2 * W
+        )));
+    }
+    // Kept at a restart: the wanted pairs plus half of the rest (Wu & Simon's advice),
+    // leaving at least one block to expand.
+    let keep = (count + (max_dim - count) / 2).min(max_dim - W);
+    Ok((max_dim, keep))
+}
+
+/// The basis size of the first Rayleigh–Ritz look: twice the wanted count (where the
+/// classical restarted run looks first), a multiple of the block.
+fn first_check(count: usize, max_dim: usize) -> usize {
+    ((2 * count).div_ceil(LANES) * LANES).clamp(LANES, max_dim)
+}
+
+/// Columns to add before the next look when `missing` wanted pairs have not converged:
+/// about 2 columns per missing pair (measured 2.0-2.7 from the look at twice the count,
+/// on the meshes of [`FIRST_FILL`]; the lower end, so a look rarely comes late), at
+/// least one block.
+fn further_columns(missing: usize) -> usize {
+    (2 * missing).div_ceil(LANES).max(1) * LANES
+}
+
+/// A Rayleigh–Ritz step on the leading `m x m` of the Krylov–Schur matrix `h`: Ritz
+/// values descending, their vectors in the basis' coordinates, and their couplings to
+/// the pending block (`h[m.., ..m] u`, whose column norms are the Ritz residuals).
+struct Ritz {
+    theta: Vec<f64>,
+    u: Mat<f64>,
+    coupled: Mat<f64>,
+}
+
+impl Ritz {
+    fn of(h: MatRef<'_, f64>, m: usize) -> Result<Ritz> {
+        const W: usize = LANES;
         let evd = h
             .submatrix(0, 0, m, m)
             .self_adjoint_eigen(Side::Lower)
@@ -622,49 +754,27 @@ fn lanczos(
             u.as_ref(),
             1.0,
         );
-        let converged = (0..count)
-            .take_while(|&j| {
-                coupled.col(j).norm_l2() <= floor.max(tolerance.min(relative * theta[j].abs()))
-            })
-            .count();
-        if converged >= count {
-            let mut y = Mat::<f64>::zeros(n, count);
-            tall_times_small(y.as_mut(), v.subcols(0, m), u.subcols(0, count));
-            if floor_cuts == 3 || accept(&theta[..count], y.as_ref()) {
-                return Ok((theta[..count].to_vec(), y));
-            }
-            floor /= 16.0;
-            floor_cuts += 1;
-        }
-        // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
-        // each through its own small temporary (no n x keep copy); the pending block
-        // moves after them.
-        let uk = u.subcols(0, keep);
-        row_blocks(v.as_mut(), ROW_BLOCK)
-            .into_par_iter()
-            .for_each(|vb| {
-                let mut t = Mat::<f64>::zeros(vb.nrows(), keep);
-                gemm(t.as_mut(), Accum::Replace, vb.rb().subcols(0, m), uk, 1.0);
-                vb.subcols_mut(0, keep).copy_from(&t);
-            });
-        let pending = v.subcols(m, W).to_owned();
-        v.subcols_mut(keep, W).copy_from(&pending);
-        h.fill(0.0);
-        for j in 0..keep {
-            h[(j, j)] = theta[j];
-            for r in 0..W {
-                h[(keep + r, j)] = coupled[(r, j)];
-                h[(j, keep + r)] = coupled[(r, j)];
-            }
-        }
-        active = keep + W;
+        Ok(Ritz { theta, u, coupled })
     }
-    Err(Error::Numerical(format!(
-        "the eigensolver did not converge {count} eigenpairs within {} restarts",
-        options.max_restarts
-    )))
-}
 
+    /// How many of the leading Ritz pairs, in order, meet the tolerance (see
+    /// [`lanczos`]); a pair that does not stops the count.
+    fn converged(&self, count: usize, (tolerance, relative, floor): (f64, f64, f64)) -> usize {
+        (0..count.min(self.theta.len()))
+            .take_while(|&j| {
+                self.coupled.col(j).norm_l2()
+                    <= floor.max(tolerance.min(relative * self.theta[j].abs()))
+            })
+            .count()
+    }
+
+    /// The leading `count` Ritz vectors, `basis u[:, ..count]`.
+    fn vectors(&self, basis: MatRef<'_, f64>, count: usize) -> Mat<f64> {
+        let mut y = Mat::<f64>::zeros(basis.nrows(), count);
+        tall_times_small(y.as_mut(), basis, self.u.subcols(0, count));
+        y
+    }
+}
 /// An upper bound of the largest eigenvalue of the pencil (Gershgorin on `M^-1 L`).
 fn lambda_max_bound(l: &SparseColMat<usize, f64>, mass: &[f64]) -> f64 {
     let sym = l.symbolic();
@@ -1051,20 +1161,39 @@ fn to_pencil(
 ) -> (Vec<f64>, Vec<f64>) {
     let n = sqrt_mass.len();
     let eigenvalues: Vec<f64> = theta[..k].iter().map(|&t| lambda_of(t).max(0.0)).collect();
-    let mut eigenvectors = vec![0.0; n * k];
-    for c in 0..k {
-        let col = y.col(c);
-        let mut pivot = 0;
-        for i in 0..n {
-            if col[i].abs() > col[pivot].abs() {
-                pivot = i;
+    let signs: Vec<f64> = (0..k)
+        .map(|c| {
+            let col = y.col(c);
+            let mut pivot = 0;
+            for i in 0..n {
+                if col[i].abs() > col[pivot].abs() {
+                    pivot = i;
+                }
             }
-        }
-        let sign = if col[pivot] < 0.0 { -1.0 } else { 1.0 };
-        for i in 0..n {
-            eigenvectors[i * k + c] = sign * col[i] / sqrt_mass[i];
-        }
-    }
+            if col[pivot] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    // Transposed in tiles of rows, so the row-major writes of a tile stay in cache
+    // (column by column, each write was a cache line of its own).
+    const TILE: usize = 64;
+    let mut eigenvectors = vec![0.0; n * k];
+    eigenvectors
+        .par_chunks_mut(TILE * k)
+        .enumerate()
+        .for_each(|(t, out)| {
+            let r0 = t * TILE;
+            let rows = out.len() / k;
+            for (c, &sign) in signs.iter().enumerate() {
+                let col = &column_slice(y.col(c))[r0..r0 + rows];
+                for (i, &x) in col.iter().enumerate() {
+                    out[i * k + c] = sign * x / sqrt_mass[r0 + i];
+                }
+            }
+        });
     (eigenvalues, eigenvectors)
 }
 
@@ -1076,6 +1205,9 @@ fn sort_descending(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
     *theta = sorted_theta;
     *y = sorted_y;
 }
+
+/// Rows per parallel task of [`check_residuals`].
+const RESIDUAL_ROWS: usize = 1024;
 
 /// Relative residual of every pair; an error naming the worst if any exceeds `limit`.
 fn check_residuals(
@@ -1093,38 +1225,42 @@ fn check_residuals(
         .map(|j| v[cp[j]..cp[j + 1]].iter().map(|x| x.abs()).sum::<f64>())
         .fold(0.0, f64::max);
     let m_max = mass.iter().cloned().fold(0.0, f64::max);
-    // Sixteen columns at a time, read row by row: the eigenvectors are row-major, and a
-    // column read alone would take one cache line per entry.
-    const COLS: usize = 16;
-    let relative: Vec<f64> = (0..k.div_ceil(COLS))
+    // Row by row: L is stored whole (both triangles), so its column `i` is its row `i`,
+    // and row `i` of `L Phi` gathers whole rows of the row-major eigenvectors (contiguous,
+    // all `k` pairs at once). Fixed row blocks, their sums added in block order: the bits
+    // do not depend on the thread count.
+    let partials: Vec<(Vec<f64>, Vec<f64>)> = (0..n.div_ceil(RESIDUAL_ROWS))
         .into_par_iter()
-        .flat_map_iter(|b| {
-            let (c0, w) = (b * COLS, COLS.min(k - b * COLS));
-            let mut lphi = vec![[0.0; COLS]; n];
-            // L is symmetric: column j of L times phi_j accumulates into L phi.
-            for j in 0..n {
-                let x = &eigenvectors[j * k + c0..j * k + c0 + w];
-                for p in cp[j]..cp[j + 1] {
-                    let (out, vp) = (&mut lphi[ri[p]], v[p]);
-                    for (o, &xc) in out.iter_mut().zip(x) {
-                        *o += vp * xc;
+        .map(|b| {
+            let (mut r2, mut p2, mut lphi) = (vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+            for i in b * RESIDUAL_ROWS..((b + 1) * RESIDUAL_ROWS).min(n) {
+                lphi.fill(0.0);
+                for p in cp[i]..cp[i + 1] {
+                    let vp = v[p];
+                    let row = &eigenvectors[ri[p] * k..(ri[p] + 1) * k];
+                    for (o, &x) in lphi.iter_mut().zip(row) {
+                        *o += vp * x;
                     }
                 }
-            }
-            let (mut r2, mut p2) = ([0.0; COLS], [0.0; COLS]);
-            for i in 0..n {
-                let phi = &eigenvectors[i * k + c0..i * k + c0 + w];
-                for (c, &x) in phi.iter().enumerate() {
-                    let r = lphi[i][c] - eigenvalues[c0 + c] * mass[i] * x;
+                let phi = &eigenvectors[i * k..(i + 1) * k];
+                for c in 0..k {
+                    let r = lphi[c] - eigenvalues[c] * mass[i] * phi[c];
                     r2[c] += r * r;
-                    p2[c] += x * x;
+                    p2[c] += phi[c] * phi[c];
                 }
             }
-            (0..w).map(move |c| {
-                let lambda = eigenvalues[c0 + c];
-                r2[c].sqrt() / ((l_inf + lambda.abs() * m_max) * p2[c].sqrt())
-            })
+            (r2, p2)
         })
+        .collect();
+    let (mut r2, mut p2) = (vec![0.0; k], vec![0.0; k]);
+    for (pr, pp) in &partials {
+        for c in 0..k {
+            r2[c] += pr[c];
+            p2[c] += pp[c];
+        }
+    }
+    let relative: Vec<f64> = (0..k)
+        .map(|c| r2[c].sqrt() / ((l_inf + eigenvalues[c].abs() * m_max) * p2[c].sqrt()))
         .collect();
     let mut worst = (0.0, 0);
     for (c, &rel) in relative.iter().enumerate() {
@@ -1156,6 +1292,10 @@ mod tests {
         thread_local! {
             /// The index, counted from the lowest eigenvalue, of the pair to drop.
             pub static DROP_LOWEST: Cell<Option<usize>> = const { Cell::new(None) };
+            /// Replaces `super::super::BASIS_BYTES`, the budget of the larger first fill.
+            pub static BASIS_BYTES: Cell<Option<usize>> = const { Cell::new(None) };
+            /// Replaces `super::super::FIRST_FILL`.
+            pub static FIRST_FILL: Cell<Option<f64>> = const { Cell::new(None) };
         }
 
         pub fn drop_pair(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
@@ -1205,6 +1345,44 @@ mod tests {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
         }
         assert!(patched.max_residual <= options.max_residual);
+    }
+
+    /// The two ways through the main run agree: a large first fill, which ends at an
+    /// early Rayleigh–Ritz look before the basis is full, and the classical basis of
+    /// twice the wanted count, which must restart (its memory budget set to nothing).
+    #[test]
+    fn the_restarted_run_and_the_larger_first_fill_agree() {
+        let (p, t) = crate::shapes::articulated_tube([0.3, -0.5, 0.8], 60, 24);
+        let mesh = Mesh::new(&p, &t).unwrap();
+        let ops = mesh.operators();
+        let (l, mass) = (ops.stiffness.clone(), ops.mass.clone());
+        // 20 + 20 wanted: a first fill of 6 x 40 = 240 columns, or the classical 80.
+        let k = 20;
+        let options = EigenOptions::default();
+        seam::FIRST_FILL.set(Some(6.0));
+        let roomy = smallest_eigenpairs(&l, &mass, k, &options);
+        seam::FIRST_FILL.set(None);
+        seam::BASIS_BYTES.set(Some(0));
+        let restarted = smallest_eigenpairs(&l, &mass, k, &options);
+        seam::BASIS_BYTES.set(None);
+        let (roomy, restarted) = (roomy.unwrap(), restarted.unwrap());
+        assert!(
+            roomy.solves < 240,
+            "an early look ends the run: {} solves",
+            roomy.solves
+        );
+        assert!(
+            restarted.solves > 80,
+            "the classical basis restarts: {} solves",
+            restarted.solves
+        );
+        assert_eq!(roomy.completeness, Completeness::InertiaCount);
+        assert_eq!(restarted.completeness, Completeness::InertiaCount);
+        for (a, b) in roomy.eigenvalues.iter().zip(&restarted.eigenvalues) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} against {b}");
+        }
+        assert!(roomy.max_residual <= options.max_residual);
+        assert!(restarted.max_residual <= options.max_residual);
     }
 
     /// The count confirms a complete list, rejects one with a hole below `lambda[k-1]`,
