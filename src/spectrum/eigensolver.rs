@@ -719,11 +719,13 @@ fn first_check(count: usize, max_dim: usize) -> usize {
 }
 
 /// Columns to add before the next look when `missing` wanted pairs have not converged:
-/// about 2 columns per missing pair (measured 2.0-2.7 from the look at twice the count,
-/// on the meshes of [`FIRST_FILL`]; the lower end, so a look rarely comes late), at
-/// least one block.
+/// 2.5 columns per missing pair, at least one block. From the look at twice the count,
+/// the meshes of [`FIRST_FILL`] needed 2.0-2.7; a look costs about as much as three
+/// blocks at these sizes (the dense eigen-decomposition: 12 ms at `m = 240`, 35 ms at
+/// 384, SCAPE), so overshooting by a block or two is cheaper than looking again
+/// (2 columns per pair: SCAPE 384 solves with three looks; 2.5: 392 with two).
 fn further_columns(missing: usize) -> usize {
-    (2 * missing).div_ceil(LANES).max(1) * LANES
+    (5 * missing).div_ceil(2 * LANES).max(1) * LANES
 }
 
 /// A Rayleigh–Ritz step on the leading `m x m` of the Krylov–Schur matrix `h`: Ritz
