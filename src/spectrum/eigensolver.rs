@@ -39,7 +39,10 @@
 //! the count, then where the count of converged pairs says the rest should be): on the
 //! data sets' meshes the `k = 100` solve then ends without a single restart, saving the
 //! rotations (SCAPE mesh000: 408 -> 384 solves, no rotation against three of
-//! `12 500 x 240 x 180` each).
+//! `12 500 x 240 x 180` each). The margin pairs beyond `k` are converged only to a
+//! relative Ritz residual of [`MARGIN_TOLERANCE`] (they place the inertia count's shift,
+//! nothing more; the count checks their error bounds), which ends the run when the `k`
+//! returned pairs are in (SCAPE 384 -> 344 solves, FAUST 400 -> 352).
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis:
 //! the larger first fill would take more than [`BASIS_BYTES`]):
@@ -58,7 +61,9 @@
 //!   number computed below it, with the factorization's rounding bound below half the
 //!   gap ([`crate::linalg::cholesky::Inertia`]; 3 400 to 6 x 10^6 times below on
 //!   the seven FAUST, SCAPE and TOSCA meshes printed, and the count confirmed all 251
-//!   meshes of the data sets);
+//!   meshes of the data sets), and with every computed eigenvalue farther from `tau`
+//!   than its error bound (Kahan's theorem on the Ritz residuals: [`ritz_errors`]), so
+//!   no computed value can stand for a true one across `tau`;
 //! - only where the count cannot confirm (no clear gap, a zero pivot, too much
 //!   rounding, a count that differs) does it search for missed eigenvalues: a second
 //!   Lanczos run on the operator deflated by every pair found, from another start
@@ -549,17 +554,19 @@ fn extend_basis(
 }
 
 /// Block thick-restart Lanczos (Krylov–Schur form) for the `count` largest `theta` of
-/// `op` with Ritz residuals `||op y - theta y|| <= max(floor, min(tolerance, relative
-/// theta))`; returns `(theta, Y)`, theta descending. The relative part matters for the
+/// `op`: the first `tight` with Ritz residuals `||op y - theta y|| <= max(floor,
+/// min(tolerance, relative theta))`, the others (the margin, which only has to place the
+/// inertia count's shift) with residuals `<= max(floor, MARGIN_TOLERANCE theta)`;
+/// returns `(theta, Y, residuals)`, theta descending. The relative part matters for the
 /// small theta (high lambda): the pencil's residual is the operator's divided by theta.
 fn lanczos(
     op: &ShiftInvert<'_>,
-    count: usize,
+    (count, tight): (usize, usize),
     (tolerance, relative, mut floor): (f64, f64, f64),
     options: &EigenOptions,
     seed: u64,
-    accept: &dyn Fn(&[f64], MatRef<'_, f64>) -> bool,
-) -> Result<(Vec<f64>, Mat<f64>)> {
+    (precheck, accept): (&Check<'_>, &Check<'_>),
+) -> Result<RitzPairs> {
     // The accuracy floor is an estimate (Gershgorin bounds the condition number from
     // above, and how much of it a Ritz vector feels depends on the mesh): when the
     // pairs it lets through fail `accept` (the true residual check), the floor is
@@ -612,24 +619,31 @@ fn lanczos(
             // An early look (first fill only): stop here when every wanted pair has
             // converged, else guess how much further to go.
             let ritz = Ritz::of(h.as_ref(), m)?;
-            let converged = ritz.converged(count, (tolerance, relative, floor));
+            let converged = ritz.converged((count, tight), (tolerance, relative, floor));
             if converged >= count {
-                let y = ritz.vectors(v.subcols(0, m), count);
-                if floor_cuts == 3 || accept(&ritz.theta[..count], y.as_ref()) {
-                    return Ok((ritz.theta[..count].to_vec(), y));
+                let checks = (precheck, accept);
+                if let Some(y) = ritz.accepted(v.subcols(0, m), (count, tight), floor_cuts, checks)
+                {
+                    return Ok((ritz.theta[..count].to_vec(), y, ritz.residuals(count)));
                 }
                 floor /= 16.0;
                 floor_cuts += 1;
             }
-            next_check = m + further_columns(count - converged.min(count));
+            // The tight pairs set the pace; once they are in, the margin's rest.
+            let missing = if converged < tight {
+                tight - converged
+            } else {
+                count - converged.min(count)
+            };
+            next_check = m + further_columns(missing);
         }
         let m = active - W;
         let ritz = Ritz::of(h.as_ref(), m)?;
-        let converged = ritz.converged(count, (tolerance, relative, floor));
+        let converged = ritz.converged((count, tight), (tolerance, relative, floor));
         if converged >= count {
-            let y = ritz.vectors(v.subcols(0, m), count);
-            if floor_cuts == 3 || accept(&ritz.theta[..count], y.as_ref()) {
-                return Ok((ritz.theta[..count].to_vec(), y));
+            let checks = (precheck, accept);
+            if let Some(y) = ritz.accepted(v.subcols(0, m), (count, tight), floor_cuts, checks) {
+                return Ok((ritz.theta[..count].to_vec(), y, ritz.residuals(count)));
             }
             floor /= 16.0;
             floor_cuts += 1;
@@ -662,6 +676,28 @@ fn lanczos(
         options.max_restarts
     )))
 }
+
+/// Relative Ritz residual (`||op y - theta y|| / theta`) asked of the margin pairs,
+/// those beyond the `k` returned. They only place the inertia count's shift `tau` in a
+/// gap, so eigenvalues good to a few parts in 10^4 do (the widest gap among the margin's
+/// eigenvalues is typically a few percent), not the returned pairs' 1e-8 residuals;
+/// [`inertia_confirms`] checks that their error bounds stay clear of `tau`. The margin is
+/// the slowest part of the spectrum to converge, so this ends the run sooner (SCAPE
+/// mesh000 392 -> 344 solves, FAUST tr_reg_000 400 -> 352; 1e-6 gave 360 and 368, 1e-3
+/// no fewer than 1e-4).
+const MARGIN_TOLERANCE: f64 = 1e-4;
+
+/// `(theta, Y, residuals)` of [`lanczos`].
+type RitzPairs = (Vec<f64>, Mat<f64>, Vec<f64>);
+
+/// A check of Ritz pairs `(theta, Y)` before [`lanczos`] returns them.
+type Check<'a> = dyn Fn(&[f64], MatRef<'_, f64>) -> bool + 'a;
+
+/// Pairs the cheap first check of [`Ritz::accepted`] looks at: where a check fails, it
+/// is the pairs just below the `k`-th that fail (TOSCA david0: pair 99 of 100, its
+/// residual 6e-8 then 1.4e-8 at the two looks before the last), and the full check
+/// costs the vectors of all pairs (about 0.15 s there).
+const PRECHECK: usize = 8;
 
 /// The most bytes the Lanczos basis may take for the first fill to grow to
 /// [`FIRST_FILL`] times the wanted count (beyond it the basis is the classical twice
@@ -759,22 +795,60 @@ impl Ritz {
         Ok(Ritz { theta, u, coupled })
     }
 
-    /// How many of the leading Ritz pairs, in order, meet the tolerance (see
-    /// [`lanczos`]); a pair that does not stops the count.
-    fn converged(&self, count: usize, (tolerance, relative, floor): (f64, f64, f64)) -> usize {
+    /// How many of the leading Ritz pairs, in order, meet their tolerance (see
+    /// [`lanczos`]: the first `tight` the full one, the rest the margin's); a pair that
+    /// does not stops the count.
+    fn converged(
+        &self,
+        (count, tight): (usize, usize),
+        (tolerance, relative, floor): (f64, f64, f64),
+    ) -> usize {
         (0..count.min(self.theta.len()))
             .take_while(|&j| {
-                self.coupled.col(j).norm_l2()
-                    <= floor.max(tolerance.min(relative * self.theta[j].abs()))
+                let theta = self.theta[j].abs();
+                let limit = if j < tight {
+                    tolerance.min(relative * theta)
+                } else {
+                    MARGIN_TOLERANCE * theta
+                };
+                self.coupled.col(j).norm_l2() <= floor.max(limit)
             })
             .count()
     }
 
-    /// The leading `count` Ritz vectors, `basis u[:, ..count]`.
-    fn vectors(&self, basis: MatRef<'_, f64>, count: usize) -> Mat<f64> {
-        let mut y = Mat::<f64>::zeros(basis.nrows(), count);
-        tall_times_small(y.as_mut(), basis, self.u.subcols(0, count));
+    /// The Ritz residuals `||op y_j - theta_j y_j||` of the leading `count` pairs.
+    fn residuals(&self, count: usize) -> Vec<f64> {
+        (0..count).map(|j| self.coupled.col(j).norm_l2()).collect()
+    }
+
+    /// The Ritz vectors `start .. start + len`, `basis u[:, start..start + len]`.
+    fn vectors(&self, basis: MatRef<'_, f64>, start: usize, len: usize) -> Mat<f64> {
+        let mut y = Mat::<f64>::zeros(basis.nrows(), len);
+        tall_times_small(y.as_mut(), basis, self.u.subcols(start, len));
         y
+    }
+
+    /// The leading `count` Ritz vectors when the checks pass them (always after three
+    /// floor cuts: the caller's final check decides then). `precheck` first sees only the
+    /// last [`PRECHECK`] of the `tight` pairs (the slowest to converge, the ones a failed
+    /// check names), whose vectors cost a few percent of all of them; `accept` then sees
+    /// all `count`.
+    fn accepted(
+        &self,
+        basis: MatRef<'_, f64>,
+        (count, tight): (usize, usize),
+        floor_cuts: usize,
+        (precheck, accept): (&Check<'_>, &Check<'_>),
+    ) -> Option<Mat<f64>> {
+        if floor_cuts < 3 {
+            let s = tight.min(PRECHECK);
+            let suspects = self.vectors(basis, tight - s, s);
+            if !precheck(&self.theta[tight - s..tight], suspects.as_ref()) {
+                return None;
+            }
+        }
+        let y = self.vectors(basis, 0, count);
+        (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref())).then_some(y)
     }
 }
 /// An upper bound of the largest eigenvalue of the pencil (Gershgorin on `M^-1 L`).
@@ -917,32 +991,39 @@ fn lanczos_pairs(
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
     let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
-    let (mut theta, mut y) = lanczos(
+    let (mut theta, mut y, residuals) = lanczos(
         &op,
-        wanted,
+        (wanted, k),
         (main_tol, options.tolerance / 8.0, floor),
         options,
         options.seed,
-        &|theta, y| {
-            // A pair the test seam drops was never seen here either, as in a real skip.
-            #[cfg(test)]
-            let seen = tests::seam::dropped(theta, y);
-            #[cfg(test)]
-            let (theta, y) = match &seen {
-                Some((t, m)) => (&t[..], m.as_ref()),
-                None => (theta, y),
-            };
-            // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
-            // kept, so that `finish` need not redo them when nothing changes after.
-            let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
-            match check_residuals(l, mass, &lambda, &phi, options.max_residual) {
-                Ok(worst) => {
-                    *checked.borrow_mut() = Some((theta[..k].to_vec(), lambda, phi, worst));
-                    true
+        (
+            &|theta, y| {
+                let (lambda, phi) =
+                    to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t);
+                check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
+            },
+            &|theta, y| {
+                // A pair the test seam drops was never seen here either, as in a real skip.
+                #[cfg(test)]
+                let seen = tests::seam::dropped(theta, y);
+                #[cfg(test)]
+                let (theta, y) = match &seen {
+                    Some((t, m)) => (&t[..], m.as_ref()),
+                    None => (theta, y),
+                };
+                // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
+                // kept, so that `finish` need not redo them when nothing changes after.
+                let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
+                match check_residuals(l, mass, &lambda, &phi, options.max_residual) {
+                    Ok(worst) => {
+                        *checked.borrow_mut() = Some((theta[..k].to_vec(), lambda, phi, worst));
+                        true
+                    }
+                    Err(_) => false,
                 }
-                Err(_) => false,
-            }
-        },
+            },
+        ),
     )?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
@@ -958,7 +1039,10 @@ fn lanczos_pairs(
     // Completeness: an inertia count confirms it in one factorization; where it cannot,
     // look for what the first run skipped, in the deflated operator.
     let lambda: Vec<f64> = theta.iter().map(|&t| sigma - sigma / t).collect();
-    let confirmed = inertia_confirms(analysis, l, mass, &lambda, k);
+    // The bound is one number for all pairs (the norm of all the residuals together), so the order
+    // of `theta` and the test seam's dropped pair do not matter to it.
+    let errors = ritz_errors(&theta, &residuals, sigma);
+    let confirmed = inertia_confirms(analysis, l, mass, (&lambda, &errors), k);
     let mut recovered = 0;
     let probe_meter = SolveMeter {
         tracker,
@@ -979,14 +1063,14 @@ fn lanczos_pairs(
             let extra = 8.min(n - theta.len());
             // The deflated operator's top is about theta_k, not 1: scale the tolerance.
             let tol = (options.tolerance * theta[k - 1]).max(floor);
-            let (t2, y2) = lanczos(
+            let (t2, y2, _) = lanczos(
                 &probe,
-                extra,
+                (extra, extra),
                 (tol, options.tolerance, floor),
                 options,
                 options.seed ^ (0x5eed * round),
                 // Only a missed pair matters here, and `finish` checks it.
-                &|_, _| true,
+                (&|_, _| true, &|_, _| true),
             )?;
             let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
@@ -1044,11 +1128,17 @@ type CheckedPairs = (Vec<f64>, Vec<f64>, Vec<f64>, f64);
 /// Sylvester's law) must equal the computed ones below it. `false` when there is no
 /// gap to put `tau` in or the factorization cannot be trusted (a zero pivot): the
 /// caller then searches the deflated operator instead.
+///
+/// `errors[i]` bounds how far the true eigenvalue matched to `lambda[i]` may lie from it
+/// (for Ritz pairs, from their residuals: [`ritz_errors`]); every computed eigenvalue
+/// must stay farther than its bound plus the count's rounding from `tau`, else a
+/// computed value near `tau` could stand for a true one on its other side and hide a
+/// missing one below `lambda[k - 1]`.
 fn inertia_confirms(
     analysis: &Analysis,
     l: &SparseColMat<usize, f64>,
     mass: &[f64],
-    lambda: &[f64],
+    (lambda, errors): (&[f64], &[f64]),
     k: usize,
 ) -> bool {
     if k == 0 || lambda.len() <= k {
@@ -1073,7 +1163,31 @@ fn inertia_confirms(
         return false;
     };
     let half_gap = 0.5 * (lambda[j + 1] - lambda[j]);
-    inertia.negative == j + 1 && inertia.rounding < half_gap
+    let clear = lambda
+        .iter()
+        .zip(errors)
+        .all(|(&l, &e)| (l - tau).abs() > e + inertia.rounding);
+    inertia.negative == j + 1 && inertia.rounding < half_gap && clear
+}
+
+/// Bounds on the eigenvalue errors of Ritz pairs in the pencil's terms. With `R` the
+/// residuals of the orthonormal Ritz vectors, each `theta_i` lies within `||R||_2 <=
+/// ||R||_F` of a distinct eigenvalue of the operator (Kahan's theorem for a
+/// Rayleigh–Ritz on an orthonormal basis; Parlett, *The Symmetric Eigenvalue Problem*,
+/// 11.5); `lambda = sigma - sigma / theta` turns an error `e` in `theta` into at most
+/// `|sigma| e / (theta (theta - e))` (infinite when `e >= theta`).
+fn ritz_errors(theta: &[f64], residuals: &[f64], sigma: f64) -> Vec<f64> {
+    let e = residuals.iter().map(|r| r * r).sum::<f64>().sqrt();
+    theta
+        .iter()
+        .map(|&t| {
+            if t > e {
+                sigma.abs() * e / (t * (t - e))
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
 }
 
 /// Small meshes: the dense symmetric eigenproblem of `M^-1/2 L M^-1/2`.
@@ -1349,6 +1463,28 @@ mod tests {
         assert!(patched.max_residual <= options.max_residual);
     }
 
+    /// Kahan's bound as [`ritz_errors`] applies it: one residual norm for all pairs, mapped
+    /// through `lambda = sigma - sigma / theta`.
+    #[test]
+    fn ritz_errors_map_the_residual_norm_to_each_eigenvalue() {
+        let sigma = -0.5;
+        let theta = [1.0, 0.25, 1e-9];
+        // ||(3e-4, 4e-4)|| = 5e-4.
+        let e = ritz_errors(&theta, &[3e-4, 4e-4], sigma);
+        for (t, bound) in theta.iter().zip(&e) {
+            if *t > 5e-4 {
+                // The farther of sigma - sigma / (t -+ 5e-4) from sigma - sigma / t.
+                let worst = (sigma / (t - 5e-4) - sigma / t).abs();
+                assert!(
+                    (bound - worst).abs() <= 1e-12 * worst,
+                    "{bound} against {worst}"
+                );
+            } else {
+                assert_eq!(*bound, f64::INFINITY);
+            }
+        }
+    }
+
     /// The two ways through the main run agree: a large first fill, which ends at an
     /// early Rayleigh–Ritz look before the basis is full, and the classical basis of
     /// twice the wanted count, which must restart (its memory budget set to nothing).
@@ -1395,17 +1531,63 @@ mod tests {
         let dense = dense_eigenpairs(&l, &mass, 40, &EigenOptions::default()).unwrap();
         let lambda = dense.eigenvalues;
         let analysis = Analysis::new(l.as_ref(), "test").unwrap();
-        assert!(inertia_confirms(&analysis, &l, &mass, &lambda, 30));
+        // Error bounds that reach across the widest gap above lambda[29] (the sphere's
+        // next cluster): a computed value there could stand for a true one on the other
+        // side, so the count proves nothing.
+        let gap = (29..39)
+            .map(|j| lambda[j + 1] - lambda[j])
+            .fold(0.0, f64::max);
+        let wide = vec![0.6 * gap; lambda.len()];
+        assert!(!inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&lambda, &wide),
+            30
+        ));
+        let narrow = vec![0.1 * gap; lambda.len()];
+        assert!(inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&lambda, &narrow),
+            30
+        ));
+        assert!(inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&lambda, &vec![0.0; lambda.len()]),
+            30
+        ));
         let mut holed = lambda.clone();
         holed.remove(12);
-        assert!(!inertia_confirms(&analysis, &l, &mass, &holed, 30));
+        assert!(!inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&holed, &vec![0.0; holed.len()]),
+            30
+        ));
         // Nothing computed beyond k: no gap above lambda[k - 1].
-        assert!(!inertia_confirms(&analysis, &l, &mass, &lambda[..30], 30));
+        assert!(!inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&lambda[..30], &vec![0.0; lambda[..30].len()]),
+            30
+        ));
         // Only one cluster beyond k: every gap is a rounding-level split.
         let flat: Vec<f64> = (0..34)
             .map(|i| if i < 30 { i as f64 } else { 30.0 })
             .collect();
-        assert!(!inertia_confirms(&analysis, &l, &mass, &flat, 30));
+        assert!(!inertia_confirms(
+            &analysis,
+            &l,
+            &mass,
+            (&flat, &vec![0.0; flat.len()]),
+            30
+        ));
     }
 
     /// The residual check, 16 columns at a time, against a plain one-column-at-a-time
