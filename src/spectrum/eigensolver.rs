@@ -690,8 +690,8 @@ const MARGIN_TOLERANCE: f64 = 1e-4;
 /// `(theta, Y, residuals)` of [`lanczos`].
 type RitzPairs = (Vec<f64>, Mat<f64>, Vec<f64>);
 
-/// A check of Ritz pairs `(theta, Y)` before [`lanczos`] returns them.
-type Check<'a> = dyn Fn(&[f64], MatRef<'_, f64>) -> bool + 'a;
+/// A check of Ritz pairs `(theta, Y, residuals)` before [`lanczos`] returns them.
+type Check<'a> = dyn Fn(&[f64], MatRef<'_, f64>, &[f64]) -> bool + 'a;
 
 /// Pairs the cheap first check of [`Ritz::accepted`] looks at: where a check fails, it
 /// is the pairs just below the `k`-th that fail (TOSCA david0: pair 99 of 100, its
@@ -843,12 +843,14 @@ impl Ritz {
         if floor_cuts < 3 {
             let s = tight.min(PRECHECK);
             let suspects = self.vectors(basis, tight - s, s);
-            if !precheck(&self.theta[tight - s..tight], suspects.as_ref()) {
+            let residuals = &self.residuals(tight)[tight - s..];
+            if !precheck(&self.theta[tight - s..tight], suspects.as_ref(), residuals) {
                 return None;
             }
         }
         let y = self.vectors(basis, 0, count);
-        (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref())).then_some(y)
+        let residuals = self.residuals(count);
+        (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref(), &residuals)).then_some(y)
     }
 }
 /// An upper bound of the largest eigenvalue of the pencil (Gershgorin on `M^-1 L`).
@@ -991,6 +993,15 @@ fn lanczos_pairs(
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
     let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
+    // The inertia count's verdict on the accepted pairs (all `wanted` theta, verdict).
+    let verdict: RefCell<Option<(Vec<f64>, bool)>> = RefCell::new(None);
+    let confirm = |theta: &[f64], residuals: &[f64]| {
+        let lambda: Vec<f64> = theta.iter().map(|&t| sigma - sigma / t).collect();
+        // The bound is one number for all pairs (the norm of all the residuals together),
+        // so the order of `theta` and the test seam's dropped pair do not matter to it.
+        let errors = ritz_errors(theta, residuals, sigma);
+        inertia_confirms(analysis, l, mass, (&lambda, &errors), k)
+    };
     let (mut theta, mut y, residuals) = lanczos(
         &op,
         (wanted, k),
@@ -998,12 +1009,12 @@ fn lanczos_pairs(
         options,
         options.seed,
         (
-            &|theta, y| {
+            &|theta, y, _| {
                 let (lambda, phi) =
                     to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t);
                 check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
             },
-            &|theta, y| {
+            &|theta, y, residuals| {
                 // A pair the test seam drops was never seen here either, as in a real skip.
                 #[cfg(test)]
                 let seen = tests::seam::dropped(theta, y);
@@ -1014,8 +1025,19 @@ fn lanczos_pairs(
                 };
                 // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
                 // kept, so that `finish` need not redo them when nothing changes after.
-                let (lambda, phi) = to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
-                match check_residuals(l, mass, &lambda, &phi, options.max_residual) {
+                // The inertia count on another thread meanwhile (its factorization
+                // is sequential): wasted only when the check fails.
+                let ((lambda, phi, worst), confirmed) = rayon::join(
+                    || {
+                        let (lambda, phi) =
+                            to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
+                        let worst = check_residuals(l, mass, &lambda, &phi, options.max_residual);
+                        (lambda, phi, worst)
+                    },
+                    || confirm(theta, residuals),
+                );
+                *verdict.borrow_mut() = Some((theta.to_vec(), confirmed));
+                match worst {
                     Ok(worst) => {
                         *checked.borrow_mut() = Some((theta[..k].to_vec(), lambda, phi, worst));
                         true
@@ -1038,11 +1060,10 @@ fn lanczos_pairs(
 
     // Completeness: an inertia count confirms it in one factorization; where it cannot,
     // look for what the first run skipped, in the deflated operator.
-    let lambda: Vec<f64> = theta.iter().map(|&t| sigma - sigma / t).collect();
-    // The bound is one number for all pairs (the norm of all the residuals together), so the order
-    // of `theta` and the test seam's dropped pair do not matter to it.
-    let errors = ritz_errors(&theta, &residuals, sigma);
-    let confirmed = inertia_confirms(analysis, l, mass, (&lambda, &errors), k);
+    let confirmed = match verdict.take() {
+        Some((seen, confirmed)) if seen == theta => confirmed,
+        _ => confirm(&theta, &residuals),
+    };
     let mut recovered = 0;
     let probe_meter = SolveMeter {
         tracker,
@@ -1070,7 +1091,7 @@ fn lanczos_pairs(
                 options,
                 options.seed ^ (0x5eed * round),
                 // Only a missed pair matters here, and `finish` checks it.
-                (&|_, _| true, &|_, _| true),
+                (&|_, _, _| true, &|_, _, _| true),
             )?;
             let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
