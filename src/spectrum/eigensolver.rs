@@ -34,18 +34,18 @@
 //! QR (also on the thin kernels): together 5-10% on the whole solve (one thread, FAUST to
 //! david0). The thick-restart rotation goes through faer's `matmul`.
 //!
-//! Where memory allows ([`BASIS_BYTES`]), the first fill of the basis may grow to
-//! [`FIRST_FILL`] times the wanted count, with Rayleigh–Ritz looks on the way (at twice
+//! Where memory allows (`BASIS_BYTES`), the first fill of the basis may grow to
+//! `FIRST_FILL` times the wanted count, with Rayleigh–Ritz looks on the way (at twice
 //! the count, then where the count of converged pairs says the rest should be): on the
 //! data sets' meshes the `k = 100` solve then ends without a single restart, saving the
 //! rotations (SCAPE mesh000: 408 -> 384 solves, no rotation against three of
 //! `12 500 x 240 x 180` each). The margin pairs beyond `k` are converged only to a
-//! relative Ritz residual of [`MARGIN_TOLERANCE`] (they place the inertia count's shift,
+//! relative Ritz residual of `MARGIN_TOLERANCE` (they place the inertia count's shift,
 //! nothing more; the count checks their error bounds), which ends the run when the `k`
 //! returned pairs are in (SCAPE 384 -> 344 solves, FAUST 400 -> 352).
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis:
-//! the larger first fill would take more than [`BASIS_BYTES`]):
+//! the larger first fill would take more than `BASIS_BYTES`):
 //! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
 //! much again for the row-major result), the factor (about 12 bytes per entry, ~100 MB
 //! for a typical mesh; the inertia count's `L D L^T` needs as much again for a moment)
@@ -62,7 +62,7 @@
 //!   gap ([`crate::linalg::cholesky::Inertia`]; 3 400 to 6 x 10^6 times below on
 //!   the seven FAUST, SCAPE and TOSCA meshes printed, and the count confirmed all 251
 //!   meshes of the data sets), and with every computed eigenvalue farther from `tau`
-//!   than its error bound (Kahan's theorem on the Ritz residuals: [`ritz_errors`]), so
+//!   than its error bound (Kahan's theorem on the Ritz residuals: `ritz_errors`), so
 //!   no computed value can stand for a true one across `tau`;
 //! - only where the count cannot confirm (no clear gap, a zero pivot, too much
 //!   rounding, a count that differs) does it search for missed eigenvalues: a second
@@ -759,7 +759,8 @@ fn first_check(count: usize, max_dim: usize) -> usize {
 /// the meshes of [`FIRST_FILL`] needed 2.0-2.7; a look costs about as much as three
 /// blocks at these sizes (the dense eigen-decomposition: 12 ms at `m = 240`, 35 ms at
 /// 384, SCAPE), so overshooting by a block or two is cheaper than looking again
-/// (2 columns per pair: SCAPE 384 solves with three looks; 2.5: 392 with two).
+/// (2 columns per pair: SCAPE 384 solves with three looks; 2.5: 392 with two; both before
+/// the margin converged only to [`MARGIN_TOLERANCE`]).
 fn further_columns(missing: usize) -> usize {
     (5 * missing).div_ceil(2 * LANES).max(1) * LANES
 }
