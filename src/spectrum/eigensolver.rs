@@ -620,14 +620,14 @@ fn lanczos(
             // converged, else guess how much further to go.
             let ritz = Ritz::of(h.as_ref(), m)?;
             let converged = ritz.converged((count, tight), (tolerance, relative, floor));
-            if converged >= count {
-                let checks = (precheck, accept);
-                if let Some(y) = ritz.accepted(v.subcols(0, m), (count, tight), floor_cuts, checks)
-                {
-                    return Ok((ritz.theta[..count].to_vec(), y, ritz.residuals(count)));
-                }
-                floor /= 16.0;
-                floor_cuts += 1;
+            if let Some(pairs) = finish_if_accepted(
+                &ritz,
+                v.subcols(0, m),
+                (count, tight, converged),
+                (&mut floor, &mut floor_cuts),
+                (precheck, accept),
+            ) {
+                return Ok(pairs);
             }
             // The tight pairs set the pace; once they are in, the margin's rest.
             let missing = if converged < tight {
@@ -640,13 +640,14 @@ fn lanczos(
         let m = active - W;
         let ritz = Ritz::of(h.as_ref(), m)?;
         let converged = ritz.converged((count, tight), (tolerance, relative, floor));
-        if converged >= count {
-            let checks = (precheck, accept);
-            if let Some(y) = ritz.accepted(v.subcols(0, m), (count, tight), floor_cuts, checks) {
-                return Ok((ritz.theta[..count].to_vec(), y, ritz.residuals(count)));
-            }
-            floor /= 16.0;
-            floor_cuts += 1;
+        if let Some(pairs) = finish_if_accepted(
+            &ritz,
+            v.subcols(0, m),
+            (count, tight, converged),
+            (&mut floor, &mut floor_cuts),
+            (precheck, accept),
+        ) {
+            return Ok(pairs);
         }
         // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
         // each through its own small temporary (no n x keep copy); the pending block
@@ -675,6 +676,29 @@ fn lanczos(
         "the eigensolver did not converge {count} eigenpairs within {} restarts",
         options.max_restarts
     )))
+}
+
+/// The pairs [`lanczos`] returns when all `count` have `converged` and the checks pass
+/// them; when they converged but a check failed, the floor cut that [`lanczos`]
+/// describes.
+fn finish_if_accepted(
+    ritz: &Ritz,
+    basis: MatRef<'_, f64>,
+    (count, tight, converged): (usize, usize, usize),
+    (floor, floor_cuts): (&mut f64, &mut usize),
+    checks: (&Check<'_>, &Check<'_>),
+) -> Option<RitzPairs> {
+    if converged < count {
+        return None;
+    }
+    match ritz.accepted(basis, (count, tight), *floor_cuts, checks) {
+        Some(y) => Some((ritz.theta[..count].to_vec(), y, ritz.residuals(0..count))),
+        None => {
+            *floor /= 16.0;
+            *floor_cuts += 1;
+            None
+        }
+    }
 }
 
 /// Relative Ritz residual (`||op y - theta y|| / theta`) asked of the margin pairs,
@@ -817,9 +841,9 @@ impl Ritz {
             .count()
     }
 
-    /// The Ritz residuals `||op y_j - theta_j y_j||` of the leading `count` pairs.
-    fn residuals(&self, count: usize) -> Vec<f64> {
-        (0..count).map(|j| self.coupled.col(j).norm_l2()).collect()
+    /// The Ritz residuals `||op y_j - theta_j y_j||` of the pairs `pairs`.
+    fn residuals(&self, pairs: std::ops::Range<usize>) -> Vec<f64> {
+        pairs.map(|j| self.coupled.col(j).norm_l2()).collect()
     }
 
     /// The Ritz vectors `start .. start + len`, `basis u[:, start..start + len]`.
@@ -844,13 +868,13 @@ impl Ritz {
         if floor_cuts < 3 {
             let s = tight.min(PRECHECK);
             let suspects = self.vectors(basis, tight - s, s);
-            let residuals = &self.residuals(tight)[tight - s..];
-            if !precheck(&self.theta[tight - s..tight], suspects.as_ref(), residuals) {
+            let residuals = self.residuals(tight - s..tight);
+            if !precheck(&self.theta[tight - s..tight], suspects.as_ref(), &residuals) {
                 return None;
             }
         }
         let y = self.vectors(basis, 0, count);
-        let residuals = self.residuals(count);
+        let residuals = self.residuals(0..count);
         (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref(), &residuals)).then_some(y)
     }
 }
@@ -1024,10 +1048,10 @@ fn lanczos_pairs(
                     Some((t, m)) => (&t[..], m.as_ref()),
                     None => (theta, y),
                 };
-                // The pencil residuals of the k pairs the caller gets, as `finish` checks them;
-                // kept, so that `finish` need not redo them when nothing changes after.
-                // The inertia count on another thread meanwhile (its factorization
-                // is sequential): wasted only when the check fails.
+                // The pencil residuals of the k pairs the caller gets, as `finish` checks them
+                // (kept, so that `finish` need not redo them when nothing changes after),
+                // and meanwhile, on another thread, the inertia count (its factorization is
+                // sequential; wasted only when the check fails).
                 let ((lambda, phi, worst), confirmed) = rayon::join(
                     || {
                         let (lambda, phi) =
@@ -1485,6 +1509,36 @@ mod tests {
         assert!(patched.max_residual <= options.max_residual);
     }
 
+    /// A residual limit no pair can meet: every look's checks fail (the cheap one on
+    /// the last pairs first), the floor is cut three times, and the call returns
+    /// `Error::Numerical` naming a pair, in bounded time; with too few restarts allowed,
+    /// the error says so. (A Lanczos `tolerance` below reach is no such case: the
+    /// accuracy floor caps it, and the run converges to the floor.)
+    #[test]
+    fn an_unreachable_residual_is_a_numerical_error_not_a_hang() {
+        let (l, mass) = sphere_operators();
+        let strict = EigenOptions {
+            max_residual: 1e-30,
+            ..EigenOptions::default()
+        };
+        let started = std::time::Instant::now();
+        let message = smallest_eigenpairs(&l, &mass, 30, &strict)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("did not converge"), "{message}");
+        assert!(started.elapsed().as_secs() < 30);
+        // The sphere's k = 30 needs more than one fill of the basis (232 solves against
+        // 176 columns): with no restart allowed, the run stops and says why.
+        let impatient = EigenOptions {
+            max_restarts: 0,
+            ..EigenOptions::default()
+        };
+        let message = smallest_eigenpairs(&l, &mass, 30, &impatient)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("restarts"), "{message}");
+    }
+
     /// Kahan's bound as [`ritz_errors`] applies it: one residual norm for all pairs, mapped
     /// through `lambda = sigma - sigma / theta`.
     #[test]
@@ -1612,15 +1666,15 @@ mod tests {
         ));
     }
 
-    /// The residual check, 16 columns at a time, against a plain one-column-at-a-time
-    /// computation; a wrong pair in the partial last block is the one named.
+    /// The residual check (all pairs at once, row by row) against a plain
+    /// one-column-at-a-time computation; the worst pair is the one named.
     #[test]
     fn check_residuals_matches_a_column_by_column_reference_and_names_the_bad_pair() {
         let (l, mass) = sphere_operators();
         let k = 40;
         let pairs = dense_eigenpairs(&l, &mass, k, &EigenOptions::default()).unwrap();
         let (mut lambda, mut phi) = (pairs.eigenvalues, pairs.eigenvectors);
-        // A slightly wrong vector in the first block and a wrong value in the last.
+        // A slightly wrong vector (pair 3) and a wrong value (pair 37).
         let n = mass.len();
         for i in 0..n {
             phi[i * k + 3] += 1e-6 * ((i % 7) as f64 - 3.0);
