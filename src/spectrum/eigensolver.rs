@@ -562,7 +562,7 @@ fn extend_basis(
 fn lanczos(
     op: &ShiftInvert<'_>,
     (count, tight): (usize, usize),
-    (tolerance, relative, mut floor): (f64, f64, f64),
+    (tolerance, relative, floor): (f64, f64, f64),
     options: &EigenOptions,
     seed: u64,
     (precheck, accept): (&Check<'_>, &Check<'_>),
@@ -572,7 +572,12 @@ fn lanczos(
     // pairs it lets through fail `accept` (the true residual check), the floor is
     // lowered 16 times and the iteration goes on from the same basis, at most 3 times.
     const W: usize = LANES;
-    let mut floor_cuts = 0;
+    let mut state = LookState {
+        counts: (count, tight),
+        tolerances: (tolerance, relative, floor),
+        floor_cuts: 0,
+    };
+    let checks = (precheck, accept);
     let n = op.n();
     let (max_dim, keep) = basis_size(count, n)?;
     let cap = max_dim + W;
@@ -618,17 +623,10 @@ fn lanczos(
             }
             // An early look (first fill only): stop here when every wanted pair has
             // converged, else guess how much further to go.
-            let ritz = Ritz::of(h.as_ref(), m)?;
-            let converged = ritz.converged((count, tight), (tolerance, relative, floor));
-            if let Some(pairs) = finish_if_accepted(
-                &ritz,
-                v.subcols(0, m),
-                (count, tight, converged),
-                (&mut floor, &mut floor_cuts),
-                (precheck, accept),
-            ) {
-                return Ok(pairs);
-            }
+            let converged = match look(h.as_ref(), v.subcols(0, m), &mut state, checks)? {
+                Look::Done(pairs) => return Ok(pairs),
+                Look::Going(_, converged) => converged,
+            };
             // The tight pairs set the pace; once they are in, the margin's rest.
             let missing = if converged < tight {
                 tight - converged
@@ -638,17 +636,10 @@ fn lanczos(
             next_check = m + further_columns(missing);
         }
         let m = active - W;
-        let ritz = Ritz::of(h.as_ref(), m)?;
-        let converged = ritz.converged((count, tight), (tolerance, relative, floor));
-        if let Some(pairs) = finish_if_accepted(
-            &ritz,
-            v.subcols(0, m),
-            (count, tight, converged),
-            (&mut floor, &mut floor_cuts),
-            (precheck, accept),
-        ) {
-            return Ok(pairs);
-        }
+        let ritz = match look(h.as_ref(), v.subcols(0, m), &mut state, checks)? {
+            Look::Done(pairs) => return Ok(pairs),
+            Look::Going(ritz, _) => ritz,
+        };
         // Thick restart: V[:, ..keep] <- V[:, ..m] U[:, ..keep], in parallel row blocks,
         // each through its own small temporary (no n x keep copy); the pending block
         // moves after them.
@@ -678,27 +669,47 @@ fn lanczos(
     )))
 }
 
-/// The pairs [`lanczos`] returns when all `count` have `converged` and the checks pass
-/// them; when they converged but a check failed, the floor cut that [`lanczos`]
-/// describes.
-fn finish_if_accepted(
-    ritz: &Ritz,
+/// What [`lanczos`]'s looks share: the pair counts `(count, tight)`, the tolerances
+/// `(tolerance, relative, floor)` and the floor cuts so far.
+struct LookState {
+    counts: (usize, usize),
+    tolerances: (f64, f64, f64),
+    floor_cuts: usize,
+}
+
+/// The outcome of a Rayleigh–Ritz look.
+enum Look {
+    /// Every pair converged and the checks passed them: what [`lanczos`] returns.
+    Done(RitzPairs),
+    /// Not yet: the Ritz pairs and how many of them, in order, have converged.
+    Going(Ritz, usize),
+}
+
+/// A Rayleigh–Ritz look at the leading `m x m` of `h` (`m` the basis' columns): done
+/// when all `count` pairs have converged and the checks pass them; when they converged
+/// but a check failed, the floor cut that [`lanczos`] describes.
+fn look(
+    h: MatRef<'_, f64>,
     basis: MatRef<'_, f64>,
-    (count, tight, converged): (usize, usize, usize),
-    (floor, floor_cuts): (&mut f64, &mut usize),
+    state: &mut LookState,
     checks: (&Check<'_>, &Check<'_>),
-) -> Option<RitzPairs> {
-    if converged < count {
-        return None;
-    }
-    match ritz.accepted(basis, (count, tight), *floor_cuts, checks) {
-        Some(y) => Some((ritz.theta[..count].to_vec(), y, ritz.residuals(0..count))),
-        None => {
-            *floor /= 16.0;
-            *floor_cuts += 1;
-            None
+) -> Result<Look> {
+    let ritz = Ritz::of(h, basis.ncols())?;
+    let (count, _) = state.counts;
+    let converged = ritz.converged(state.counts, state.tolerances);
+    if converged >= count {
+        match ritz.accepted(basis, state.counts, state.floor_cuts, checks) {
+            Some(y) => {
+                let pairs = (ritz.theta[..count].to_vec(), y, ritz.residuals(0..count));
+                return Ok(Look::Done(pairs));
+            }
+            None => {
+                state.tolerances.2 /= 16.0;
+                state.floor_cuts += 1;
+            }
         }
     }
+    Ok(Look::Going(ritz, converged))
 }
 
 /// Relative Ritz residual (`||op y - theta y|| / theta`) asked of the margin pairs,
