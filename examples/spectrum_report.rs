@@ -27,7 +27,7 @@ fn main() {
     match mesh.spectrum(k) {
         Ok(e) => {
             println!(
-                "{}: {} vertices, k = {k}: {:.2} s, max relative residual {:.1e}, {} solves, completeness by {:?}, {} pair(s) recovered",
+                "{}: {} vertices, k = {k}: {:.3} s, max relative residual {:.1e}, {} solves, completeness by {:?}, {} pair(s) recovered",
                 file.as_deref().unwrap_or("icosphere(5)"),
                 mesh.vertex_count(),
                 started.elapsed().as_secs_f64(),

@@ -92,17 +92,33 @@ impl WithSimd for RowsGram<'_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, _simd: S) -> [Row; LANES] {
+        // Half the rows of the result per pass over the block: all 64 accumulators at
+        // once do not fit the vector registers (AVX2 has 16) and spilled (SCAPE's 12 500
+        // rows, one thread: 0.099 ms in one pass, 0.032 ms in two). Each entry is still
+        // summed over the rows in order, so its bits are unchanged.
+        const HALF: usize = LANES / 2;
         let mut acc = [[0.0f64; LANES]; LANES];
-        for xi in self.x {
-            for a in 0..LANES {
-                for b in 0..LANES {
-                    acc[a][b] = xi[a].mul_add(xi[b], acc[a][b]);
+        for half in 0..2 {
+            let mut part = [[0.0f64; LANES]; HALF];
+            for xi in self.x {
+                for (a, pa) in part.iter_mut().enumerate() {
+                    let xa = xi[half * HALF + a];
+                    for b in 0..LANES {
+                        pa[b] = xa.mul_add(xi[b], pa[b]);
+                    }
                 }
             }
+            acc[half * HALF..(half + 1) * HALF].copy_from_slice(&part);
         }
         acc
     }
 }
+
+/// Rows multiplied together by `x t`: each row's product is a chain of dependent fused
+/// multiply-adds (one per lane of the row), so rows side by side give independent
+/// chains to overlap (one row at a time: 0.052 ms, four: 0.035 ms on SCAPE's 12 500
+/// rows, one thread). Each row's own chain, and so its bits, stay as they were.
+const ROWS_TOGETHER: usize = 4;
 
 struct RowsTimesSmall<'a> {
     x: &'a mut [Row],
@@ -114,14 +130,31 @@ impl WithSimd for RowsTimesSmall<'_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, _simd: S) {
-        for xi in self.x.iter_mut() {
+        let times = |xi: &Row| {
             let mut out = [0.0f64; LANES];
             for (&xa, ta) in xi.iter().zip(self.t) {
                 for (o, &tab) in out.iter_mut().zip(ta) {
                     *o = xa.mul_add(tab, *o);
                 }
             }
-            *xi = out;
+            out
+        };
+        const R: usize = ROWS_TOGETHER;
+        let mut chunks = self.x.chunks_exact_mut(R);
+        for xs in &mut chunks {
+            let mut out = [[0.0f64; LANES]; R];
+            for a in 0..LANES {
+                for r in 0..R {
+                    let xa = xs[r][a];
+                    for b in 0..LANES {
+                        out[r][b] = xa.mul_add(self.t[a][b], out[r][b]);
+                    }
+                }
+            }
+            xs.copy_from_slice(&out);
+        }
+        for xi in chunks.into_remainder() {
+            *xi = times(xi);
         }
     }
 }

@@ -557,7 +557,8 @@ fn extend_basis(
 /// `op`: the first `tight` with Ritz residuals `||op y - theta y|| <= max(floor,
 /// min(tolerance, relative theta))`, the others (the margin, which only has to place the
 /// inertia count's shift) with residuals `<= max(floor, MARGIN_TOLERANCE theta)`;
-/// returns `(theta, Y, residuals)`, theta descending. The relative part matters for the
+/// returns `(theta, Y, residuals)`, theta descending, `Y` the vectors of the `tight`
+/// pairs only ([`Ritz::accepted`]). The relative part matters for the
 /// small theta (high lambda): the pencil's residual is the operator's divided by theta.
 fn lanczos(
     op: &ShiftInvert<'_>,
@@ -722,7 +723,8 @@ fn look(
 /// no fewer than 1e-4).
 const MARGIN_TOLERANCE: f64 = 1e-4;
 
-/// `(theta, Y, residuals)` of [`lanczos`].
+/// `(theta, Y, residuals)` of [`lanczos`]: all `count` values and residuals, the
+/// vectors of the first `tight`.
 type RitzPairs = (Vec<f64>, Mat<f64>, Vec<f64>);
 
 /// A check of Ritz pairs `(theta, Y, residuals)` before [`lanczos`] returns them.
@@ -864,11 +866,14 @@ impl Ritz {
         y
     }
 
-    /// The leading `count` Ritz vectors when the checks pass them (always after three
-    /// floor cuts: the caller's final check decides then). `precheck` first sees only the
-    /// last [`PRECHECK`] of the `tight` pairs (the slowest to converge, the ones a failed
-    /// check names), whose vectors cost a few percent of all of them; `accept` then sees
-    /// all `count`.
+    /// The Ritz vectors of the `tight` pairs when the checks pass them (always after three
+    /// floor cuts: the caller's final check decides then). The margin's vectors are not
+    /// formed: only their values serve (the inertia count's shift), and they would cost
+    /// a sixth more of the largest product here (`n x m x count`; SCAPE, `k = 100`: 4.6
+    /// ms of 27 on two threads). `precheck` first sees only the last [`PRECHECK`] of the
+    /// `tight` pairs (the slowest to converge, the ones a failed check names), whose
+    /// vectors are a few percent of the rest's cost and are kept for them; `accept`
+    /// then sees all `count` values and residuals, and the `tight` vectors.
     fn accepted(
         &self,
         basis: MatRef<'_, f64>,
@@ -876,15 +881,31 @@ impl Ritz {
         floor_cuts: usize,
         (precheck, accept): (&Check<'_>, &Check<'_>),
     ) -> Option<Mat<f64>> {
+        let s = tight.min(PRECHECK);
+        let suspects = self.vectors(basis, tight - s, s);
         if floor_cuts < 3 {
-            let s = tight.min(PRECHECK);
-            let suspects = self.vectors(basis, tight - s, s);
             let residuals = self.residuals(tight - s..tight);
             if !precheck(&self.theta[tight - s..tight], suspects.as_ref(), &residuals) {
                 return None;
             }
         }
-        let y = self.vectors(basis, 0, count);
+        // The test seam drops a pair from what `accept` sees: one vector more keeps
+        // `tight` after it.
+        #[cfg(test)]
+        let formed = (tight + usize::from(tests::seam::DROP_LOWEST.get().is_some())).min(count);
+        #[cfg(not(test))]
+        let formed = tight;
+        let mut y = Mat::<f64>::zeros(basis.nrows(), formed);
+        tall_times_small(
+            y.subcols_mut(0, tight - s),
+            basis,
+            self.u.subcols(0, tight - s),
+        );
+        y.subcols_mut(tight - s, s).copy_from(&suspects);
+        if formed > tight {
+            let rest = self.vectors(basis, tight, formed - tight);
+            y.subcols_mut(tight, formed - tight).copy_from(&rest);
+        }
         let residuals = self.residuals(0..count);
         (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref(), &residuals)).then_some(y)
     }
@@ -1090,7 +1111,6 @@ fn lanczos_pairs(
             options.max_restarts
         )));
     }
-    sort_descending(&mut theta, &mut y);
     #[cfg(test)]
     tests::seam::drop_pair(&mut theta, &mut y);
 
@@ -1100,6 +1120,9 @@ fn lanczos_pairs(
         Some((seen, confirmed)) if seen == theta => confirmed,
         _ => confirm(&theta, &residuals),
     };
+    // The margin's values (they have no vectors) beyond the pairs with vectors.
+    let margin = theta.split_off(y.ncols().min(theta.len()));
+    let kth = |theta: &[f64]| theta.iter().chain(&margin).nth(k - 1).copied();
     let mut recovered = 0;
     let probe_meter = SolveMeter {
         tracker,
@@ -1119,7 +1142,8 @@ fn lanczos_pairs(
             };
             let extra = 8.min(n - theta.len());
             // The deflated operator's top is about theta_k, not 1: scale the tolerance.
-            let tol = (options.tolerance * theta[k - 1]).max(floor);
+            let Some(kth) = kth(&theta) else { break };
+            let tol = (options.tolerance * kth).max(floor);
             let (t2, y2, _) = lanczos(
                 &probe,
                 (extra, extra),
@@ -1129,7 +1153,6 @@ fn lanczos_pairs(
                 // Only a missed pair matters here, and `finish` checks it.
                 (&|_, _, _| true, &|_, _, _| true),
             )?;
-            let kth = theta[k - 1];
             let missed: Vec<usize> = (0..t2.len())
                 .filter(|&i| t2[i] > kth * (1.0 + 1e-9))
                 .collect();
@@ -1148,6 +1171,12 @@ fn lanczos_pairs(
         }
     }
 
+    if theta.len() < k {
+        return Err(Error::Numerical(format!(
+            "the eigensolver lost {} of the {k} eigenpairs and could not recover them",
+            k - theta.len()
+        )));
+    }
     let solves =
         main_meter.count.load(Ordering::Relaxed) + probe_meter.count.load(Ordering::Relaxed);
     let completeness = if confirmed {
@@ -1371,6 +1400,9 @@ fn to_pencil(
 }
 
 fn sort_descending(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
+    if theta.windows(2).all(|w| w[0] >= w[1]) {
+        return;
+    }
     let mut order: Vec<usize> = (0..theta.len()).collect();
     order.sort_by(|&a, &b| theta[b].total_cmp(&theta[a]));
     let sorted_theta: Vec<f64> = order.iter().map(|&i| theta[i]).collect();
@@ -1480,11 +1512,13 @@ mod tests {
         /// The pairs without the dropped one, when one is to be dropped.
         pub fn dropped(theta: &[f64], y: MatRef<'_, f64>) -> Option<(Vec<f64>, Mat<f64>)> {
             let i = DROP_LOWEST.get()?;
-            // theta descending: the lowest eigenvalue comes first.
-            let kept: Vec<usize> = (0..y.ncols()).filter(|&c| c != i).collect();
+            // theta descending: the lowest eigenvalue comes first. `theta` may hold more
+            // pairs (the margin) than `y` has vectors.
+            let kept = |len: usize| (0..len).filter(|&c| c != i).collect::<Vec<usize>>();
+            let (kept_theta, kept_y) = (kept(theta.len()), kept(y.ncols()));
             Some((
-                kept.iter().map(|&c| theta[c]).collect(),
-                Mat::from_fn(y.nrows(), kept.len(), |r, c| y[(r, kept[c])]),
+                kept_theta.iter().map(|&c| theta[c]).collect(),
+                Mat::from_fn(y.nrows(), kept_y.len(), |r, c| y[(r, kept_y[c])]),
             ))
         }
     }
