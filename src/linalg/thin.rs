@@ -143,11 +143,11 @@ impl WithSimd for RowsTimesSmall<'_> {
         let mut chunks = self.x.chunks_exact_mut(R);
         for xs in &mut chunks {
             let mut out = [[0.0f64; LANES]; R];
-            for a in 0..LANES {
-                for r in 0..R {
-                    let xa = xs[r][a];
-                    for b in 0..LANES {
-                        out[r][b] = xa.mul_add(self.t[a][b], out[r][b]);
+            for (a, ta) in self.t.iter().enumerate() {
+                for (o, xr) in out.iter_mut().zip(xs.iter()) {
+                    let xa = xr[a];
+                    for (ob, &tab) in o.iter_mut().zip(ta) {
+                        *ob = xa.mul_add(tab, *ob);
                     }
                 }
             }

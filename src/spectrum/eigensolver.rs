@@ -567,6 +567,7 @@ fn lanczos(
     options: &EigenOptions,
     seed: u64,
     (precheck, accept): (&Check<'_>, &Check<'_>),
+    mut storage: BasisStorage,
 ) -> Result<RitzPairs> {
     // The accuracy floor is an estimate (Gershgorin bounds the condition number from
     // above, and how much of it a Ritz vector feels depends on the mesh): when the
@@ -580,16 +581,21 @@ fn lanczos(
     };
     let checks = (precheck, accept);
     let n = op.n();
-    let (max_dim, keep) = basis_size(count, n)?;
+    let (max_dim, keep) = (storage.max_dim, storage.keep);
     let cap = max_dim + W;
-    let mut v = Mat::<f64>::zeros(n, cap);
+    let mut v = storage.columns.as_mut();
+    assert_eq!(
+        (v.nrows(), v.ncols()),
+        (n, cap),
+        "lanczos: basis storage of the wrong size"
+    );
     let mut h = Mat::<f64>::zeros(cap, cap);
     let mut rng = Rng(seed);
     // Drawn column by column (the order of the numbers is the start vector's bits).
     let mut image = to_rows(Mat::from_fn(n, W, |_, _| rng.next()).as_ref());
     op.project(&mut image);
-    let (_, _) = extend_basis(v.subcols(0, 0), &mut image, &mut rng)?;
-    from_rows(&image, v.subcols_mut(0, W));
+    let (_, _) = extend_basis(v.rb().subcols(0, 0), &mut image, &mut rng)?;
+    from_rows(&image, v.rb_mut().subcols_mut(0, W));
     // Columns `active - W .. active` are the block whose image is not taken yet.
     let mut active = W;
     let mut lanes = vec![[0.0; LANES]; n];
@@ -598,8 +604,8 @@ fn lanczos(
     for restart in 0..=options.max_restarts {
         loop {
             let p = active - W;
-            op.apply(v.subcols(p, W), &mut image, &mut lanes)?;
-            let (coeffs, b) = extend_basis(v.subcols(0, active), &mut image, &mut rng)?;
+            op.apply(v.rb().subcols(p, W), &mut image, &mut lanes)?;
+            let (coeffs, b) = extend_basis(v.rb().subcols(0, active), &mut image, &mut rng)?;
             for c in 0..W {
                 for r in 0..p {
                     h[(r, p + c)] = coeffs[(r, c)];
@@ -611,7 +617,7 @@ fn lanczos(
                     h[(p + c, active + r)] = b[(r, c)];
                 }
             }
-            from_rows(&image, v.subcols_mut(active, W));
+            from_rows(&image, v.rb_mut().subcols_mut(active, W));
             active += W;
             // Full when the next block would not fit (`keep` need not be a multiple of
             // the block).
@@ -624,7 +630,7 @@ fn lanczos(
             }
             // An early look (first fill only): stop here when every wanted pair has
             // converged, else guess how much further to go.
-            let converged = match look(h.as_ref(), v.subcols(0, m), &mut state, checks)? {
+            let converged = match look(h.as_ref(), v.rb().subcols(0, m), &mut state, checks)? {
                 Look::Done(pairs) => return Ok(pairs),
                 Look::Going(_, converged) => converged,
             };
@@ -637,7 +643,7 @@ fn lanczos(
             next_check = m + further_columns(missing);
         }
         let m = active - W;
-        let ritz = match look(h.as_ref(), v.subcols(0, m), &mut state, checks)? {
+        let ritz = match look(h.as_ref(), v.rb().subcols(0, m), &mut state, checks)? {
             Look::Done(pairs) => return Ok(pairs),
             Look::Going(ritz, _) => ritz,
         };
@@ -645,15 +651,15 @@ fn lanczos(
         // each through its own small temporary (no n x keep copy); the pending block
         // moves after them.
         let uk = ritz.u.subcols(0, keep);
-        row_blocks(v.as_mut(), ROW_BLOCK)
+        row_blocks(v.rb_mut(), ROW_BLOCK)
             .into_par_iter()
             .for_each(|vb| {
                 let mut t = Mat::<f64>::zeros(vb.nrows(), keep);
                 gemm(t.as_mut(), Accum::Replace, vb.rb().subcols(0, m), uk, 1.0);
                 vb.subcols_mut(0, keep).copy_from(&t);
             });
-        let pending = v.subcols(m, W).to_owned();
-        v.subcols_mut(keep, W).copy_from(&pending);
+        let pending = v.rb().subcols(m, W).to_owned();
+        v.rb_mut().subcols_mut(keep, W).copy_from(&pending);
         h.fill(0.0);
         for j in 0..keep {
             h[(j, j)] = ritz.theta[j];
@@ -725,7 +731,7 @@ const MARGIN_TOLERANCE: f64 = 1e-4;
 
 /// `(theta, Y, residuals)` of [`lanczos`]: all `count` values and residuals, the
 /// vectors of the first `tight`.
-type RitzPairs = (Vec<f64>, Mat<f64>, Vec<f64>);
+type RitzPairs = (Vec<f64>, Columns, Vec<f64>);
 
 /// A check of Ritz pairs `(theta, Y, residuals)` before [`lanczos`] returns them.
 type Check<'a> = dyn Fn(&[f64], MatRef<'_, f64>, &[f64]) -> bool + 'a;
@@ -783,6 +789,80 @@ fn basis_size(count: usize, n: usize) -> Result<(usize, usize)> {
     // leaving at least one block to expand.
     let keep = (count + (max_dim - count) / 2).min(max_dim - W);
     Ok((max_dim, keep))
+}
+
+/// A zero `nrows x ncols` column-major matrix from the system's zeroed allocation: its
+/// pages are mapped where it is first written, so columns never reached cost nothing
+/// and the mapping is shared by the threads that write it (a faer `Mat::zeros` writes
+/// every entry, on one thread, before anything else can start). Mapping fresh pages is
+/// not free: zeroing the whole `12 500 x 432` Lanczos basis of SCAPE (`k = 100`) took
+/// 43 ms, a seventh of the solve, and the `12 500 x 100` Ritz vectors 10 ms.
+struct Columns {
+    data: Vec<f64>,
+    nrows: usize,
+    ncols: usize,
+}
+
+impl Columns {
+    fn zeroed(nrows: usize, ncols: usize) -> Columns {
+        Columns {
+            data: vec![0.0; nrows * ncols],
+            nrows,
+            ncols,
+        }
+    }
+
+    /// A copy of `m` (for the test seam).
+    #[cfg(test)]
+    fn of(m: MatRef<'_, f64>) -> Columns {
+        let mut c = Columns::zeroed(m.nrows(), m.ncols());
+        c.as_mut().copy_from(m);
+        c
+    }
+
+    fn ncols(&self) -> usize {
+        self.ncols
+    }
+
+    fn as_ref(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.data, self.nrows, self.ncols)
+    }
+
+    fn as_mut(&mut self) -> MatMut<'_, f64> {
+        MatMut::from_column_major_slice_mut(&mut self.data, self.nrows, self.ncols)
+    }
+
+    /// Maps the pages of the first `columns` columns by writing one zero into each, so
+    /// that a thread which would be idle does it ahead of their first use.
+    fn prefault(&mut self, columns: usize) {
+        const PAGE_VALUES: usize = 4096 / std::mem::size_of::<f64>();
+        let len = (self.nrows * columns).min(self.data.len());
+        // Hidden from the optimizer, which may know the allocation is zero already.
+        let head = std::hint::black_box(&mut self.data[..len]);
+        for x in head.iter_mut().step_by(PAGE_VALUES) {
+            *x = 0.0;
+        }
+    }
+}
+
+/// The storage of a Lanczos basis, `n x (max_dim + block)` ([`basis_size`]), and the
+/// columns kept at a restart; its first columns can be mapped ahead
+/// ([`Columns::prefault`]) while the factorization runs.
+struct BasisStorage {
+    columns: Columns,
+    max_dim: usize,
+    keep: usize,
+}
+
+impl BasisStorage {
+    fn new(count: usize, n: usize) -> Result<BasisStorage> {
+        let (max_dim, keep) = basis_size(count, n)?;
+        Ok(BasisStorage {
+            columns: Columns::zeroed(n, max_dim + LANES),
+            max_dim,
+            keep,
+        })
+    }
 }
 
 /// The basis size of the first Rayleigh–Ritz look: twice the wanted count (where the
@@ -880,7 +960,7 @@ impl Ritz {
         (count, tight): (usize, usize),
         floor_cuts: usize,
         (precheck, accept): (&Check<'_>, &Check<'_>),
-    ) -> Option<Mat<f64>> {
+    ) -> Option<Columns> {
         let s = tight.min(PRECHECK);
         let suspects = self.vectors(basis, tight - s, s);
         if floor_cuts < 3 {
@@ -895,16 +975,18 @@ impl Ritz {
         let formed = (tight + usize::from(tests::seam::DROP_LOWEST.get().is_some())).min(count);
         #[cfg(not(test))]
         let formed = tight;
-        let mut y = Mat::<f64>::zeros(basis.nrows(), formed);
+        let mut y = Columns::zeroed(basis.nrows(), formed);
         tall_times_small(
-            y.subcols_mut(0, tight - s),
+            y.as_mut().subcols_mut(0, tight - s),
             basis,
             self.u.subcols(0, tight - s),
         );
-        y.subcols_mut(tight - s, s).copy_from(&suspects);
+        y.as_mut().subcols_mut(tight - s, s).copy_from(&suspects);
         if formed > tight {
             let rest = self.vectors(basis, tight, formed - tight);
-            y.subcols_mut(tight, formed - tight).copy_from(&rest);
+            y.as_mut()
+                .subcols_mut(tight, formed - tight)
+                .copy_from(&rest);
         }
         let residuals = self.residuals(0..count);
         (floor_cuts == 3 || accept(&self.theta[..count], y.as_ref(), &residuals)).then_some(y)
@@ -997,11 +1079,26 @@ fn solve(
     if !tracker.report(0.0) {
         return Err(cancelled());
     }
-    let a = shifted(l, mass, sigma);
-    let analysis = Analysis::new(a.as_ref(), "the eigen-solve")?;
-    let factor = analysis.factor(a.val()).map_err(|e| {
-        Error::Numerical(format!("Cholesky factorization of L - sigma M failed: {e}"))
-    })?;
+    // The factorization is sequential: the other thread meanwhile maps the pages of the
+    // basis the Lanczos run fills first.
+    let (factored, storage) = rayon::join(
+        || -> Result<(Analysis, Factor)> {
+            let a = shifted(l, mass, sigma);
+            let analysis = Analysis::new(a.as_ref(), "the eigen-solve")?;
+            let factor = analysis.factor(a.val()).map_err(|e| {
+                Error::Numerical(format!("Cholesky factorization of L - sigma M failed: {e}"))
+            })?;
+            Ok((analysis, factor))
+        },
+        || -> Result<BasisStorage> {
+            let mut storage = BasisStorage::new(wanted, n)?;
+            let first = first_check(wanted, storage.max_dim);
+            storage.columns.prefault(first);
+            Ok(storage)
+        },
+    );
+    let (analysis, factor) = factored?;
+    let storage = storage?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
     lanczos_pairs(
@@ -1011,6 +1108,7 @@ fn solve(
         options,
         tracker,
         (&analysis, &factor, &sqrt_mass, &scaled, sigma),
+        storage,
     )
 }
 
@@ -1023,6 +1121,7 @@ fn lanczos_pairs(
     options: &EigenOptions,
     tracker: &Tracker<'_>,
     (analysis, factor, sqrt_mass, scaled, sigma): (&Analysis, &Factor, &[f64], &[f64], f64),
+    storage: BasisStorage,
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let wanted = (k + options.margin.max(k / 5)).min(n);
@@ -1059,7 +1158,7 @@ fn lanczos_pairs(
         let errors = ritz_errors(theta, residuals, sigma);
         inertia_confirms(analysis, l, mass, (&lambda, &errors), k)
     };
-    let (mut theta, mut y, residuals) = lanczos(
+    let (mut theta, y, residuals) = lanczos(
         &op,
         (wanted, k),
         (main_tol, options.tolerance / 8.0, floor),
@@ -1103,6 +1202,7 @@ fn lanczos_pairs(
                 }
             },
         ),
+        storage,
     )?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
@@ -1112,7 +1212,7 @@ fn lanczos_pairs(
         )));
     }
     #[cfg(test)]
-    tests::seam::drop_pair(&mut theta, &mut y);
+    let y = tests::seam::drop_pair(&mut theta, y);
 
     // Completeness: an inertia count confirms it in one factorization; where it cannot,
     // look for what the first run skipped, in the deflated operator.
@@ -1131,13 +1231,16 @@ fn lanczos_pairs(
         span: 0.1,
         expected: 100.0,
     };
+    // The rare path (the count disagreed): the vectors as a matrix that can grow.
+    let mut deflated: Option<Mat<f64>> = None;
     if !confirmed && theta.len() < n {
+        let mut ym = y.as_ref().to_owned();
         for round in 1..=3u64 {
             let probe = ShiftInvert {
                 analysis,
                 factor,
                 scaled_sqrt_mass: scaled,
-                deflate: Some(y.as_ref()),
+                deflate: Some(ym.as_ref()),
                 meter: &probe_meter,
             };
             let extra = 8.min(n - theta.len());
@@ -1152,6 +1255,7 @@ fn lanczos_pairs(
                 options.seed ^ (0x5eed * round),
                 // Only a missed pair matters here, and `finish` checks it.
                 (&|_, _, _| true, &|_, _, _| true),
+                BasisStorage::new(extra, n)?,
             )?;
             let missed: Vec<usize> = (0..t2.len())
                 .filter(|&i| t2[i] > kth * (1.0 + 1e-9))
@@ -1160,16 +1264,21 @@ fn lanczos_pairs(
                 break;
             }
             recovered += missed.len();
-            let mut merged = Mat::<f64>::zeros(n, y.ncols() + missed.len());
-            merged.subcols_mut(0, y.ncols()).copy_from(&y);
+            let mut merged = Mat::<f64>::zeros(n, ym.ncols() + missed.len());
+            merged.subcols_mut(0, ym.ncols()).copy_from(&ym);
             for (c, &i) in missed.iter().enumerate() {
-                merged.col_mut(y.ncols() + c).copy_from(y2.col(i));
+                merged.col_mut(ym.ncols() + c).copy_from(y2.as_ref().col(i));
                 theta.push(t2[i]);
             }
-            y = merged;
-            sort_descending(&mut theta, &mut y);
+            ym = merged;
+            sort_descending(&mut theta, &mut ym);
         }
+        deflated = Some(ym);
     }
+    let y = match &deflated {
+        Some(ym) => ym.as_ref(),
+        None => y.as_ref(),
+    };
 
     if theta.len() < k {
         return Err(Error::Numerical(format!(
@@ -1196,7 +1305,7 @@ fn lanczos_pairs(
         k,
         options,
         &theta,
-        &y,
+        y,
         |t| sigma - sigma / t,
         (recovered, solves, completeness),
         accepted,
@@ -1305,7 +1414,7 @@ fn dense_eigenpairs(
         k,
         options,
         &theta,
-        &y,
+        y.as_ref(),
         |t| -t,
         (0, 0, Completeness::Dense),
         None,
@@ -1322,7 +1431,7 @@ fn finish(
     k: usize,
     options: &EigenOptions,
     theta: &[f64],
-    y: &Mat<f64>,
+    y: MatRef<'_, f64>,
     lambda_of: impl Fn(f64) -> f64,
     (recovered, solves, completeness): (usize, usize, Completeness),
     accepted: Option<(Vec<f64>, Vec<f64>, f64)>,
@@ -1332,8 +1441,7 @@ fn finish(
         Some(pairs) => pairs,
         None => {
             let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-            let (eigenvalues, eigenvectors) =
-                to_pencil(theta, y.as_ref(), k, &sqrt_mass, lambda_of);
+            let (eigenvalues, eigenvectors) = to_pencil(theta, y, k, &sqrt_mass, lambda_of);
             let max_residual =
                 check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
             (eigenvalues, eigenvectors, max_residual)
@@ -1491,6 +1599,7 @@ mod tests {
     /// A seam for the completeness tests: drops one pair from the main run's result, as
     /// if the block Lanczos run had skipped it.
     pub(super) mod seam {
+        use super::super::Columns;
         use faer::{Mat, MatRef};
         use std::cell::Cell;
 
@@ -1503,9 +1612,13 @@ mod tests {
             pub static FIRST_FILL: Cell<Option<f64>> = const { Cell::new(None) };
         }
 
-        pub fn drop_pair(theta: &mut Vec<f64>, y: &mut Mat<f64>) {
-            if let Some((t, m)) = dropped(theta, y.as_ref()) {
-                (*theta, *y) = (t, m);
+        pub fn drop_pair(theta: &mut Vec<f64>, y: Columns) -> Columns {
+            match dropped(theta, y.as_ref()) {
+                Some((t, m)) => {
+                    *theta = t;
+                    Columns::of(m.as_ref())
+                }
+                None => y,
             }
         }
 
