@@ -18,7 +18,7 @@
 //! `f64::mul_add` is the C library's correctly rounded `fma`: slow, still right.)
 
 use faer::traits::pulp::{Arch, Simd, WithSimd};
-use faer::{ColRef, MatRef};
+use faer::{ColMut, ColRef, MatRef};
 
 /// Columns of the block.
 pub(crate) const LANES: usize = 8;
@@ -39,6 +39,13 @@ pub(crate) fn column_slice(col: ColRef<'_, f64>) -> &[f64] {
     col.try_as_col_major()
         .expect("thin products: the columns must be contiguous (a column range of a Mat)")
         .as_slice()
+}
+
+/// A column as a mutable slice (as [`column_slice`]).
+pub(crate) fn column_slice_mut(col: ColMut<'_, f64>) -> &mut [f64] {
+    col.try_as_col_major_mut()
+        .expect("thin products: the columns must be contiguous (a column range of a Mat)")
+        .as_slice_mut()
 }
 
 /// The basis's columns as slices.

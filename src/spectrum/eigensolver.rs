@@ -75,8 +75,8 @@
 
 use crate::linalg::gemm;
 use crate::linalg::thin::{
-    basis_transpose_times, column_slice, rows_gram, rows_times_small, subtract_columns_times, Row,
-    LANES,
+    basis_transpose_times, column_slice, column_slice_mut, rows_gram, rows_times_small,
+    subtract_columns_times, Row, LANES,
 };
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
@@ -604,7 +604,19 @@ fn lanczos(
     for restart in 0..=options.max_restarts {
         loop {
             let p = active - W;
-            op.apply(v.rb().subcols(p, W), &mut image, &mut lanes)?;
+            // The solve is sequential: meanwhile the other thread maps the pages of the
+            // block it is for (beyond the first look's columns, mapped at the start).
+            let (done, mut ahead) = v.rb_mut().split_at_col_mut(active);
+            let current = done.rb().subcols(p, W);
+            let (applied, ()) = rayon::join(
+                || op.apply(current, &mut image, &mut lanes),
+                || {
+                    for c in 0..W {
+                        map_pages(column_slice_mut(ahead.rb_mut().col_mut(c)));
+                    }
+                },
+            );
+            applied?;
             let (coeffs, b) = extend_basis(v.rb().subcols(0, active), &mut image, &mut rng)?;
             for c in 0..W {
                 for r in 0..p {
@@ -832,16 +844,21 @@ impl Columns {
         MatMut::from_column_major_slice_mut(&mut self.data, self.nrows, self.ncols)
     }
 
-    /// Maps the pages of the first `columns` columns by writing one zero into each, so
-    /// that a thread which would be idle does it ahead of their first use.
+    /// Maps the pages of the first `columns` columns ([`map_pages`]).
     fn prefault(&mut self, columns: usize) {
-        const PAGE_VALUES: usize = 4096 / std::mem::size_of::<f64>();
         let len = (self.nrows * columns).min(self.data.len());
-        // Hidden from the optimizer, which may know the allocation is zero already.
-        let head = std::hint::black_box(&mut self.data[..len]);
-        for x in head.iter_mut().step_by(PAGE_VALUES) {
-            *x = 0.0;
-        }
+        map_pages(&mut self.data[..len]);
+    }
+}
+
+/// Maps the pages of zero memory by writing one zero into each, so that a thread which
+/// would be idle does it ahead of the first real write.
+fn map_pages(zeros: &mut [f64]) {
+    const PAGE_VALUES: usize = 4096 / std::mem::size_of::<f64>();
+    // Hidden from the optimizer, which may know the allocation is zero already.
+    let zeros = std::hint::black_box(zeros);
+    for x in zeros.iter_mut().step_by(PAGE_VALUES) {
+        *x = 0.0;
     }
 }
 
@@ -939,10 +956,30 @@ impl Ritz {
         pairs.map(|j| self.coupled.col(j).norm_l2()).collect()
     }
 
-    /// The Ritz vectors `start .. start + len`, `basis u[:, start..start + len]`.
+    /// The Ritz vectors `start .. start + len`, `basis u[:, start..start + len]`; a
+    /// block of exactly [`LANES`] through the thin kernels, faster than faer's `matmul`
+    /// on that shape ([`crate::linalg::thin`]; SCAPE's precheck: 8.4 -> ms).
     fn vectors(&self, basis: MatRef<'_, f64>, start: usize, len: usize) -> Mat<f64> {
         let mut y = Mat::<f64>::zeros(basis.nrows(), len);
-        tall_times_small(y.as_mut(), basis, self.u.subcols(start, len));
+        if len != LANES {
+            tall_times_small(y.as_mut(), basis, self.u.subcols(start, len));
+            return y;
+        }
+        // y = 0 - basis (-u).
+        let minus_u: Vec<Row> = (0..basis.ncols())
+            .map(|j| std::array::from_fn(|l| -self.u[(j, start + l)]))
+            .collect();
+        let mut rows = vec![[0.0; LANES]; basis.nrows()];
+        rows.par_chunks_mut(ROW_BLOCK)
+            .enumerate()
+            .for_each(|(i, xb)| {
+                let block = basis.subrows(i * ROW_BLOCK, xb.len());
+                let cols: Vec<&[f64]> = (0..block.ncols())
+                    .map(|j| column_slice(block.col(j)))
+                    .collect();
+                subtract_columns_times(xb, &cols, &minus_u);
+            });
+        from_rows(&rows, y.as_mut());
         y
     }
 
