@@ -84,6 +84,7 @@ use faer::{Accum, Mat, MatMut, MatRef, Side};
 
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -567,7 +568,7 @@ fn lanczos(
     options: &EigenOptions,
     seed: u64,
     (precheck, accept): (&Check<'_>, &Check<'_>),
-    mut storage: BasisStorage,
+    (mut storage, premapped): (BasisStorage, Option<&Premapped>),
 ) -> Result<RitzPairs> {
     // The accuracy floor is an estimate (Gershgorin bounds the condition number from
     // above, and how much of it a Ritz vector feels depends on the mesh): when the
@@ -578,6 +579,7 @@ fn lanczos(
         counts: (count, tight),
         tolerances: (tolerance, relative, floor),
         floor_cuts: 0,
+        premapped,
     };
     let checks = (precheck, accept);
     let n = op.n();
@@ -689,11 +691,13 @@ fn lanczos(
 }
 
 /// What [`lanczos`]'s looks share: the pair counts `(count, tight)`, the tolerances
-/// `(tolerance, relative, floor)` and the floor cuts so far.
-struct LookState {
+/// `(tolerance, relative, floor)`, the floor cuts so far, and the output buffers to map
+/// meanwhile.
+struct LookState<'a> {
     counts: (usize, usize),
     tolerances: (f64, f64, f64),
     floor_cuts: usize,
+    premapped: Option<&'a Premapped>,
 }
 
 /// The outcome of a Rayleigh–Ritz look.
@@ -710,14 +714,20 @@ enum Look {
 fn look(
     h: MatRef<'_, f64>,
     basis: MatRef<'_, f64>,
-    state: &mut LookState,
+    state: &mut LookState<'_>,
     checks: (&Check<'_>, &Check<'_>),
 ) -> Result<Look> {
-    let ritz = Ritz::of(h, basis.ncols())?;
+    // The dense eigen-decomposition is sequential: the other thread meanwhile maps an
+    // output buffer of the accepting look.
+    let (ritz, ()) = rayon::join(
+        || Ritz::of(h, basis.ncols()),
+        || state.premapped.into_iter().for_each(Premapped::map),
+    );
+    let ritz = ritz?;
     let (count, _) = state.counts;
     let converged = ritz.converged(state.counts, state.tolerances);
     if converged >= count {
-        match ritz.accepted(basis, state.counts, state.floor_cuts, checks) {
+        match ritz.accepted(basis, state, checks) {
             Some(y) => {
                 let pairs = (ritz.theta[..count].to_vec(), y, ritz.residuals(0..count));
                 return Ok(Look::Done(pairs));
@@ -882,6 +892,67 @@ impl BasisStorage {
     }
 }
 
+/// Zero output buffers of the accepted pairs, mapped ahead where a thread would be idle
+/// (during a Rayleigh–Ritz look's dense eigen-decomposition: [`look`]): the Ritz
+/// vectors (`n x tight`) and their row-major pencil form (`n x k`, [`to_pencil`]).
+/// Their pages otherwise cost the accepting look about 20 ms on SCAPE (`k = 100`),
+/// mapped by the thread that writes them.
+struct Premapped {
+    vectors: Mutex<Option<Columns>>,
+    pencil: Mutex<Option<Vec<f64>>>,
+    shape: (usize, usize, usize),
+}
+
+impl Premapped {
+    /// For `n` rows, `tight` Ritz vectors and `k` pencil columns.
+    fn new(n: usize, tight: usize, k: usize) -> Premapped {
+        Premapped {
+            vectors: Mutex::new(None),
+            pencil: Mutex::new(None),
+            shape: (n, tight, k),
+        }
+    }
+
+    /// Allocates and maps the first buffer not yet mapped: one per look, as mapping
+    /// one takes about as long as a look's decomposition (SCAPE: 7-9 ms, against 6.5 ms
+    /// at the first look and 16 ms at the second; both at once made the first look wait
+    /// 8 ms more for nothing).
+    fn map(&self) {
+        let (n, tight, k) = self.shape;
+        let mut vectors = self.vectors.lock().unwrap_or_else(|e| e.into_inner());
+        if vectors.is_none() {
+            let mut c = Columns::zeroed(n, tight);
+            c.prefault(tight);
+            *vectors = Some(c);
+            return;
+        }
+        let mut pencil = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
+        if pencil.is_none() {
+            let mut p = vec![0.0; n * k];
+            map_pages(&mut p);
+            *pencil = Some(p);
+        }
+    }
+
+    /// Zero `nrows x ncols` storage: the mapped one when it has that shape.
+    fn vectors(&self, nrows: usize, ncols: usize) -> Columns {
+        let mut slot = self.vectors.lock().unwrap_or_else(|e| e.into_inner());
+        match slot.take() {
+            Some(c) if (c.nrows, c.ncols) == (nrows, ncols) => c,
+            _ => Columns::zeroed(nrows, ncols),
+        }
+    }
+
+    /// `len` zeros: the mapped pencil buffer when it has that length.
+    fn pencil(&self, len: usize) -> Vec<f64> {
+        let mut slot = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
+        match slot.take() {
+            Some(p) if p.len() == len => p,
+            _ => vec![0.0; len],
+        }
+    }
+}
+
 /// The basis size of the first Rayleigh–Ritz look: twice the wanted count (where the
 /// classical restarted run looks first), a multiple of the block.
 fn first_check(count: usize, max_dim: usize) -> usize {
@@ -994,10 +1065,10 @@ impl Ritz {
     fn accepted(
         &self,
         basis: MatRef<'_, f64>,
-        (count, tight): (usize, usize),
-        floor_cuts: usize,
+        state: &LookState<'_>,
         (precheck, accept): (&Check<'_>, &Check<'_>),
     ) -> Option<Columns> {
+        let ((count, tight), floor_cuts) = (state.counts, state.floor_cuts);
         let s = tight.min(PRECHECK);
         let suspects = self.vectors(basis, tight - s, s);
         if floor_cuts < 3 {
@@ -1012,7 +1083,10 @@ impl Ritz {
         let formed = (tight + usize::from(tests::seam::DROP_LOWEST.get().is_some())).min(count);
         #[cfg(not(test))]
         let formed = tight;
-        let mut y = Columns::zeroed(basis.nrows(), formed);
+        let mut y = match state.premapped {
+            Some(p) => p.vectors(basis.nrows(), formed),
+            None => Columns::zeroed(basis.nrows(), formed),
+        };
         tall_times_small(
             y.as_mut().subcols_mut(0, tight - s),
             basis,
@@ -1186,6 +1260,7 @@ fn lanczos_pairs(
         (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
     // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
     let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
+    let premapped = Premapped::new(n, k, k);
     // The inertia count's verdict on the accepted pairs (all `wanted` theta, verdict).
     let verdict: RefCell<Option<(Vec<f64>, bool)>> = RefCell::new(None);
     let confirm = |theta: &[f64], residuals: &[f64]| {
@@ -1203,8 +1278,9 @@ fn lanczos_pairs(
         options.seed,
         (
             &|theta, y, _| {
+                let out = vec![0.0; n * theta.len()];
                 let (lambda, phi) =
-                    to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t);
+                    to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t, out);
                 check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
             },
             &|theta, y, residuals| {
@@ -1222,8 +1298,9 @@ fn lanczos_pairs(
                 // sequential; wasted only when the check fails).
                 let ((lambda, phi, worst), confirmed) = rayon::join(
                     || {
+                        let out = premapped.pencil(n * k);
                         let (lambda, phi) =
-                            to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t);
+                            to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t, out);
                         let worst = check_residuals(l, mass, &lambda, &phi, options.max_residual);
                         (lambda, phi, worst)
                     },
@@ -1239,7 +1316,7 @@ fn lanczos_pairs(
                 }
             },
         ),
-        storage,
+        (storage, Some(&premapped)),
     )?;
     if theta.len() < k {
         return Err(Error::Numerical(format!(
@@ -1292,7 +1369,7 @@ fn lanczos_pairs(
                 options.seed ^ (0x5eed * round),
                 // Only a missed pair matters here, and `finish` checks it.
                 (&|_, _, _| true, &|_, _, _| true),
-                BasisStorage::new(extra, n)?,
+                (BasisStorage::new(extra, n)?, None),
             )?;
             let missed: Vec<usize> = (0..t2.len())
                 .filter(|&i| t2[i] > kth * (1.0 + 1e-9))
@@ -1478,7 +1555,8 @@ fn finish(
         Some(pairs) => pairs,
         None => {
             let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-            let (eigenvalues, eigenvectors) = to_pencil(theta, y, k, &sqrt_mass, lambda_of);
+            let out = vec![0.0; mass.len() * k];
+            let (eigenvalues, eigenvectors) = to_pencil(theta, y, k, &sqrt_mass, lambda_of, out);
             let max_residual =
                 check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;
             (eigenvalues, eigenvectors, max_residual)
@@ -1496,7 +1574,8 @@ fn finish(
 }
 
 /// The first `k` transformed pairs back in the pencil's terms: `lambda = lambda_of(theta)`
-/// (clipped at 0), `phi = M^-1/2 y` as an `n x k` row-major matrix, each column signed
+/// (clipped at 0), `phi = M^-1/2 y` as an `n x k` row-major matrix written into
+/// `eigenvectors` (`n k` long, each entry overwritten), each column signed
 /// so that its largest-magnitude entry is positive (results then do not flip between
 /// runs or thread counts).
 fn to_pencil(
@@ -1505,8 +1584,14 @@ fn to_pencil(
     k: usize,
     sqrt_mass: &[f64],
     lambda_of: impl Fn(f64) -> f64,
+    mut eigenvectors: Vec<f64>,
 ) -> (Vec<f64>, Vec<f64>) {
     let n = sqrt_mass.len();
+    assert_eq!(
+        eigenvectors.len(),
+        n * k,
+        "to_pencil: output of the wrong size"
+    );
     let eigenvalues: Vec<f64> = theta[..k].iter().map(|&t| lambda_of(t).max(0.0)).collect();
     let signs: Vec<f64> = (0..k)
         .map(|c| {
@@ -1527,7 +1612,6 @@ fn to_pencil(
     // Transposed in tiles of rows, so the row-major writes of a tile stay in cache
     // (column by column, each write was a cache line of its own).
     const TILE: usize = 64;
-    let mut eigenvectors = vec![0.0; n * k];
     eigenvectors
         .par_chunks_mut(TILE * k)
         .enumerate()
