@@ -10,7 +10,9 @@ are copied out (ldf_mesh_stiffness_csr, ldf_mesh_mass) and handed to
 scipy.sparse.linalg.eigsh(L, k, M, sigma=-1/area, which='LM') — the same shift libldf
 uses — while libldf's own ldf_mesh_spectrum is timed on a fresh mesh. Both get one
 thread (RAYON_NUM_THREADS=1, OPENBLAS_NUM_THREADS=1; with OpenBLAS threading eigsh is
-several times slower, method.md §8). Reported: times, their ratio, the largest relative
+several times slower, method.md §8). Each solver runs --repeat times (3 by default; libldf
+on a fresh mesh each time) and its fastest run is reported: on a shared machine one run
+of either side could be 30% off. Reported: times, their ratio, the largest relative
 eigenvalue difference, and each side's largest relative residual
 ||L phi - lambda M phi|| / ((||L||_inf + |lambda| max M) ||phi||).
 With scikit-sparse importable (run_spectrum_vs_scipy.sh builds it against Debian's
@@ -149,6 +151,8 @@ def main():
     ap.add_argument("--data", default=str(REPO.parent / "shared" / "data"))
     ap.add_argument("--lib", default=str(REPO / "target" / "release" / "libldf.so"))
     ap.add_argument("--k", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each solver per mesh; the fastest is reported (default 3)")
     ap.add_argument("--meshes", nargs="+",
                     default=["faust_r/tr_reg_000", "scape/mesh000", "tosca/cat0", "tosca/david0"])
     ap.add_argument("--peak-child", default=None, help=argparse.SUPPRESS)
@@ -172,20 +176,28 @@ def main():
         ldf.lib.ldf_mesh_free(m)
         area = mass.sum()
         M = sp.diags(mass).tocsc()
-        t0 = time.perf_counter()
-        lam_s, phi_s = eigsh(L.tocsc(), k=args.k, M=M, sigma=-1.0 / area, which="LM")
-        t_scipy = time.perf_counter() - t0
+        t_scipy = float("inf")
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            lam_s, phi_s = eigsh(L.tocsc(), k=args.k, M=M, sigma=-1.0 / area, which="LM")
+            t_scipy = min(t_scipy, time.perf_counter() - t0)
         order = np.argsort(lam_s)
         lam_s, phi_s = lam_s[order], phi_s[:, order]
         t_chol = float("nan")
         if cholesky is not None:
+            t_chol = float("inf")
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                lam_c, _ = eigsh_cholmod(L.tocsc(), M, args.k, -1.0 / area)
+                t_chol = min(t_chol, time.perf_counter() - t0)
+        t_ldf = float("inf")
+        for _ in range(args.repeat):
+            m = ldf.mesh(V, F)  # fresh: the spectrum is cached per mesh
             t0 = time.perf_counter()
-            lam_c, _ = eigsh_cholmod(L.tocsc(), M, args.k, -1.0 / area)
-            t_chol = time.perf_counter() - t0
-        m = ldf.mesh(V, F)  # fresh: the spectrum is cached per mesh
-        t0 = time.perf_counter()
-        lam_l, phi_l = ldf.spectrum(m, args.k)
-        t_ldf = time.perf_counter() - t0
+            lam_l, phi_l = ldf.spectrum(m, args.k)
+            t_ldf = min(t_ldf, time.perf_counter() - t0)
+            if _ + 1 < args.repeat:
+                ldf.lib.ldf_mesh_free(m)
         t0 = time.perf_counter()
         ldf.sihks(m)
         t_sihks = time.perf_counter() - t0

@@ -46,10 +46,11 @@
 //!
 //! Memory at 200k vertices, `k = 100` (120 pairs with the margin, a 248-column basis:
 //! the larger first fill would take more than `BASIS_BYTES`):
-//! the basis 200k x 248 doubles (400 MB), the 120 returned vectors (190 MB, and as
-//! much again for the row-major result), the factor (about 12 bytes per entry, ~100 MB
-//! for a typical mesh; the inertia count's `L D L^T` needs as much again for a moment)
-//! and one 8-lane block workspace (13 MB): about 1 GB.
+//! the basis 200k x 248 doubles (400 MB, its pages mapped as the run reaches them), the
+//! 100 returned vectors (160 MB, and as much again for the row-major result), the
+//! factor (about 12 bytes per entry, ~100 MB for a typical mesh; the inertia count's
+//! `L D L^T` needs as much again for a moment) and one 8-lane block workspace (13 MB):
+//! under 1 GB.
 //!
 //! Trust, not hope:
 //! - it computes `k + margin` pairs and keeps `k`, because a single-vector Lanczos that
