@@ -2070,6 +2070,35 @@ mod tests {
 
     /// The plain norms must agree with faer's careful one, for blocks of every length
     /// around a few row counts (an empty block included).
+    /// Mapping pages ahead writes nothing but zeros, stops at the storage's end, and the
+    /// buffers mapped ahead are handed out only in the shape asked for (else fresh zeros
+    /// of that shape), each once.
+    #[test]
+    fn premapped_storage_is_zero_and_of_the_shape_asked_for() {
+        let (n, tight, k) = (1000, 5, 4);
+        let mut c = Columns::zeroed(n, tight);
+        c.prefault(tight + 3);
+        assert!(c.data.iter().all(|&x| x == 0.0));
+        assert_eq!((c.as_ref().nrows(), c.as_ref().ncols()), (n, tight));
+
+        let p = Premapped::new(n, tight, k);
+        p.map();
+        p.map();
+        assert!(p.vectors.lock().unwrap().is_some());
+        assert!(p.pencil.lock().unwrap().is_some());
+        let other = p.vectors(n, tight + 1);
+        assert_eq!((other.nrows, other.ncols), (n, tight + 1));
+        // The mismatch dropped the mapped buffer: the next request gets fresh zeros.
+        let again = p.vectors(n, tight);
+        assert_eq!((again.nrows, again.ncols), (n, tight));
+        assert!(again.data.iter().all(|&x| x == 0.0));
+        let pencil = p.pencil(n * k);
+        assert_eq!(pencil.len(), n * k);
+        assert!(pencil.iter().all(|&x| x == 0.0));
+        assert!(p.pencil.lock().unwrap().is_none());
+        assert_eq!(p.pencil(7).len(), 7);
+    }
+
     #[test]
     fn row_norms_agree_with_faer() {
         let mut rng = Rng(7);
