@@ -368,13 +368,34 @@ fn row_norms(rows: &[Row]) -> [f64; LANES] {
     sums.map(f64::sqrt)
 }
 
-/// Writes rows back into a column-major block.
-fn from_rows(rows: &[Row], mut x: MatMut<'_, f64>) {
-    for l in 0..LANES {
-        for (v, row) in x.rb_mut().col_mut(l).iter_mut().zip(rows) {
-            *v = row[l];
-        }
-    }
+/// Writes rows back into a column-major block: one pass over the rows into the block's
+/// column slices, in parallel over [`ROW_BLOCK`] rows (a pass per column through faer's
+/// column iterators took 7.5 ms of the SCAPE solve, 43 blocks; one pass 5.2 ms; in
+/// parallel on two threads 3.0 ms).
+fn from_rows(rows: &[Row], x: MatMut<'_, f64>) {
+    assert_eq!(
+        x.ncols(),
+        LANES,
+        "from_rows: the block must have LANES columns"
+    );
+    assert_eq!(x.nrows(), rows.len(), "from_rows: row counts differ");
+    let mut cols: Vec<_> = x
+        .col_iter_mut()
+        .map(|c| column_slice_mut(c).chunks_mut(ROW_BLOCK))
+        .collect();
+    let blocks: Vec<[&mut [f64]; LANES]> = (0..rows.len().div_ceil(ROW_BLOCK))
+        .map(|_| std::array::from_fn(|l| cols[l].next().expect("a chunk per block")))
+        .collect();
+    blocks
+        .into_par_iter()
+        .zip(rows.par_chunks(ROW_BLOCK))
+        .for_each(|(mut block, rows)| {
+            for (i, row) in rows.iter().enumerate() {
+                for (col, &v) in block.iter_mut().zip(row) {
+                    col[i] = v;
+                }
+            }
+        });
 }
 
 /// The smallest ratio of `R`'s diagonal entries to its largest that Cholesky QR accepts:
