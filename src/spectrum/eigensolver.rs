@@ -743,7 +743,12 @@ fn look(
     // output buffer of the accepting look.
     let (ritz, ()) = rayon::join(
         || Ritz::of(h, basis.ncols()),
-        || state.premapped.into_iter().for_each(Premapped::map),
+        || {
+            let m = basis.ncols();
+            if let Some(p) = state.premapped {
+                p.map(m.saturating_mul(m).saturating_mul(m) / 16);
+            }
+        },
     );
     let ritz = ritz?;
     let (count, _) = state.counts;
@@ -920,8 +925,10 @@ impl BasisStorage {
 /// Their pages otherwise cost the accepting look about 20 ms on SCAPE (`k = 100`),
 /// mapped by the thread that writes them.
 struct Premapped {
-    vectors: Mutex<Option<Columns>>,
-    pencil: Mutex<Option<Vec<f64>>>,
+    /// The buffers (allocated at the first [`Premapped::map`]) and how many of their
+    /// leading values are mapped.
+    vectors: Mutex<(Option<Columns>, usize)>,
+    pencil: Mutex<(Option<Vec<f64>>, usize)>,
     shape: (usize, usize, usize),
 }
 
@@ -929,37 +936,40 @@ impl Premapped {
     /// For `n` rows, `tight` Ritz vectors and `k` pencil columns.
     fn new(n: usize, tight: usize, k: usize) -> Premapped {
         Premapped {
-            vectors: Mutex::new(None),
-            pencil: Mutex::new(None),
+            vectors: Mutex::new((None, 0)),
+            pencil: Mutex::new((None, 0)),
             shape: (n, tight, k),
         }
     }
 
-    /// Allocates and maps the first buffer not yet mapped: one per look, as mapping
-    /// one takes about as long as a look's decomposition (SCAPE: 7-9 ms, against 6.5 ms
-    /// at the first look and 16 ms at the second; both at once made the first look wait
-    /// 8 ms more for nothing).
-    fn map(&self) {
+    /// Maps up to `budget` more values of the buffers (the Ritz vectors first), where a
+    /// look of `m` columns leaves time for about `m^3 / 16` values: a page costs about as
+    /// long to map as the decomposition takes for a few hundred thousand flops (SCAPE:
+    /// 10 MB of vectors in 7-9 ms, against 6.5 ms for the look at 240 columns and 16 ms
+    /// at 344). Mapping a whole buffer per look made SCAPE's first look wait 8 ms more,
+    /// and on a large mesh would make it wait for the whole `n x k` buffer.
+    fn map(&self, mut budget: usize) {
         let (n, tight, k) = self.shape;
         let mut vectors = self.vectors.lock().unwrap_or_else(|e| e.into_inner());
-        if vectors.is_none() {
-            let mut c = Columns::zeroed(n, tight);
-            c.prefault(tight);
-            *vectors = Some(c);
-            return;
-        }
+        let (buffer, done) = &mut *vectors;
+        let buffer = buffer.get_or_insert_with(|| Columns::zeroed(n, tight));
+        let end = done.saturating_add(budget).min(buffer.data.len());
+        map_pages(&mut buffer.data[*done..end]);
+        budget -= end - *done;
+        *done = end;
         let mut pencil = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
-        if pencil.is_none() {
-            let mut p = vec![0.0; n * k];
-            map_pages(&mut p);
-            *pencil = Some(p);
-        }
+        let (buffer, done) = &mut *pencil;
+        let buffer = buffer.get_or_insert_with(|| vec![0.0; n * k]);
+        let end = done.saturating_add(budget).min(buffer.len());
+        map_pages(&mut buffer[*done..end]);
+        *done = end;
     }
 
     /// Zero `nrows x ncols` storage: the mapped one when it has that shape.
     fn vectors(&self, nrows: usize, ncols: usize) -> Columns {
         let mut slot = self.vectors.lock().unwrap_or_else(|e| e.into_inner());
-        match slot.take() {
+        slot.1 = 0;
+        match slot.0.take() {
             Some(c) if (c.nrows, c.ncols) == (nrows, ncols) => c,
             _ => Columns::zeroed(nrows, ncols),
         }
@@ -968,7 +978,8 @@ impl Premapped {
     /// `len` zeros: the mapped pencil buffer when it has that length.
     fn pencil(&self, len: usize) -> Vec<f64> {
         let mut slot = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
-        match slot.take() {
+        slot.1 = 0;
+        match slot.0.take() {
             Some(p) if p.len() == len => p,
             _ => vec![0.0; len],
         }
@@ -2103,10 +2114,14 @@ mod tests {
         assert_eq!((c.as_ref().nrows(), c.as_ref().ncols()), (n, tight));
 
         let p = Premapped::new(n, tight, k);
-        p.map();
-        p.map();
-        assert!(p.vectors.lock().unwrap().is_some());
-        assert!(p.pencil.lock().unwrap().is_some());
+        p.map(3000);
+        assert_eq!(p.vectors.lock().unwrap().1, 3000);
+        assert_eq!(p.pencil.lock().unwrap().1, 0);
+        p.map(4000);
+        assert_eq!(p.vectors.lock().unwrap().1, n * tight);
+        assert_eq!(p.pencil.lock().unwrap().1, 2000);
+        p.map(usize::MAX / 2);
+        assert_eq!(p.pencil.lock().unwrap().1, n * k);
         let other = p.vectors(n, tight + 1);
         assert_eq!((other.nrows, other.ncols), (n, tight + 1));
         // The mismatch dropped the mapped buffer: the next request gets fresh zeros.
@@ -2116,7 +2131,7 @@ mod tests {
         let pencil = p.pencil(n * k);
         assert_eq!(pencil.len(), n * k);
         assert!(pencil.iter().all(|&x| x == 0.0));
-        assert!(p.pencil.lock().unwrap().is_none());
+        assert!(p.pencil.lock().unwrap().0.is_none());
         assert_eq!(p.pencil(7).len(), 7);
     }
 
