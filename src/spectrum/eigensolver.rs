@@ -844,8 +844,9 @@ fn basis_size(count: usize, n: usize) -> Result<(usize, usize)> {
 /// pages are mapped where it is first written, so columns never reached cost nothing
 /// and the mapping is shared by the threads that write it (a faer `Mat::zeros` writes
 /// every entry, on one thread, before anything else can start). Mapping fresh pages is
-/// not free: zeroing the whole `12 500 x 432` Lanczos basis of SCAPE (`k = 100`) took
-/// 43 ms, a seventh of the solve, and the `12 500 x 100` Ritz vectors 10 ms.
+/// not free: `Mat::zeros(12 500, 352)` alone took 35 ms here (so about 43 ms for the
+/// whole `12 500 x 432` Lanczos basis of SCAPE, `k = 100`: a seventh of the solve), and
+/// a fresh `12 500 x 100` buffer about 9 ms.
 struct Columns {
     data: Vec<f64>,
     nrows: usize,
