@@ -883,7 +883,7 @@ impl Columns {
     }
 
     /// Maps the pages of the first `columns` columns ([`map_pages`]).
-    fn prefault(&mut self, columns: usize) {
+    fn map_columns(&mut self, columns: usize) {
         let len = (self.nrows * columns).min(self.data.len());
         map_pages(&mut self.data[..len]);
     }
@@ -902,7 +902,7 @@ fn map_pages(zeros: &mut [f64]) {
 
 /// The storage of a Lanczos basis, `n x (max_dim + block)` ([`basis_size`]), and the
 /// columns kept at a restart; its first columns can be mapped ahead
-/// ([`Columns::prefault`]) while the factorization runs.
+/// ([`Columns::map_columns`]) while the factorization runs.
 struct BasisStorage {
     columns: Columns,
     max_dim: usize,
@@ -1063,7 +1063,8 @@ impl Ritz {
 
     /// The Ritz vectors `start .. start + len`, `basis u[:, start..start + len]`; a
     /// block of exactly [`LANES`] through the thin kernels, faster than faer's `matmul`
-    /// on that shape ([`crate::linalg::thin`]; SCAPE's precheck: 8.4 -> ms).
+    /// on that shape ([`crate::linalg::thin`]; the last 8 of SCAPE's 100 on two threads:
+    /// 8-13 ms with faer, 3.5-4.6 ms here).
     fn vectors(&self, basis: MatRef<'_, f64>, start: usize, len: usize) -> Mat<f64> {
         let mut y = Mat::<f64>::zeros(basis.nrows(), len);
         if len != LANES {
@@ -1238,7 +1239,7 @@ fn solve(
         || -> Result<BasisStorage> {
             let mut storage = BasisStorage::new(wanted, n)?;
             let first = first_check(wanted, storage.max_dim);
-            storage.columns.prefault(first);
+            storage.columns.map_columns(first);
             Ok(storage)
         },
     );
@@ -2110,7 +2111,7 @@ mod tests {
     fn premapped_storage_is_zero_and_of_the_shape_asked_for() {
         let (n, tight, k) = (1000, 5, 4);
         let mut c = Columns::zeroed(n, tight);
-        c.prefault(tight + 3);
+        c.map_columns(tight + 3);
         assert!(c.data.iter().all(|&x| x == 0.0));
         assert_eq!((c.as_ref().nrows(), c.as_ref().ncols()), (n, tight));
 
@@ -2134,6 +2135,24 @@ mod tests {
         assert!(pencil.iter().all(|&x| x == 0.0));
         assert!(p.pencil.lock().unwrap().0.is_none());
         assert_eq!(p.pencil(7).len(), 7);
+    }
+
+    /// Rows written into a column-major block come back as they were, across several
+    /// parallel row blocks and a short last one.
+    #[test]
+    fn from_rows_writes_every_row_across_row_blocks() {
+        let n = 2 * ROW_BLOCK + 37;
+        let rows: Vec<Row> = (0..n)
+            .map(|i| std::array::from_fn(|l| (i * LANES + l) as f64))
+            .collect();
+        let mut block = Mat::<f64>::zeros(n, LANES);
+        from_rows(&rows, block.as_mut());
+        for i in 0..n {
+            for l in 0..LANES {
+                assert_eq!(block[(i, l)], (i * LANES + l) as f64, "row {i}, lane {l}");
+            }
+        }
+        assert_eq!(to_rows(block.as_ref()), rows);
     }
 
     #[test]
