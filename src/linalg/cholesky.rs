@@ -156,7 +156,7 @@ impl Analysis {
     /// input's storage order), on this thread. The error is faer's, as text.
     pub fn factor(&self, values: &[f64]) -> std::result::Result<Factor, String> {
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
-        let mut out = vec![0.0; self.symbolic.len_val()];
+        let mut out = crate::ffi::zeroed_huge(self.symbolic.len_val());
         let mut mem = MemBuffer::new(
             self.symbolic
                 .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -185,7 +185,7 @@ impl Analysis {
     pub fn inertia(&self, values: &[f64], scale: &[f64]) -> Option<Inertia> {
         assert_eq!(scale.len(), self.n, "one scale entry per row");
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
-        let mut out = vec![0.0; self.symbolic.len_val()];
+        let mut out = crate::ffi::zeroed_huge(self.symbolic.len_val());
         let mut mem = MemBuffer::new(
             self.symbolic
                 .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),

@@ -856,7 +856,7 @@ struct Columns {
 impl Columns {
     fn zeroed(nrows: usize, ncols: usize) -> Columns {
         Columns {
-            data: vec![0.0; nrows * ncols],
+            data: crate::ffi::zeroed_huge(nrows * ncols),
             nrows,
             ncols,
         }
@@ -960,7 +960,7 @@ impl Premapped {
         *done = end;
         let mut pencil = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
         let (buffer, done) = &mut *pencil;
-        let buffer = buffer.get_or_insert_with(|| vec![0.0; n * k]);
+        let buffer = buffer.get_or_insert_with(|| crate::ffi::zeroed_huge(n * k));
         let end = done.saturating_add(budget).min(buffer.len());
         map_pages(&mut buffer[*done..end]);
         *done = end;
@@ -982,7 +982,7 @@ impl Premapped {
         slot.1 = 0;
         match slot.0.take() {
             Some(p) if p.len() == len => p,
-            _ => vec![0.0; len],
+            _ => crate::ffi::zeroed_huge(len),
         }
     }
 }
@@ -1313,7 +1313,7 @@ fn lanczos_pairs(
         options.seed,
         (
             &|theta, y, _| {
-                let out = vec![0.0; n * theta.len()];
+                let out = crate::ffi::zeroed_huge(n * theta.len());
                 let (lambda, phi) =
                     to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t, out);
                 check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
@@ -1590,7 +1590,7 @@ fn finish(
         Some(pairs) => pairs,
         None => {
             let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-            let out = vec![0.0; mass.len() * k];
+            let out = crate::ffi::zeroed_huge(mass.len() * k);
             let (eigenvalues, eigenvectors) = to_pencil(theta, y, k, &sqrt_mass, lambda_of, out);
             let max_residual =
                 check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;

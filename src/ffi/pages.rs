@@ -1,0 +1,44 @@
+//! Transparent huge pages for the large, short-lived work buffers of the numerics (the
+//! eigensolver's Lanczos basis and Ritz vectors). A fresh 4 KiB page costs about 3.5 us
+//! to map on the virtual machines libldf is measured on, so the `12 500 x 432` basis of
+//! a SCAPE spectrum alone costs about 30 ms in page faults; advised, its 2 MiB extents
+//! are mapped in one fault each (the same 34 MB in about 3 ms when the kernel has huge
+//! pages free). The advice is only that: where transparent huge pages are off, or the
+//! kernel has none free, the buffer is mapped as before.
+
+/// Asks the kernel to back the whole 2 MiB extents of `buffer` with transparent huge
+/// pages (`madvise(MADV_HUGEPAGE)`). Call it before the buffer's pages are first
+/// written. No effect on buffers shorter than two extents, or off Linux.
+pub(crate) fn advise_huge_pages(buffer: &mut [f64]) {
+    #[cfg(target_os = "linux")]
+    {
+        const EXTENT: usize = 2 << 20;
+        let start = buffer.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(buffer);
+        let (first, last) = (start.next_multiple_of(EXTENT), end / EXTENT * EXTENT);
+        if last > first {
+            // SAFETY: `[first, last)` lies inside `buffer`, which the caller holds
+            // exclusively, and `first` is page aligned. MADV_HUGEPAGE changes neither
+            // the contents nor the validity of any byte: it only marks the range as
+            // eligible for huge pages (a refusal, e.g. EINVAL where transparent huge
+            // pages are compiled out, leaves it as it was, so the result is ignored).
+            unsafe {
+                libc::madvise(
+                    first as *mut libc::c_void,
+                    last - first,
+                    libc::MADV_HUGEPAGE,
+                );
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = buffer;
+}
+
+/// `len` zeros from the system's zeroed allocation, advised for huge pages
+/// ([`advise_huge_pages`]): pages are mapped where first written.
+pub(crate) fn zeroed_huge(len: usize) -> Vec<f64> {
+    let mut v = vec![0.0; len];
+    advise_huge_pages(&mut v);
+    v
+}
