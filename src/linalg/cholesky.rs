@@ -1,6 +1,7 @@
 //! Simplicial sparse Cholesky (`A = L L^T`, faer's numeric factorization, AMD ordering)
 //! with our own blocked triangular solves, shared by the heat method and the
-//! eigensolver.
+//! eigensolver; for a symmetric indefinite `A`, the same solves on `A = L S L^T`
+//! (`S` a diagonal of signs, from `L D L^T`), and the inertia count.
 //!
 //! Why our own solves: they are bound by streaming the factor from memory, so one pass
 //! over it should serve many right-hand sides. Here a block of `W` right-hand sides is
@@ -60,9 +61,13 @@ pub struct Inertia {
     pub rounding: f64,
 }
 
-/// The numeric values of one factor, in its [`Analysis`]'s structure.
+/// The numeric values of one factor, in its [`Analysis`]'s structure: `A = L L^T`, or,
+/// for a symmetric indefinite `A` ([`Analysis::factor_indefinite`]), `A = L S L^T` with
+/// `S` a diagonal of signs.
 pub struct Factor {
     values: Vec<f64>,
+    /// `S`'s diagonal (each `1.0` or `-1.0`), in the factor's order; `None`: `L L^T`.
+    signs: Option<Vec<f64>>,
 }
 
 impl Analysis {
@@ -172,18 +177,45 @@ impl Analysis {
                 Default::default(),
             )
             .map_err(|e| format!("{e:?}"))?;
-        Ok(Factor { values: out })
+        Ok(Factor {
+            values: out,
+            signs: None,
+        })
     }
 
-    /// The inertia of the symmetric, possibly indefinite, matrix with the analysed
-    /// pattern and `values`: its negative eigenvalues are the negative pivots of its
-    /// `L D L^T` factorization (Sylvester's law of inertia), here in the analysed order
-    /// without pivoting. `None` when a pivot is zero or not finite: without pivoting
-    /// the count is then not to be trusted, and the caller must find out another way.
-    /// `scale` (positive, one per vertex, in the input's order) is the `S` of the
-    /// rounding bound ([`Inertia::rounding`]); all ones for the plain 2-norm.
-    pub fn inertia(&self, values: &[f64], scale: &[f64]) -> Option<Inertia> {
-        assert_eq!(scale.len(), self.n, "one scale entry per row");
+    /// The factor `A = L S L^T` of the symmetric, possibly indefinite, matrix with the
+    /// analysed pattern and `values`: faer's `L D L^T` without pivoting, each column of
+    /// its unit `L` scaled by `|d_j|^1/2` and `S = sign(D)`, so that
+    /// [`Analysis::solve_block`] serves it with the Cholesky passes and one sign per row
+    /// between them. Without pivoting there is no bound on the growth of the factor's
+    /// entries: the caller must check what the solves give (the eigensolver checks
+    /// every returned pair's residual). `None` when a pivot is zero or not finite.
+    pub fn factor_indefinite(&self, values: &[f64]) -> Option<Factor> {
+        let mut out = self.ldlt(values)?;
+        let mut signs = vec![1.0; self.n];
+        let cp = &self.col_ptr;
+        for (j, sign) in signs.iter_mut().enumerate() {
+            let (start, end) = (cp[j] as usize, cp[j + 1] as usize);
+            let d = out[start];
+            if !d.is_finite() || d == 0.0 {
+                return None;
+            }
+            *sign = d.signum();
+            let root = d.abs().sqrt();
+            out[start] = root;
+            for v in &mut out[start + 1..end] {
+                *v *= root;
+            }
+        }
+        Some(Factor {
+            values: out,
+            signs: Some(signs),
+        })
+    }
+
+    /// faer's `L D L^T` without pivoting, `D` first in each column; `None` when faer
+    /// refuses.
+    fn ldlt(&self, values: &[f64]) -> Option<Vec<f64>> {
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
         let mut out = crate::ffi::zeroed_huge(self.symbolic.len_val());
         let mut mem = MemBuffer::new(
@@ -201,6 +233,19 @@ impl Analysis {
                 Default::default(),
             )
             .ok()?;
+        Some(out)
+    }
+
+    /// The inertia of the symmetric, possibly indefinite, matrix with the analysed
+    /// pattern and `values`: its negative eigenvalues are the negative pivots of its
+    /// `L D L^T` factorization (Sylvester's law of inertia), here in the analysed order
+    /// without pivoting. `None` when a pivot is zero or not finite: without pivoting
+    /// the count is then not to be trusted, and the caller must find out another way.
+    /// `scale` (positive, one per vertex, in the input's order) is the `S` of the
+    /// rounding bound ([`Inertia::rounding`]); all ones for the plain 2-norm.
+    pub fn inertia(&self, values: &[f64], scale: &[f64]) -> Option<Inertia> {
+        assert_eq!(scale.len(), self.n, "one scale entry per row");
+        let out = self.ldlt(values)?;
         // The simplicial L D L^T keeps D where L L^T keeps the diagonal, first in each
         // column, and the unit lower triangle of L below it.
         let (cp, ri) = (&self.col_ptr, &self.row_idx);
@@ -241,9 +286,10 @@ impl Analysis {
             .then_some(Inertia { negative, rounding })
     }
 
-    /// `x <- A^-1 x` for `W` right-hand sides at once, `A = L L^T`, `x` in the factor's
-    /// order (`x.len() == n`): a forward pass over the columns of `L` and a backward
-    /// pass over the same columns (as rows of `L^T`). Allocation-free.
+    /// `x <- A^-1 x` for `W` right-hand sides at once, `A = L L^T` (or `L S L^T`), `x` in
+    /// the factor's order (`x.len() == n`): a forward pass over the columns of `L` and a
+    /// backward pass over the same columns (as rows of `L^T`), the signs of `S` between
+    /// them. Allocation-free.
     pub fn solve_block<const W: usize>(&self, factor: &Factor, x: &mut [[f64; W]]) {
         assert_eq!(
             x.len(),
@@ -254,6 +300,7 @@ impl Analysis {
             col_ptr: &self.col_ptr,
             row_idx: &self.row_idx,
             values: &factor.values,
+            signs: factor.signs.as_deref(),
             x,
         });
     }
@@ -271,6 +318,7 @@ struct BlockSolve<'a, const W: usize> {
     col_ptr: &'a [u32],
     row_idx: &'a [u32],
     values: &'a [f64],
+    signs: Option<&'a [f64]>,
     x: &'a mut [[f64; W]],
 }
 
@@ -288,6 +336,7 @@ impl<const W: usize> WithSimd for BlockSolve<'_, W> {
             col_ptr,
             row_idx,
             values,
+            signs,
             x,
         } = self;
         for j in 0..x.len() {
@@ -326,10 +375,12 @@ impl<const W: usize> WithSimd for BlockSolve<'_, W> {
                 }
             }
             let inv_d = 1.0 / values[start];
+            // S between the passes: a sign flip, exact (so `L L^T` keeps its bits).
+            let sign = signs.map_or(1.0, |s| s[j]);
             let mut s = x[j];
             for l in 0..W {
                 let total = (sums[0][l] + sums[1][l]) + (sums[2][l] + sums[3][l]);
-                s[l] = (s[l] - total) * inv_d;
+                s[l] = (sign * s[l] - total) * inv_d;
             }
             x[j] = s;
         }
@@ -401,6 +452,71 @@ mod tests {
         let one = analysis.inertia(path.val(), &vec![1.0; n]).unwrap();
         let two = analysis.inertia(path.val(), &vec![2.0; n]).unwrap();
         assert_eq!(two.rounding, 4.0 * one.rounding);
+    }
+
+    /// A grid Laplacian minus a shift inside its spectrum (indefinite): the `L S L^T`
+    /// factor has as many negative signs as the matrix has eigenvalues below the shift,
+    /// and the blocked solve solves the system (residual at rounding level).
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn the_indefinite_factor_counts_and_solves_a_shifted_grid() {
+        let (w, h) = (17usize, 13usize);
+        let n = w * h;
+        let tau = 0.9;
+        let mut t = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let mut degree = 0.0;
+                for (nx, ny) in [(x + 1, y), (x, y + 1)] {
+                    if nx < w && ny < h {
+                        let j = ny * w + nx;
+                        t.push(Triplet::new(i, j, -1.0));
+                        t.push(Triplet::new(j, i, -1.0));
+                    }
+                }
+                for (nx, ny) in [
+                    (x as i64 - 1, y as i64),
+                    (x as i64 + 1, y as i64),
+                    (x as i64, y as i64 - 1),
+                    (x as i64, y as i64 + 1),
+                ] {
+                    if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                        degree += 1.0;
+                    }
+                }
+                t.push(Triplet::new(i, i, degree - tau));
+            }
+        }
+        // The grid's eigenvalues: (2 - 2 cos(pi a / w)) + (2 - 2 cos(pi b / h)).
+        let pi = std::f64::consts::PI;
+        let exact: Vec<f64> = (0..w)
+            .flat_map(|a| (0..h).map(move |b| (a, b)))
+            .map(|(a, b)| {
+                4.0 - 2.0 * (pi * a as f64 / w as f64).cos()
+                    - 2.0 * (pi * b as f64 / h as f64).cos()
+            })
+            .collect();
+        assert!(exact.iter().all(|e| (e - tau).abs() > 1e-3));
+        let below = exact.iter().filter(|&&e| e < tau).count();
+        assert!(below > 3, "{below} eigenvalues below the shift");
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap();
+        let analysis = Analysis::new(a.as_ref(), "test").unwrap();
+        let factor = analysis.factor_indefinite(a.val()).unwrap();
+        let signs = factor.signs.as_ref().unwrap();
+        assert_eq!(signs.iter().filter(|&&s| s < 0.0).count(), below);
+        let rhs = |i: usize, l: usize| ((i * 5 + l * 11) % 17) as f64 - 8.0;
+        let mut block: Vec<[f64; 8]> = (0..n).map(|i| std::array::from_fn(|l| rhs(i, l))).collect();
+        analysis.solve_block(&factor, &mut block);
+        let to_factor = analysis.to_factor();
+        for l in 0..8 {
+            let mut r: Vec<f64> = (0..n).map(|i| -rhs(to_factor[i] as usize, l)).collect();
+            for e in &t {
+                r[e.row] += e.val * block[to_factor[e.col] as usize][l];
+            }
+            let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(worst <= 1e-10, "lane {l}: residual {worst:e}");
+        }
     }
 
     /// A grid Laplacian plus the identity: the blocked solve solves it (residual at

@@ -1,12 +1,32 @@
 //! The `k` smallest eigenpairs of the pencil `(L, M)`: `L phi = lambda M phi`, `M` the
 //! lumped (diagonal) mass, eigenvalues ascending, eigenvectors `M`-orthonormal.
 //!
-//! Method: shift-invert. `A = L - sigma M` with `sigma` just below 0 is symmetric positive
-//! definite; one simplicial Cholesky factorization of it (faer, AMD ordering) serves every
-//! iteration, with our blocked triangular solves ([`crate::linalg::cholesky`]). Our own
-//! block thick-restart Lanczos (Krylov–Schur form, blocks of 8 right-hand sides) finds
-//! the largest eigenvalues `theta` of the symmetric operator `M^1/2 A^-1 M^1/2`; then
-//! `lambda = sigma + 1/theta` and `phi = M^-1/2 y`.
+//! Method: shift-invert. One sparse factorization of `A = L - sigma M` (faer, AMD
+//! ordering) serves every iteration, with our blocked triangular solves
+//! ([`crate::linalg::cholesky`]). Our own block thick-restart Lanczos (Krylov–Schur form,
+//! blocks of 8 right-hand sides) finds the extreme eigenvalues `theta = c / (lambda -
+//! sigma)` of the symmetric operator `c M^1/2 A^-1 M^1/2`; then `lambda = sigma + c /
+//! theta` and `phi = M^-1/2 y`.
+//!
+//! **The shift sits inside the wanted range** when 48 or more pairs are wanted (`k =
+//! 100` with its margin: 120): at `sigma = 2 pi wanted / area`, the middle of the range
+//! by Weyl's law (`lambda_j ~ 4 pi j / area`), `c = sigma`. The eigenvalues below `sigma`
+//! become negative `theta`, those above it positive ones, and the wanted pairs are both
+//! ends of the operator's spectrum, the unwanted ones the middle: Lanczos converges
+//! both ends at once, and the wanted range's far end (`lambda_wanted`, the slowest) sits
+//! twice as far from its unwanted neighbours, relatively, as with a shift below 0. The
+//! same pairs to the same checks in fewer columns: 240-280 solves instead of 336-368 on
+//! the data sets' meshes (`k = 100`; SCAPE mesh000 344 -> 248), and the Gram–Schmidt
+//! cost falls with the square of the columns. `A` is then indefinite: it is factored as
+//! `L S L^T` (faer's `L D L^T` without pivoting, rescaled,
+//! [`crate::linalg::cholesky::Analysis::factor_indefinite`]), which bounds nothing about
+//! the growth of its entries, so the run is trusted only as far as its checks go: the
+//! inertia count must confirm it and every pair's residual must pass. Where they do not
+//! (or the factorization meets a zero pivot), the solve starts again **below the
+//! spectrum**: `sigma = -1 / area`, `A` positive definite (Cholesky), `c = -sigma`, every
+//! `theta` in `(0, 1]` and the wanted pairs the largest (and, there, a deflated search
+//! when the count cannot confirm). Below the spectrum serves fewer pairs too: they
+//! converge fast there already.
 //!
 //! Why our own Lanczos: faer 0.24's `partial_self_adjoint_eigen` loops forever in its
 //! reorthogonalization when the new Lanczos vector becomes tiny (a 40 x 40 grid with
@@ -137,6 +157,10 @@ pub struct Eigenpairs {
     pub solves: usize,
     /// How the solver established that no eigenvalue below the returned ones is missing.
     pub completeness: Completeness,
+    /// The shift `sigma` of the shift-invert run whose pairs were returned: inside the
+    /// wanted range when that run delivered, below 0 otherwise (see the module's docs);
+    /// `None` for the dense path.
+    pub shift: Option<f64>,
 }
 
 /// How an [`Eigenpairs`]' completeness was established.
@@ -160,9 +184,54 @@ const BLOCK: usize = 8;
 // search too).
 const _: () = assert!(BLOCK == LANES);
 
+/// The spectral transformation: `A = L - sigma M` and the operator's scale `c > 0`, so
+/// that the operator `c M^1/2 A^-1 M^1/2` has the eigenvalues `theta = c / (lambda -
+/// sigma)`. Below the spectrum (`sigma < 0`, `c = -sigma`) every `theta` is in `(0, 1]`
+/// and the smallest `lambda` are the largest `theta`; inside it ([`Shift::interior`])
+/// the eigenvalues below `sigma` have negative `theta` and the wanted ones are both
+/// ends of the operator's spectrum.
+#[derive(Clone, Copy, Debug)]
+struct Shift {
+    sigma: f64,
+    scale: f64,
+}
+
+impl Shift {
+    /// `sigma < 0`, `c = -sigma`.
+    fn below(sigma: f64) -> Shift {
+        Shift {
+            sigma,
+            scale: -sigma,
+        }
+    }
+
+    /// `sigma > 0` inside the spectrum, `c = sigma`.
+    fn inside(sigma: f64) -> Shift {
+        Shift {
+            sigma,
+            scale: sigma,
+        }
+    }
+
+    fn interior(&self) -> bool {
+        self.sigma > 0.0
+    }
+
+    /// `lambda = sigma + c / theta` (infinite at `theta = 0`); below the spectrum the
+    /// same bits as `sigma - sigma / theta`.
+    fn lambda(&self, theta: f64) -> f64 {
+        if theta == 0.0 {
+            f64::INFINITY
+        } else {
+            self.sigma + self.scale / theta
+        }
+    }
+}
+
 /// `M^1/2 A^-1 M^1/2`, optionally deflated by an orthonormal basis `Y` (`P OP P`,
 /// `P = I - Y Y^T`), applied to blocks of [`LANES`] columns.
 struct ShiftInvert<'a> {
+    shift: Shift,
     analysis: &'a Analysis,
     factor: &'a Factor,
     /// `|sigma|^1/2 M^1/2`: the `|sigma|` scales the operator's top eigenvalue (the
@@ -576,11 +645,11 @@ fn extend_basis(
     Ok((coeffs, r))
 }
 
-/// Block thick-restart Lanczos (Krylov–Schur form) for the `count` largest `theta` of
-/// `op`: the first `tight` with Ritz residuals `||op y - theta y|| <= max(floor,
+/// Block thick-restart Lanczos (Krylov–Schur form) for the `count` pairs of `op` with the
+/// smallest `lambda` ([`Shift`]; below the spectrum, the largest `theta`): the first `tight` with Ritz residuals `||op y - theta y|| <= max(floor,
 /// min(tolerance, relative theta))`, the others (the margin, which only has to place the
 /// inertia count's shift) with residuals `<= max(floor, MARGIN_TOLERANCE theta)`;
-/// returns `(theta, Y, residuals)`, theta descending, `Y` the vectors of the `tight`
+/// returns `(theta, Y, residuals)` in ascending `lambda`, `Y` the vectors of the `tight`
 /// pairs only ([`Ritz::accepted`]). The relative part matters for the
 /// small theta (high lambda): the pencil's residual is the operator's divided by theta.
 fn lanczos(
@@ -598,6 +667,7 @@ fn lanczos(
     // lowered 16 times and the iteration goes on from the same basis, at most 3 times.
     const W: usize = LANES;
     let mut state = LookState {
+        shift: op.shift,
         counts: (count, tight),
         tolerances: (tolerance, relative, floor),
         floor_cuts: 0,
@@ -716,6 +786,7 @@ fn lanczos(
 /// `(tolerance, relative, floor)`, the floor cuts so far, and the output buffers to map
 /// meanwhile.
 struct LookState<'a> {
+    shift: Shift,
     counts: (usize, usize),
     tolerances: (f64, f64, f64),
     floor_cuts: usize,
@@ -742,7 +813,7 @@ fn look(
     // The dense eigen-decomposition is sequential: the other thread meanwhile maps an
     // output buffer of the accepting look.
     let (ritz, ()) = rayon::join(
-        || Ritz::of(h, basis.ncols()),
+        || Ritz::of(h, basis.ncols(), state.shift),
         || {
             let m = basis.ncols();
             if let Some(p) = state.premapped {
@@ -752,7 +823,7 @@ fn look(
     );
     let ritz = ritz?;
     let (count, _) = state.counts;
-    let converged = ritz.converged(state.counts, state.tolerances);
+    let converged = ritz.converged(state.counts, state.tolerances, state.shift);
     if converged >= count {
         match ritz.accepted(basis, state, checks) {
             Some(y) => {
@@ -1005,7 +1076,7 @@ fn further_columns(missing: usize) -> usize {
 }
 
 /// A Rayleigh–Ritz step on the leading `m x m` of the Krylov–Schur matrix `h`: Ritz
-/// values descending, their vectors in the basis' coordinates, and their couplings to
+/// values in ascending `lambda` (descending below the spectrum), their vectors in the basis' coordinates, and their couplings to
 /// the pending block (`h[m.., ..m] u`, whose column norms are the Ritz residuals).
 struct Ritz {
     theta: Vec<f64>,
@@ -1014,15 +1085,24 @@ struct Ritz {
 }
 
 impl Ritz {
-    fn of(h: MatRef<'_, f64>, m: usize) -> Result<Ritz> {
+    fn of(h: MatRef<'_, f64>, m: usize, shift: Shift) -> Result<Ritz> {
         const W: usize = LANES;
         let evd = h
             .submatrix(0, 0, m, m)
             .self_adjoint_eigen(Side::Lower)
             .map_err(|e| Error::Numerical(format!("Lanczos Rayleigh-Ritz failed: {e:?}")))?;
-        // Descending theta.
-        let theta: Vec<f64> = (0..m).rev().map(|i| evd.S()[i]).collect();
-        let u = Mat::from_fn(m, m, |r, c| evd.U()[(r, m - 1 - c)]);
+        // Ascending lambda: descending theta below the spectrum; inside it the negative
+        // theta first (a stable sort of the descending order).
+        let mut order: Vec<usize> = (0..m).rev().collect();
+        if shift.interior() {
+            order.sort_by(|&a, &b| {
+                shift
+                    .lambda(evd.S()[a])
+                    .total_cmp(&shift.lambda(evd.S()[b]))
+            });
+        }
+        let theta: Vec<f64> = order.iter().map(|&i| evd.S()[i]).collect();
+        let u = Mat::from_fn(m, m, |r, c| evd.U()[(r, order[c])]);
         // Ritz residuals: ||op V u - theta V u|| = ||H[m.., ..m] u||.
         let mut coupled = Mat::<f64>::zeros(W, m);
         gemm(
@@ -1042,18 +1122,26 @@ impl Ritz {
         &self,
         (count, tight): (usize, usize),
         (tolerance, relative, floor): (f64, f64, f64),
+        shift: Shift,
     ) -> usize {
-        (0..count.min(self.theta.len()))
-            .take_while(|&j| {
-                let theta = self.theta[j].abs();
-                let limit = if j < tight {
-                    tolerance.min(relative * theta)
-                } else {
-                    MARGIN_TOLERANCE * theta
-                };
-                self.coupled.col(j).norm_l2() <= floor.max(limit)
-            })
-            .count()
+        let passes = |j: usize| {
+            let theta = self.theta[j].abs();
+            let limit = if j < tight {
+                tolerance.min(relative * theta)
+            } else {
+                MARGIN_TOLERANCE * theta
+            };
+            self.coupled.col(j).norm_l2() <= floor.max(limit)
+        };
+        let pairs = 0..count.min(self.theta.len());
+        if shift.interior() {
+            // Both ends of the operator's spectrum converge first (lambda near sigma),
+            // the pairs next to the unwanted ones last, at both ends of the wanted range:
+            // count them all, so that the next look is placed by how many are missing.
+            pairs.filter(|&j| passes(j)).count()
+        } else {
+            pairs.take_while(|&j| passes(j)).count()
+        }
     }
 
     /// The Ritz residuals `||op y_j - theta_j y_j||` of the pairs `pairs`.
@@ -1221,41 +1309,100 @@ fn solve(
     // thin shapes) and 25 (a sphere), so sigma sits a few to 25 times below lambda_1:
     // near enough to converge the low end first, far enough to keep L - sigma M well
     // conditioned (the operator's accuracy is eps times its condition number).
-    let sigma = -1.0 / area;
+    let below = Shift::below(-1.0 / area);
+    // Inside: the middle of the wanted range by Weyl's law (lambda_j ~ 4 pi j / area).
+    #[cfg(test)]
+    let try_inside = tests::seam::INTERIOR
+        .get()
+        .unwrap_or(wanted >= INTERIOR_SHIFT_MIN_PAIRS);
+    #[cfg(not(test))]
+    let try_inside = wanted >= INTERIOR_SHIFT_MIN_PAIRS;
+    let inside =
+        try_inside.then(|| Shift::inside(2.0 * std::f64::consts::PI * wanted as f64 / area));
     if !tracker.report(0.0) {
         return Err(cancelled());
     }
+    let first = inside.unwrap_or(below);
     // The factorization is sequential: the other thread meanwhile maps the pages of the
     // basis the Lanczos run fills first.
     let (factored, storage) = rayon::join(
-        || -> Result<(Analysis, Factor)> {
-            let a = shifted(l, mass, sigma);
+        || -> Result<(Analysis, Option<Factor>)> {
+            let a = shifted(l, mass, first.sigma);
             let analysis = Analysis::new(a.as_ref(), "the eigen-solve")?;
-            let factor = analysis.factor(a.val()).map_err(|e| {
-                Error::Numerical(format!("Cholesky factorization of L - sigma M failed: {e}"))
-            })?;
+            let factor = if first.interior() {
+                analysis.factor_indefinite(a.val())
+            } else {
+                Some(factor_below(&analysis, a.val())?)
+            };
             Ok((analysis, factor))
         },
-        || -> Result<BasisStorage> {
-            let mut storage = BasisStorage::new(wanted, n)?;
-            let first = first_check(wanted, storage.max_dim);
-            storage.columns.map_columns(first);
-            Ok(storage)
-        },
+        || new_storage(wanted, n),
     );
     let (analysis, factor) = factored?;
-    let storage = storage?;
+    let mut storage = Some(storage?);
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * (-sigma).sqrt()).collect();
+    let mut factor = factor;
+    if let Some(shift) = inside {
+        if let Some(f) = factor.take() {
+            let run = lanczos_pairs(
+                l,
+                mass,
+                k,
+                options,
+                tracker,
+                (&analysis, &f, &sqrt_mass, shift),
+                storage.take().expect("the basis storage is there"),
+            );
+            match run {
+                Ok(pairs) => return Ok(pairs),
+                Err(e @ Error::Cancelled(_)) => return Err(e),
+                // Where the interior shift does not deliver, the shift below the
+                // spectrum does (slower, and never needs the indefinite factor).
+                Err(_) => {}
+            }
+        }
+    }
+    let (factor, storage) = match (factor, storage) {
+        (Some(f), Some(s)) => (f, s),
+        _ => {
+            let (factor, storage) = rayon::join(
+                || factor_below(&analysis, shifted(l, mass, below.sigma).val()),
+                || new_storage(wanted, n),
+            );
+            (factor?, storage?)
+        }
+    };
     lanczos_pairs(
         l,
         mass,
         k,
         options,
         tracker,
-        (&analysis, &factor, &sqrt_mass, &scaled, sigma),
+        (&analysis, &factor, &sqrt_mass, below),
         storage,
     )
+}
+
+/// Pairs wanted (the `k` asked for and the margin) from which the solve first tries a
+/// shift inside the spectrum ([`Shift::inside`]): its Lanczos run converges the same
+/// pairs in fewer columns (SCAPE mesh000, 120 pairs: 288 instead of 376 in a block
+/// Lanczos prototype), and the Gram–Schmidt cost falls with the square of the columns.
+/// For few pairs the shift below the spectrum converges fast already.
+const INTERIOR_SHIFT_MIN_PAIRS: usize = 48;
+
+/// The Cholesky factor of `L - sigma M` below the spectrum (positive definite).
+fn factor_below(analysis: &Analysis, values: &[f64]) -> Result<Factor> {
+    analysis
+        .factor(values)
+        .map_err(|e| Error::Numerical(format!("Cholesky factorization of L - sigma M failed: {e}")))
+}
+
+/// The basis storage of a main run, its first look's columns mapped.
+fn new_storage(wanted: usize, n: usize) -> Result<BasisStorage> {
+    let mut storage = BasisStorage::new(wanted, n)?;
+    let first = first_check(wanted, storage.max_dim);
+    storage.columns.map_columns(first);
+    Ok(storage)
 }
 
 /// The shift-invert block Lanczos solve proper: the main run, the completeness search,
@@ -1266,10 +1413,13 @@ fn lanczos_pairs(
     k: usize,
     options: &EigenOptions,
     tracker: &Tracker<'_>,
-    (analysis, factor, sqrt_mass, scaled, sigma): (&Analysis, &Factor, &[f64], &[f64], f64),
+    (analysis, factor, sqrt_mass, shift): (&Analysis, &Factor, &[f64], Shift),
     storage: BasisStorage,
 ) -> Result<Eigenpairs> {
     let n = mass.len();
+    let sigma = shift.sigma;
+    let scaled: Vec<f64> = sqrt_mass.iter().map(|m| m * shift.scale.sqrt()).collect();
+    let scaled = &scaled[..];
     let wanted = (k + options.margin.max(k / 5)).min(n);
     let main_meter = SolveMeter {
         tracker,
@@ -1279,6 +1429,7 @@ fn lanczos_pairs(
         expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
     };
     let op = ShiftInvert {
+        shift,
         analysis,
         factor,
         scaled_sqrt_mass: scaled,
@@ -1290,19 +1441,33 @@ fn lanczos_pairs(
     // (Weyl's law, lambda_k ~ 4 pi k / area), so ask that much tighter, with a factor 2;
     // but never below what the operator can resolve: applying it is accurate to about
     // eps * cond(L - sigma M), and asking for more makes Lanczos restart forever.
-    let floor = f64::EPSILON * (lambda_max_bound(l, mass) - sigma) / -sigma / 16.0;
-    let main_tol =
-        (options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0)).max(floor);
+    //
+    // Inside the spectrum the wanted |theta| are about 1 and more, so the relative
+    // tolerance alone serves; the operator's norm is c / delta and its condition
+    // number's (lambda_max - sigma) / delta, delta the distance from sigma to the
+    // nearest eigenvalue, unknown beforehand: taken as a quarter of Weyl's mean spacing
+    // (4 pi / area).
+    let lambda_max = lambda_max_bound(l, mass);
+    let (floor, main_tol) = if shift.interior() {
+        let area: f64 = mass.iter().sum();
+        let delta = std::f64::consts::PI / area;
+        let floor = f64::EPSILON * (lambda_max - sigma) / delta * (shift.scale / delta) / 16.0;
+        (floor, f64::INFINITY)
+    } else {
+        let floor = f64::EPSILON * (lambda_max - sigma) / -sigma / 16.0;
+        let tol = options.tolerance / (8.0 * std::f64::consts::PI * wanted as f64 + 1.0);
+        (floor, tol.max(floor))
+    };
     // The accepted pairs in the pencil's terms: (theta, lambda, phi, worst residual).
     let checked: RefCell<Option<CheckedPairs>> = RefCell::new(None);
     let premapped = Premapped::new(n, k, k);
     // The inertia count's verdict on the accepted pairs (all `wanted` theta, verdict).
     let verdict: RefCell<Option<(Vec<f64>, bool)>> = RefCell::new(None);
     let confirm = |theta: &[f64], residuals: &[f64]| {
-        let lambda: Vec<f64> = theta.iter().map(|&t| sigma - sigma / t).collect();
+        let lambda: Vec<f64> = theta.iter().map(|&t| shift.lambda(t)).collect();
         // The bound is one number for all pairs (the norm of all the residuals together),
         // so the order of `theta` and the test seam's dropped pair do not matter to it.
-        let errors = ritz_errors(theta, residuals, sigma);
+        let errors = ritz_errors(theta, residuals, shift.scale);
         inertia_confirms(analysis, l, mass, (&lambda, &errors), k)
     };
     let (mut theta, y, residuals) = lanczos(
@@ -1315,7 +1480,7 @@ fn lanczos_pairs(
             &|theta, y, _| {
                 let out = crate::ffi::zeroed_huge(n * theta.len());
                 let (lambda, phi) =
-                    to_pencil(theta, y, theta.len(), sqrt_mass, |t| sigma - sigma / t, out);
+                    to_pencil(theta, y, theta.len(), sqrt_mass, |t| shift.lambda(t), out);
                 check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
             },
             &|theta, y, residuals| {
@@ -1335,7 +1500,7 @@ fn lanczos_pairs(
                     || {
                         let out = premapped.pencil(n * k);
                         let (lambda, phi) =
-                            to_pencil(theta, y, k, sqrt_mass, |t| sigma - sigma / t, out);
+                            to_pencil(theta, y, k, sqrt_mass, |t| shift.lambda(t), out);
                         let worst = check_residuals(l, mass, &lambda, &phi, options.max_residual);
                         (lambda, phi, worst)
                     },
@@ -1382,10 +1547,17 @@ fn lanczos_pairs(
     };
     // The rare path (the count disagreed): the vectors as a matrix that can grow.
     let mut deflated: Option<Mat<f64>> = None;
+    if !confirmed && shift.interior() {
+        // The deflated search compares theta with the k-th as below the spectrum.
+        return Err(Error::Numerical(
+            "the count did not confirm the pairs of the interior shift".into(),
+        ));
+    }
     if !confirmed && theta.len() < n {
         let mut ym = y.as_ref().to_owned();
         for round in 1..=3u64 {
             let probe = ShiftInvert {
+                shift,
                 analysis,
                 factor,
                 scaled_sqrt_mass: scaled,
@@ -1455,7 +1627,7 @@ fn lanczos_pairs(
         options,
         &theta,
         y,
-        |t| sigma - sigma / t,
+        (|t| shift.lambda(t), Some(shift.sigma)),
         (recovered, solves, completeness),
         accepted,
     )
@@ -1518,15 +1690,17 @@ fn inertia_confirms(
 /// residuals of the orthonormal Ritz vectors, each `theta_i` lies within `||R||_2 <=
 /// ||R||_F` of a distinct eigenvalue of the operator (Kahan's theorem for a
 /// Rayleigh–Ritz on an orthonormal basis; Parlett, *The Symmetric Eigenvalue Problem*,
-/// 11.5); `lambda = sigma - sigma / theta` turns an error `e` in `theta` into at most
-/// `|sigma| e / (theta (theta - e))` (infinite when `e >= theta`).
-fn ritz_errors(theta: &[f64], residuals: &[f64], sigma: f64) -> Vec<f64> {
+/// 11.5); `lambda = sigma + c / theta` ([`Shift`]) turns an error `e` in `theta` into
+/// at most `c e / (|theta| (|theta| - e))` (infinite when `e >= |theta|`: the interval
+/// reaches `theta = 0`).
+fn ritz_errors(theta: &[f64], residuals: &[f64], scale: f64) -> Vec<f64> {
     let e = residuals.iter().map(|r| r * r).sum::<f64>().sqrt();
     theta
         .iter()
         .map(|&t| {
+            let t = t.abs();
             if t > e {
-                sigma.abs() * e / (t * (t - e))
+                scale * e / (t * (t - e))
             } else {
                 f64::INFINITY
             }
@@ -1564,13 +1738,13 @@ fn dense_eigenpairs(
         options,
         &theta,
         y.as_ref(),
-        |t| -t,
+        (|t: f64| -t, None),
         (0, 0, Completeness::Dense),
         None,
     )
 }
 
-/// Turns `k` transformed pairs (theta descending, columns of `y` in `M^1/2` form) into
+/// Turns `k` transformed pairs (in ascending lambda, columns of `y` in `M^1/2` form) into
 /// checked eigenpairs of the pencil; `accepted` is that conversion and check when the
 /// caller already has them for exactly these pairs.
 #[allow(clippy::too_many_arguments)]
@@ -1581,7 +1755,7 @@ fn finish(
     options: &EigenOptions,
     theta: &[f64],
     y: MatRef<'_, f64>,
-    lambda_of: impl Fn(f64) -> f64,
+    (lambda_of, shift): (impl Fn(f64) -> f64, Option<f64>),
     (recovered, solves, completeness): (usize, usize, Completeness),
     accepted: Option<(Vec<f64>, Vec<f64>, f64)>,
 ) -> Result<Eigenpairs> {
@@ -1605,6 +1779,7 @@ fn finish(
         recovered,
         solves,
         completeness,
+        shift,
     })
 }
 
@@ -1766,6 +1941,8 @@ mod tests {
             pub static BASIS_BYTES: Cell<Option<usize>> = const { Cell::new(None) };
             /// Replaces `super::super::FIRST_FILL`.
             pub static FIRST_FILL: Cell<Option<f64>> = const { Cell::new(None) };
+            /// Whether to try the interior shift first, whatever the pair count.
+            pub static INTERIOR: Cell<Option<bool>> = const { Cell::new(None) };
         }
 
         pub fn drop_pair(theta: &mut Vec<f64>, y: Columns) -> Columns {
@@ -1781,7 +1958,7 @@ mod tests {
         /// The pairs without the dropped one, when one is to be dropped.
         pub fn dropped(theta: &[f64], y: MatRef<'_, f64>) -> Option<(Vec<f64>, Mat<f64>)> {
             let i = DROP_LOWEST.get()?;
-            // theta descending: the lowest eigenvalue comes first. `theta` may hold more
+            // ascending lambda: the lowest eigenvalue comes first. `theta` may hold more
             // pairs (the margin) than `y` has vectors.
             let kept = |len: usize| (0..len).filter(|&c| c != i).collect::<Vec<usize>>();
             let (kept_theta, kept_y) = (kept(theta.len()), kept(y.ncols()));
@@ -1815,6 +1992,10 @@ mod tests {
         seam::DROP_LOWEST.set(None);
         let patched = patched.unwrap();
         assert_eq!(patched.recovered, 1);
+        // The interior shift's run sees the same hole; it does not search, it hands
+        // over to the run below the spectrum, which does.
+        assert!(full.shift.unwrap() > 0.0, "{:?}", full.shift);
+        assert!(patched.shift.unwrap() < 0.0, "{:?}", patched.shift);
         assert_eq!(full.completeness, Completeness::InertiaCount);
         assert_eq!(patched.completeness, Completeness::DeflatedSearch);
         for (a, b) in full.eigenvalues.iter().zip(&patched.eigenvalues) {
@@ -1841,36 +2022,72 @@ mod tests {
             .to_string();
         assert!(message.contains("did not converge"), "{message}");
         assert!(started.elapsed().as_secs() < 30);
-        // The sphere's k = 30 needs more than one fill of the basis (232 solves against
-        // 176 columns): with no restart allowed, the run stops and says why.
+        // In the classical basis (twice the 50 wanted pairs) the sphere's k = 30 needs
+        // more than one fill, at either shift: with no restart allowed, the run stops
+        // and says why.
         let impatient = EigenOptions {
             max_restarts: 0,
             ..EigenOptions::default()
         };
+        seam::BASIS_BYTES.set(Some(0));
+        seam::INTERIOR.set(Some(false));
         let message = smallest_eigenpairs(&l, &mass, 30, &impatient)
             .unwrap_err()
             .to_string();
+        seam::INTERIOR.set(None);
+        seam::BASIS_BYTES.set(None);
         assert!(message.contains("restarts"), "{message}");
     }
 
+    /// The shift inside the wanted range (negative and positive `theta`, the wanted
+    /// pairs at both ends of the operator's spectrum) and the shift below it give the
+    /// dense solve's eigenvalues, clusters complete (the sphere's l = 0..=7 hold the
+    /// first 64), with residuals within the limit, and the count confirms both.
+    #[test]
+    fn the_interior_and_the_lower_shift_agree_with_the_dense_solve() {
+        let (l, mass) = sphere_operators();
+        let options = EigenOptions::default();
+        let k = 64;
+        let dense = dense_eigenpairs(&l, &mass, k, &options).unwrap();
+        for (interior, expected) in [(true, 1.0), (false, -1.0)] {
+            seam::INTERIOR.set(Some(interior));
+            let pairs = smallest_eigenpairs(&l, &mass, k, &options);
+            seam::INTERIOR.set(None);
+            let pairs = pairs.unwrap();
+            assert_eq!(pairs.shift.unwrap().signum(), expected, "{:?}", pairs.shift);
+            assert_eq!(pairs.completeness, Completeness::InertiaCount);
+            assert_eq!(pairs.recovered, 0);
+            assert!(pairs.max_residual <= options.max_residual);
+            for (a, b) in pairs.eigenvalues.iter().zip(&dense.eigenvalues) {
+                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} against {b}");
+            }
+        }
+    }
+
     /// Kahan's bound as [`ritz_errors`] applies it: one residual norm for all pairs, mapped
-    /// through `lambda = sigma - sigma / theta`.
+    /// through `lambda = sigma + c / theta`, below the spectrum (`theta > 0`) and inside
+    /// it (`theta` of both signs).
     #[test]
     fn ritz_errors_map_the_residual_norm_to_each_eigenvalue() {
-        let sigma = -0.5;
-        let theta = [1.0, 0.25, 1e-9];
-        // ||(3e-4, 4e-4)|| = 5e-4.
-        let e = ritz_errors(&theta, &[3e-4, 4e-4], sigma);
-        for (t, bound) in theta.iter().zip(&e) {
-            if *t > 5e-4 {
-                // The farther of sigma - sigma / (t -+ 5e-4) from sigma - sigma / t.
-                let worst = (sigma / (t - 5e-4) - sigma / t).abs();
-                assert!(
-                    (bound - worst).abs() <= 1e-12 * worst,
-                    "{bound} against {worst}"
-                );
-            } else {
-                assert_eq!(*bound, f64::INFINITY);
+        for shift in [Shift::below(-0.5), Shift::inside(3.0)] {
+            let theta = [1.0, 0.25, 1e-9, -1.0, -40.0, -1e-9];
+            // ||(3e-4, 4e-4)|| = 5e-4.
+            let e = ritz_errors(&theta, &[3e-4, 4e-4], shift.scale);
+            for (t, bound) in theta.iter().zip(&e) {
+                if t.abs() > 5e-4 {
+                    // The farther of lambda(t -+ 5e-4) from lambda(t).
+                    let worst = [t - 5e-4, t + 5e-4]
+                        .iter()
+                        .map(|&u| (shift.scale / u - shift.scale / t).abs())
+                        .fold(0.0, f64::max);
+                    // (The reference's difference of two near values loses digits.)
+                    assert!(
+                        (bound - worst).abs() <= 1e-9 * worst,
+                        "{bound} against {worst}"
+                    );
+                } else {
+                    assert_eq!(*bound, f64::INFINITY);
+                }
             }
         }
     }

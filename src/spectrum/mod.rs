@@ -115,5 +115,6 @@ fn truncate(pairs: &Eigenpairs, k: usize) -> Eigenpairs {
         recovered: pairs.recovered,
         solves: pairs.solves,
         completeness: pairs.completeness,
+        shift: pairs.shift,
     }
 }
