@@ -245,7 +245,7 @@ struct ShiftInvert<'a> {
 /// whole run is `[start, start + span)`, reached after about `expected` applications.
 struct SolveMeter<'a> {
     tracker: &'a Tracker<'a>,
-    count: AtomicUsize,
+    count: &'a AtomicUsize,
     start: f64,
     span: f64,
     expected: f64,
@@ -1317,8 +1317,10 @@ fn solve(
         .unwrap_or(wanted >= INTERIOR_SHIFT_MIN_PAIRS);
     #[cfg(not(test))]
     let try_inside = wanted >= INTERIOR_SHIFT_MIN_PAIRS;
-    let inside =
-        try_inside.then(|| Shift::inside(2.0 * std::f64::consts::PI * wanted as f64 / area));
+    let middle = 2.0 * std::f64::consts::PI * wanted as f64 / area;
+    #[cfg(test)]
+    let middle = tests::seam::SIGMA.get().unwrap_or(middle);
+    let inside = try_inside.then(|| Shift::inside(middle));
     if !tracker.report(0.0) {
         return Err(cancelled());
     }
@@ -1341,17 +1343,31 @@ fn solve(
     let (analysis, factor) = factored?;
     let mut storage = Some(storage?);
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    // Every run's solves, the interior shift's too when it hands over: the cost of the
+    // solve, and where its progress stands.
+    let spent = AtomicUsize::new(0);
     let mut factor = factor;
     if let Some(shift) = inside {
         if let Some(f) = factor.take() {
+            // A few restarts at most: it needs none on the data sets' meshes, even in
+            // the classical basis of twice the wanted count (SCAPE: 248 solves, against
+            // 344 with restarts below the spectrum), and a shift that lands next to an
+            // eigenvalue would otherwise spend many restarts before it hands over (the
+            // sphere test below, 1e-6 from a cluster: 3 064 solves in all with the
+            // default restarts, 776 with these two, 272 for the run below alone).
+            let brief = EigenOptions {
+                max_restarts: options.max_restarts.min(INTERIOR_SHIFT_MAX_RESTARTS),
+                ..options.clone()
+            };
             let run = lanczos_pairs(
                 l,
                 mass,
                 k,
-                options,
+                &brief,
                 tracker,
                 (&analysis, &f, &sqrt_mass, shift),
                 storage.take().expect("the basis storage is there"),
+                &spent,
             );
             match run {
                 Ok(pairs) => return Ok(pairs),
@@ -1380,6 +1396,7 @@ fn solve(
         tracker,
         (&analysis, &factor, &sqrt_mass, below),
         storage,
+        &spent,
     )
 }
 
@@ -1389,6 +1406,9 @@ fn solve(
 /// Lanczos prototype), and the Gram–Schmidt cost falls with the square of the columns.
 /// For few pairs the shift below the spectrum converges fast already.
 const INTERIOR_SHIFT_MIN_PAIRS: usize = 48;
+
+/// The most restarts the interior shift's run may take before it hands over.
+const INTERIOR_SHIFT_MAX_RESTARTS: usize = 2;
 
 /// The Cholesky factor of `L - sigma M` below the spectrum (positive definite).
 fn factor_below(analysis: &Analysis, values: &[f64]) -> Result<Factor> {
@@ -1415,6 +1435,7 @@ fn lanczos_pairs(
     tracker: &Tracker<'_>,
     (analysis, factor, sqrt_mass, shift): (&Analysis, &Factor, &[f64], Shift),
     storage: BasisStorage,
+    spent: &AtomicUsize,
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let sigma = shift.sigma;
@@ -1423,7 +1444,7 @@ fn lanczos_pairs(
     let wanted = (k + options.margin.max(k / 5)).min(n);
     let main_meter = SolveMeter {
         tracker,
-        count: AtomicUsize::new(0),
+        count: spent,
         start: 0.05,
         span: 0.8,
         expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
@@ -1538,9 +1559,10 @@ fn lanczos_pairs(
     let margin = theta.split_off(y.ncols().min(theta.len()));
     let kth = |theta: &[f64]| theta.iter().chain(&margin).nth(k - 1).copied();
     let mut recovered = 0;
+    let probe_count = AtomicUsize::new(0);
     let probe_meter = SolveMeter {
         tracker,
-        count: AtomicUsize::new(0),
+        count: &probe_count,
         start: 0.85,
         span: 0.1,
         expected: 100.0,
@@ -1943,6 +1965,8 @@ mod tests {
             pub static FIRST_FILL: Cell<Option<f64>> = const { Cell::new(None) };
             /// Whether to try the interior shift first, whatever the pair count.
             pub static INTERIOR: Cell<Option<bool>> = const { Cell::new(None) };
+            /// Replaces the interior shift's `sigma`.
+            pub static SIGMA: Cell<Option<f64>> = const { Cell::new(None) };
         }
 
         pub fn drop_pair(theta: &mut Vec<f64>, y: Columns) -> Columns {
@@ -2060,6 +2084,55 @@ mod tests {
             assert!(pairs.max_residual <= options.max_residual);
             for (a, b) in pairs.eigenvalues.iter().zip(&dense.eigenvalues) {
                 assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} against {b}");
+            }
+        }
+    }
+
+    /// An interior shift on an eigenvalue (the sphere's l = 3 cluster, to rounding) or
+    /// next to it makes `L - sigma M` singular or nearly so: the answer is still the
+    /// dense solve's, from the interior run where its checks pass, else from the run
+    /// below the spectrum, and the interior run's failed attempt costs at most a few
+    /// times the run below (its restarts are capped); its solves are counted.
+    #[test]
+    fn an_interior_shift_on_an_eigenvalue_still_gives_the_right_pairs() {
+        let (l, mass) = sphere_operators();
+        let options = EigenOptions::default();
+        let k = 64;
+        let dense = dense_eigenpairs(&l, &mass, k, &options).unwrap();
+        seam::INTERIOR.set(Some(false));
+        let below = smallest_eigenpairs(&l, &mass, k, &options);
+        seam::INTERIOR.set(None);
+        let below = below.unwrap().solves;
+        let on = dense.eigenvalues[10];
+        for sigma in [
+            on,
+            on * (1.0 + 1e-12),
+            on * (1.0 + 1e-6),
+            dense.eigenvalues[63],
+        ] {
+            seam::INTERIOR.set(Some(true));
+            seam::SIGMA.set(Some(sigma));
+            let pairs = smallest_eigenpairs(&l, &mass, k, &options);
+            seam::SIGMA.set(None);
+            seam::INTERIOR.set(None);
+            let pairs = pairs.unwrap();
+            assert!(
+                pairs.solves <= 4 * below,
+                "sigma {sigma}: {} solves",
+                pairs.solves
+            );
+            if pairs.shift.unwrap() < 0.0 {
+                assert!(
+                    pairs.solves > below,
+                    "the failed attempt's solves are counted"
+                );
+            }
+            assert!(pairs.max_residual <= options.max_residual);
+            for (a, b) in pairs.eigenvalues.iter().zip(&dense.eigenvalues) {
+                assert!(
+                    (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                    "sigma {sigma}: {a} against {b}"
+                );
             }
         }
     }
