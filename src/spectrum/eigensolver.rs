@@ -234,8 +234,9 @@ struct ShiftInvert<'a> {
     shift: Shift,
     analysis: &'a Analysis,
     factor: &'a Factor,
-    /// `|sigma|^1/2 M^1/2`: the `|sigma|` scales the operator's top eigenvalue (the
-    /// constant mode's) to 1, so Lanczos's absolute tolerance is a relative one.
+    /// `c^1/2 M^1/2` ([`Shift`]): below the spectrum `c = |sigma|` scales the operator's
+    /// top eigenvalue (the constant mode's) to 1, so Lanczos's absolute tolerance is a
+    /// relative one; inside it `c = sigma` puts the constant mode at `theta = -1`.
     scaled_sqrt_mass: &'a [f64],
     deflate: Option<MatRef<'a, f64>>,
     meter: &'a SolveMeter<'a>,
