@@ -1,5 +1,7 @@
 //! The C ABI: the only place with `extern "C"` and `unsafe`. One file per handle, plus
-//! `status` (codes, last error, the guard), `args` (pointer checks) and `version`.
+//! `status` (codes, last error, the guard), `args` (pointer checks) and `version`; and
+//! `pages`, the one system call the numerics make (huge-page advice for their large
+//! buffers), here because it needs `unsafe`.
 //!
 //! Every export runs inside one of the guards of `status` (`guard` for fallible calls,
 //! which also moves the work onto libldf's own thread pool, see `threads`), so no panic

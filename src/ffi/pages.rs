@@ -42,3 +42,57 @@ pub(crate) fn zeroed_huge(len: usize) -> Vec<f64> {
     advise_huge_pages(&mut v);
     v
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Zeros of the length asked for, small or spanning several extents, writable; and,
+    /// where the kernel has transparent huge pages, the buffer's whole extents are
+    /// marked for them (`hg` in the mapping's `VmFlags`, `/proc/self/smaps`).
+    #[test]
+    fn zeroed_huge_is_zero_writable_and_advised() {
+        for len in [0, 1, 1000, 3 << 20] {
+            let mut v = zeroed_huge(len);
+            assert_eq!(v.len(), len);
+            assert!(v.iter().all(|&x| x == 0.0));
+            for x in v.iter_mut().step_by(512) {
+                *x = 1.5;
+            }
+            assert_eq!(v.iter().filter(|&&x| x == 1.5).count(), len.div_ceil(512));
+        }
+        #[cfg(target_os = "linux")]
+        {
+            if !std::path::Path::new("/sys/kernel/mm/transparent_hugepage/enabled").exists() {
+                return;
+            }
+            let v = zeroed_huge(3 << 20); // 24 MiB: several whole 2 MiB extents
+            let inside = v.as_ptr() as usize + (12 << 20);
+            let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap();
+            let mut in_range = false;
+            let mut flags = None;
+            for line in smaps.lines() {
+                if let Some((range, _)) = line.split_once(' ') {
+                    if let Some((a, b)) = range.split_once('-') {
+                        if let (Ok(a), Ok(b)) =
+                            (usize::from_str_radix(a, 16), usize::from_str_radix(b, 16))
+                        {
+                            in_range = (a..b).contains(&inside);
+                            continue;
+                        }
+                    }
+                }
+                if in_range {
+                    if let Some(f) = line.strip_prefix("VmFlags:") {
+                        flags = Some(f.to_string());
+                    }
+                }
+            }
+            let flags = flags.expect("the buffer's mapping is in /proc/self/smaps");
+            assert!(
+                flags.split_whitespace().any(|f| f == "hg"),
+                "VmFlags:{flags}"
+            );
+        }
+    }
+}

@@ -590,8 +590,8 @@ mod tests {
         }
     }
 
-    /// A zero pivot leaves the count undetermined without pivoting: no answer, not a
-    /// wrong one.
+    /// A zero pivot leaves the count undetermined without pivoting, and the indefinite
+    /// factor unusable: no answer, not a wrong one.
     #[test]
     fn inertia_declines_a_zero_pivot() {
         let t = [
@@ -603,5 +603,7 @@ mod tests {
         let a = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t).unwrap();
         let analysis = Analysis::new(a.as_ref(), "test").unwrap();
         assert_eq!(analysis.inertia(a.val(), &[1.0, 1.0]), None);
+        // Nor does the indefinite factor solve with it.
+        assert!(analysis.factor_indefinite(a.val()).is_none());
     }
 }

@@ -15,9 +15,9 @@
 //! ends of the operator's spectrum, the unwanted ones the middle: Lanczos converges
 //! both ends at once, and the wanted range's far end (`lambda_wanted`, the slowest) sits
 //! twice as far from its unwanted neighbours, relatively, as with a shift below 0. The
-//! same pairs to the same checks in fewer columns: 240-280 solves instead of 336-368 on
-//! the data sets' meshes (`k = 100`; SCAPE mesh000 344 -> 248), and the Gram–Schmidt
-//! cost falls with the square of the columns. `A` is then indefinite: it is factored as
+//! same pairs to the same checks in fewer columns: 240-288 solves (median 256) instead
+//! of 320-376 (median 352) on the data sets' 251 meshes (`k = 100`; SCAPE mesh000 344 ->
+//! 248), and the Gram–Schmidt cost falls with the square of the columns. `A` is then indefinite: it is factored as
 //! `L S L^T` (faer's `L D L^T` without pivoting, rescaled,
 //! [`crate::linalg::cholesky::Analysis::factor_indefinite`]), which bounds nothing about
 //! the growth of its entries, so the run is trusted only as far as its checks go: the
@@ -313,9 +313,13 @@ impl ShiftInvert<'_> {
 }
 
 /// Right-hand sides solved per wanted pair, for the progress estimate only (block
-/// Lanczos with 8 lanes, `k = 100`: measured 3.4 on FAUST, SCAPE mesh000 and TOSCA
-/// cat0, 2.9 on TOSCA david0).
+/// Lanczos with 8 lanes, `k = 100`, below the spectrum: measured 3.4 on FAUST, SCAPE
+/// mesh000 and TOSCA cat0, 2.9 on TOSCA david0).
 const EXPECTED_SOLVES_PER_PAIR: f64 = 3.5;
+
+/// [`EXPECTED_SOLVES_PER_PAIR`] for the shift inside the spectrum (240-288 solves for
+/// the 120 pairs of `k = 100` on the data sets' 251 meshes: 2.0-2.4).
+const EXPECTED_SOLVES_PER_PAIR_INSIDE: f64 = 2.2;
 
 /// Deterministic pseudo-random numbers (splitmix64) in [-1, 1].
 struct Rng(u64);
@@ -646,9 +650,10 @@ fn extend_basis(
     Ok((coeffs, r))
 }
 
-/// Block thick-restart Lanczos (Krylov–Schur form) for the `count` pairs of `op` with the
-/// smallest `lambda` ([`Shift`]; below the spectrum, the largest `theta`): the first `tight` with Ritz residuals `||op y - theta y|| <= max(floor,
-/// min(tolerance, relative theta))`, the others (the margin, which only has to place the
+/// Block thick-restart Lanczos (Krylov–Schur form) for the `count` pairs of `op` with
+/// the smallest `lambda` ([`Shift`]; below the spectrum, the largest `theta`): the first
+/// `tight` with Ritz residuals `||op y - theta y|| <= max(floor, min(tolerance, relative
+/// |theta|))`, the others (the margin, which only has to place the
 /// inertia count's shift) with residuals `<= max(floor, MARGIN_TOLERANCE theta)`;
 /// returns `(theta, Y, residuals)` in ascending `lambda`, `Y` the vectors of the `tight`
 /// pairs only ([`Ritz::accepted`]). The relative part matters for the
@@ -1077,8 +1082,8 @@ fn further_columns(missing: usize) -> usize {
 }
 
 /// A Rayleigh–Ritz step on the leading `m x m` of the Krylov–Schur matrix `h`: Ritz
-/// values in ascending `lambda` (descending below the spectrum), their vectors in the basis' coordinates, and their couplings to
-/// the pending block (`h[m.., ..m] u`, whose column norms are the Ritz residuals).
+/// values in ascending `lambda` (descending `theta` below the spectrum), their vectors
+/// in the basis' coordinates, and their couplings to the pending block (`h[m.., ..m] u`, whose column norms are the Ritz residuals).
 struct Ritz {
     theta: Vec<f64>,
     u: Mat<f64>,
@@ -1342,14 +1347,30 @@ fn solve(
         || new_storage(wanted, n),
     );
     let (analysis, factor) = factored?;
-    let mut storage = Some(storage?);
+    let storage = storage?;
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     // Every run's solves, the interior shift's too when it hands over: the cost of the
     // solve, and where its progress stands.
     let spent = AtomicUsize::new(0);
-    let mut factor = factor;
-    if let Some(shift) = inside {
-        if let Some(f) = factor.take() {
+    let run_below = |factor: Factor, storage: BasisStorage| {
+        lanczos_pairs(
+            l,
+            mass,
+            k,
+            options,
+            tracker,
+            (&analysis, &factor, &sqrt_mass, below),
+            (storage, &spent),
+        )
+    };
+    let Some(shift) = inside else {
+        let factor = factor.expect("below the spectrum a failed factorization is an error");
+        return run_below(factor, storage);
+    };
+    // The basis is still unused when the indefinite factorization met a zero pivot.
+    let unused = match factor {
+        None => Some(storage),
+        Some(f) => {
             // A few restarts at most: it needs none on the data sets' meshes, even in
             // the classical basis of twice the wanted count (SCAPE: 248 solves, against
             // 344 with restarts below the spectrum), and a shift that lands next to an
@@ -1367,38 +1388,22 @@ fn solve(
                 &brief,
                 tracker,
                 (&analysis, &f, &sqrt_mass, shift),
-                storage.take().expect("the basis storage is there"),
-                &spent,
+                (storage, &spent),
             );
             match run {
                 Ok(pairs) => return Ok(pairs),
                 Err(e @ Error::Cancelled(_)) => return Err(e),
                 // Where the interior shift does not deliver, the shift below the
                 // spectrum does (slower, and never needs the indefinite factor).
-                Err(_) => {}
+                Err(_) => None,
             }
         }
-    }
-    let (factor, storage) = match (factor, storage) {
-        (Some(f), Some(s)) => (f, s),
-        _ => {
-            let (factor, storage) = rayon::join(
-                || factor_below(&analysis, shifted(l, mass, below.sigma).val()),
-                || new_storage(wanted, n),
-            );
-            (factor?, storage?)
-        }
     };
-    lanczos_pairs(
-        l,
-        mass,
-        k,
-        options,
-        tracker,
-        (&analysis, &factor, &sqrt_mass, below),
-        storage,
-        &spent,
-    )
+    let (factor, storage) = rayon::join(
+        || factor_below(&analysis, shifted(l, mass, below.sigma).val()),
+        || unused.map_or_else(|| new_storage(wanted, n), Ok),
+    );
+    run_below(factor?, storage?)
 }
 
 /// Pairs wanted (the `k` asked for and the margin) from which the solve first tries a
@@ -1435,8 +1440,7 @@ fn lanczos_pairs(
     options: &EigenOptions,
     tracker: &Tracker<'_>,
     (analysis, factor, sqrt_mass, shift): (&Analysis, &Factor, &[f64], Shift),
-    storage: BasisStorage,
-    spent: &AtomicUsize,
+    (storage, spent): (BasisStorage, &AtomicUsize),
 ) -> Result<Eigenpairs> {
     let n = mass.len();
     let sigma = shift.sigma;
@@ -1448,7 +1452,11 @@ fn lanczos_pairs(
         count: spent,
         start: 0.05,
         span: 0.8,
-        expected: EXPECTED_SOLVES_PER_PAIR * wanted as f64,
+        expected: if shift.interior() {
+            EXPECTED_SOLVES_PER_PAIR_INSIDE
+        } else {
+            EXPECTED_SOLVES_PER_PAIR
+        } * wanted as f64,
     };
     let op = ShiftInvert {
         shift,
@@ -1556,6 +1564,13 @@ fn lanczos_pairs(
         Some((seen, confirmed)) if seen == theta => confirmed,
         _ => confirm(&theta, &residuals),
     };
+    if !confirmed && shift.interior() {
+        // The deflated search below compares theta with the k-th as below the
+        // spectrum; the caller hands over to that run instead.
+        return Err(Error::Numerical(
+            "the count did not confirm the pairs of the interior shift".into(),
+        ));
+    }
     // The margin's values (they have no vectors) beyond the pairs with vectors.
     let margin = theta.split_off(y.ncols().min(theta.len()));
     let kth = |theta: &[f64]| theta.iter().chain(&margin).nth(k - 1).copied();
@@ -1570,12 +1585,6 @@ fn lanczos_pairs(
     };
     // The rare path (the count disagreed): the vectors as a matrix that can grow.
     let mut deflated: Option<Mat<f64>> = None;
-    if !confirmed && shift.interior() {
-        // The deflated search compares theta with the k-th as below the spectrum.
-        return Err(Error::Numerical(
-            "the count did not confirm the pairs of the interior shift".into(),
-        ));
-    }
     if !confirmed && theta.len() < n {
         let mut ym = y.as_ref().to_owned();
         for round in 1..=3u64 {
@@ -1994,6 +2003,44 @@ mod tests {
         }
     }
 
+    /// [`smallest_eigenpairs`] with the interior shift tried first or not (and at
+    /// `sigma`, when given), the seams reset after.
+    fn solve_with(
+        (l, mass): (&SparseColMat<usize, f64>, &[f64]),
+        k: usize,
+        options: &EigenOptions,
+        (interior, sigma): (bool, Option<f64>),
+    ) -> Result<Eigenpairs> {
+        seam::INTERIOR.set(Some(interior));
+        seam::SIGMA.set(sigma);
+        let pairs = smallest_eigenpairs(l, mass, k, options);
+        seam::SIGMA.set(None);
+        seam::INTERIOR.set(None);
+        pairs
+    }
+
+    /// The sphere's `k = 64` pairs, densely: the reference of the interior-shift tests.
+    fn sphere_reference() -> (SparseColMat<usize, f64>, Vec<f64>, Eigenpairs) {
+        let (l, mass) = sphere_operators();
+        let dense = dense_eigenpairs(&l, &mass, 64, &EigenOptions::default()).unwrap();
+        (l, mass, dense)
+    }
+
+    /// `pairs` has the reference's eigenvalues, to 1e-9 relative, and residuals within
+    /// the limit.
+    fn assert_matches(pairs: &Eigenpairs, reference: &Eigenpairs, what: &str) {
+        assert!(
+            pairs.max_residual <= EigenOptions::default().max_residual,
+            "{what}"
+        );
+        for (a, b) in pairs.eigenvalues.iter().zip(&reference.eigenvalues) {
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{what}: {a} against {b}"
+            );
+        }
+    }
+
     /// The cotangent stiffness and lumped mass of an icosphere (642 vertices, large
     /// enough for the Lanczos path).
     fn sphere_operators() -> (SparseColMat<usize, f64>, Vec<f64>) {
@@ -2055,11 +2102,9 @@ mod tests {
             ..EigenOptions::default()
         };
         seam::BASIS_BYTES.set(Some(0));
-        seam::INTERIOR.set(Some(false));
-        let message = smallest_eigenpairs(&l, &mass, 30, &impatient)
+        let message = solve_with((&l, &mass), 30, &impatient, (false, None))
             .unwrap_err()
             .to_string();
-        seam::INTERIOR.set(None);
         seam::BASIS_BYTES.set(None);
         assert!(message.contains("restarts"), "{message}");
     }
@@ -2070,22 +2115,14 @@ mod tests {
     /// first 64), with residuals within the limit, and the count confirms both.
     #[test]
     fn the_interior_and_the_lower_shift_agree_with_the_dense_solve() {
-        let (l, mass) = sphere_operators();
+        let (l, mass, dense) = sphere_reference();
         let options = EigenOptions::default();
-        let k = 64;
-        let dense = dense_eigenpairs(&l, &mass, k, &options).unwrap();
         for (interior, expected) in [(true, 1.0), (false, -1.0)] {
-            seam::INTERIOR.set(Some(interior));
-            let pairs = smallest_eigenpairs(&l, &mass, k, &options);
-            seam::INTERIOR.set(None);
-            let pairs = pairs.unwrap();
+            let pairs = solve_with((&l, &mass), 64, &options, (interior, None)).unwrap();
             assert_eq!(pairs.shift.unwrap().signum(), expected, "{:?}", pairs.shift);
             assert_eq!(pairs.completeness, Completeness::InertiaCount);
             assert_eq!(pairs.recovered, 0);
-            assert!(pairs.max_residual <= options.max_residual);
-            for (a, b) in pairs.eigenvalues.iter().zip(&dense.eigenvalues) {
-                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} against {b}");
-            }
+            assert_matches(&pairs, &dense, &format!("interior {interior}"));
         }
     }
 
@@ -2096,14 +2133,11 @@ mod tests {
     /// times the run below (its restarts are capped); its solves are counted.
     #[test]
     fn an_interior_shift_on_an_eigenvalue_still_gives_the_right_pairs() {
-        let (l, mass) = sphere_operators();
+        let (l, mass, dense) = sphere_reference();
         let options = EigenOptions::default();
-        let k = 64;
-        let dense = dense_eigenpairs(&l, &mass, k, &options).unwrap();
-        seam::INTERIOR.set(Some(false));
-        let below = smallest_eigenpairs(&l, &mass, k, &options);
-        seam::INTERIOR.set(None);
-        let below = below.unwrap().solves;
+        let below = solve_with((&l, &mass), 64, &options, (false, None))
+            .unwrap()
+            .solves;
         let on = dense.eigenvalues[10];
         for sigma in [
             on,
@@ -2111,12 +2145,7 @@ mod tests {
             on * (1.0 + 1e-6),
             dense.eigenvalues[63],
         ] {
-            seam::INTERIOR.set(Some(true));
-            seam::SIGMA.set(Some(sigma));
-            let pairs = smallest_eigenpairs(&l, &mass, k, &options);
-            seam::SIGMA.set(None);
-            seam::INTERIOR.set(None);
-            let pairs = pairs.unwrap();
+            let pairs = solve_with((&l, &mass), 64, &options, (true, Some(sigma))).unwrap();
             assert!(
                 pairs.solves <= 4 * below,
                 "sigma {sigma}: {} solves",
@@ -2128,14 +2157,40 @@ mod tests {
                     "the failed attempt's solves are counted"
                 );
             }
-            assert!(pairs.max_residual <= options.max_residual);
-            for (a, b) in pairs.eigenvalues.iter().zip(&dense.eigenvalues) {
-                assert!(
-                    (a - b).abs() <= 1e-9 * b.abs().max(1.0),
-                    "sigma {sigma}: {a} against {b}"
-                );
-            }
+            assert_matches(&pairs, &dense, &format!("sigma {sigma}"));
         }
+    }
+
+    /// The converged count that places the next look: below the spectrum the leading
+    /// run of converged pairs (they converge in order), inside it every converged pair
+    /// (the low modes next to the unwanted ones converge last, so a leading run would
+    /// read 0 and send the run to a full basis: FAUST 424 solves instead of 280).
+    #[test]
+    fn the_converged_count_is_the_leading_run_below_and_all_inside() {
+        let m = 4;
+        let residuals = [1e-3, 1e-12, 1e-12, 1e-12];
+        let ritz = |theta: Vec<f64>| Ritz {
+            theta,
+            u: Mat::identity(m, m),
+            coupled: Mat::from_fn(LANES, m, |r, c| if r == 0 { residuals[c] } else { 0.0 }),
+        };
+        let tolerances = (f64::INFINITY, 1e-9, 0.0);
+        let inside = Shift::inside(10.0);
+        // Ascending lambda: 0, 5, 15, 30.
+        let theta_inside = vec![-1.0, -2.0, 2.0, 0.5];
+        let lambda: Vec<f64> = theta_inside.iter().map(|&t| inside.lambda(t)).collect();
+        assert_eq!(lambda, vec![0.0, 5.0, 15.0, 30.0]);
+        assert_eq!(ritz(theta_inside).converged((m, m), tolerances, inside), 3);
+        let below = Shift::below(-1.0);
+        let theta_below = vec![1.0, 0.5, 0.25, 0.125];
+        assert_eq!(
+            ritz(theta_below.clone()).converged((m, m), tolerances, below),
+            0
+        );
+        // With the first pair converged too, both count all four.
+        let mut all = ritz(theta_below);
+        all.coupled[(0, 0)] = 1e-12;
+        assert_eq!(all.converged((m, m), tolerances, below), 4);
     }
 
     /// Kahan's bound as [`ritz_errors`] applies it: one residual norm for all pairs, mapped
