@@ -308,6 +308,46 @@ int main(int, char** argv) {
   CHECK(acc_starts >= 0.6 && acc_starts >= acc_orient_raw - 0.05,
         "ZoomOut from 8 starts far above chance and not below its seeds: " + num(acc_starts) +
             " vs " + num(acc_orient_raw));
+  {
+    // The collection call on the two shapes both ways (no third shape closes a
+    // triangle, so each pair keeps its own pick: the same map as ldf_match's).
+    const LdfFeatures* both[2] = {za.get(), zb.get()};
+    const size_t pairs[4] = {0, 1, 1, 0};
+    LdfCycleParams cp;
+    CHECK_OK(ldf_cycle_params_default(&cp));
+    CHECK(cp.tolerance > 0 && cp.rounds >= 1, "cycle defaults in their domains");
+    LdfMatches* found[2] = {nullptr, nullptr};
+    CHECK_OK(ldf_match_collection(both, 2, pairs, 2, &mp, &cp, nullptr, nullptr, found));
+    MatchesPtr forward(found[0]), backward(found[1]);
+    LdfMatches* single_raw = nullptr;
+    CHECK_OK(ldf_match(za.get(), zb.get(), &mp, &single_raw));
+    MatchesPtr single(single_raw);
+    const size_t n = ldf_matches_count(forward.get());
+    CHECK(n == 100 && ldf_matches_count(backward.get()) == 100 && ldf_matches_count(single.get()) == n,
+          "the collection's maps cover every point");
+    std::vector<uint32_t> s1(n), d1(n), s2(n), d2(n);
+    std::vector<double> c1(n), c2(n);
+    CHECK_OK(ldf_matches_get(forward.get(), s1.data(), d1.data(), c1.data(), n));
+    CHECK_OK(ldf_matches_get(single.get(), s2.data(), d2.data(), c2.data(), n));
+    CHECK(s1 == s2 && d1 == d2, "without a triangle the collection's map is the pair's own");
+    // A refused collection call: the invalid-argument status, nothing written, and a
+    // message naming `needle` (read before the check, so the line shows this call's).
+    auto refused_collection = [&](const size_t* list, size_t n_pairs, const char* needle,
+                                  const std::string& what) {
+      LdfMatches* untouched[2] = {nullptr, nullptr};
+      const LdfStatus status =
+          ldf_match_collection(both, 2, list, n_pairs, &mp, &cp, nullptr, nullptr, untouched);
+      const std::string message = last_error();
+      CHECK(status == LDF_ERR_INVALID_ARG && untouched[0] == nullptr &&
+                message.find(needle) != std::string::npos,
+            what + " is refused: " + message);
+    };
+    const size_t to_itself[2] = {1, 1};
+    refused_collection(to_itself, 1, "itself", "a shape matched to itself");
+    mp.zoomout_params.flips = 0;
+    refused_collection(pairs, 2, "flips", "the collection call without several ZoomOut starts");
+    mp.zoomout_params.flips = 3;
+  }
   mp.zoomout_params.flips = 7;
   refused_match(za.get(), zb.get(), "flips", "more than 6 ZoomOut flips");
   mp.zoomout_params.flips = 0;

@@ -16,6 +16,11 @@
 //! `zo_end`, `zo_step`, `zo_samples`, `zo_flips` (`ZOOMOUT_FROM_TRUTH=1` in the environment seeds it
 //! with the ground truth instead, which tells the refinement's own error from its start's).
 //! `mirror only`: the share of matches right as the mirror image and wrong as themselves.
+//! `--cycle-study F`: for the first variant, every ordered pair of the shapes (within a
+//! class) gets the 2^F ZoomOut results and the library's pick among them, then picks by
+//! cycle consistency (`ldf::matching::cycle`'s rule, here with every other shape as an
+//! intermediate); prints the study pairs' strict share for the one start, the pick,
+//! each round and the best candidate (`CYCLE_TAU`: the agreement radius, default 0.08).
 //! `--zo-study F`: for the first variant, ZoomOut from its start map with the signs of
 //! the map's columns 1..=F flipped every way (2^F starts), one line per start: pair,
 //! start, strict share, mean orientation score, `|C^T C - I|_F`, geodesic quality, the
@@ -234,6 +239,7 @@ fn main() {
     let mut picture: Option<PathBuf> = None;
     let mut per_pair = false;
     let mut zo_study = 0usize;
+    let mut cycle_study_flips = 0usize;
     while let Some(a) = args.next() {
         let mut value = || args.next().expect("option needs a value");
         match a.as_str() {
@@ -246,6 +252,7 @@ fn main() {
             "--picture" => picture = Some(PathBuf::from(value())),
             "--per-pair" => per_pair = true,
             "--zo-study" => zo_study = value().parse().expect("--zo-study FLIPS"),
+            "--cycle-study" => cycle_study_flips = value().parse().expect("--cycle-study FLIPS"),
             s if s.starts_with("--") => panic!("unknown option {s}"),
             s => dir = Some(PathBuf::from(s)),
         }
@@ -335,6 +342,24 @@ fn main() {
     }
     if zo_study > 0 {
         zoomout_study(&ds, &extracted, &jobs, &variants[0], zo_study);
+        return;
+    }
+    if cycle_study_flips > 0 {
+        let mut ordered = Vec::new();
+        for (_, list) in ds.pairs(&test) {
+            for (a, b) in list {
+                ordered.push((position[&a], position[&b]));
+                ordered.push((position[&b], position[&a]));
+            }
+        }
+        cycle_study(
+            &ds,
+            &extracted,
+            &jobs,
+            &ordered,
+            &variants[0],
+            cycle_study_flips,
+        );
         return;
     }
     for (vi, v) in variants.iter().enumerate() {
@@ -635,4 +660,117 @@ fn global_distortion(a: &PointSet, b: &PointSet, matches: &[Match]) -> f64 {
         }
     }
     sum / count.max(1) as f64
+}
+
+/// Cycle consistency over the collection: every ordered pair of the shapes' classes
+/// gets the 2^flips ZoomOut results of `ZoomOutParams::flips` and the library's pick
+/// among them; then [`ldf::matching::cycle::consistent_picks`] with every other shape as
+/// an intermediate. Prints the study pairs' strict share for the one start, the pair's
+/// own pick, the cycle-consistent pick and the best candidate.
+fn cycle_study(
+    ds: &Dataset,
+    extracted: &[common::pipeline::TestShape],
+    jobs: &[(String, usize, usize)],
+    ordered: &[(usize, usize)],
+    v: &Variant,
+    flips: usize,
+) {
+    use ldf::matching::cycle::{consistent_picks, CycleParams, PairCandidates};
+    use ldf::matching::zoomout::refine_candidates;
+    use std::collections::HashMap;
+    let h = ds.headline;
+    let zoom = ZoomOutParams {
+        flips,
+        ..v.zoomout.clone().unwrap_or_default()
+    };
+    let params = MatchParams {
+        zoomout: None,
+        ..v.params.clone()
+    };
+    let t = Instant::now();
+    // Per ordered pair: the candidates and each one's strict share.
+    let cands: Vec<(ldf::matching::zoomout::Candidates, Vec<f64>)> = ordered
+        .par_iter()
+        .map(|&(x, y)| {
+            let (a, b) = (&extracted[x], &extracted[y]);
+            let (pa, pb) = (a.point_set(v.feature), b.point_set(v.feature));
+            let c = match_points(&pa, &pb, &params)
+                .and_then(|m| refine_candidates(&pa, &pb, &m, &zoom))
+                .unwrap_or_else(|e| panic!("{e}"));
+            let strict = c
+                .results
+                .iter()
+                .map(|m| {
+                    let (s, _, _) = pair_errors_with(ds, a, b, v.feature, |_, _| Ok(m.clone()))
+                        .unwrap_or_else(|e| panic!("{e}"));
+                    fraction(&s, h)
+                })
+                .collect();
+            (c, strict)
+        })
+        .collect();
+    println!(
+        "{} ordered pairs x {} candidates in {:.1} s",
+        ordered.len(),
+        1 << flips,
+        t.elapsed().as_secs_f64()
+    );
+    let index: HashMap<(usize, usize), usize> =
+        ordered.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+    let report = |what: &str, pick: &dyn Fn(usize) -> usize| {
+        let mean = jobs
+            .iter()
+            .map(|(_, x, y)| {
+                let p = index[&(*x, *y)];
+                cands[p].1[pick(p)]
+            })
+            .sum::<f64>()
+            / jobs.len().max(1) as f64;
+        println!("| {what} | {:.1}% |", 100.0 * mean);
+    };
+    report("one start", &|_| 0);
+    report("the pair's own pick (local distortion)", &|p| {
+        cands[p].0.pick
+    });
+    report("best candidate (oracle)", &|p| {
+        let s = &cands[p].1;
+        (0..s.len()).max_by(|&i, &j| s[i].total_cmp(&s[j])).unwrap()
+    });
+    let sets: Vec<_> = extracted.iter().map(|s| s.point_set(v.feature)).collect();
+    let pcs: Vec<PairCandidates> = ordered
+        .iter()
+        .zip(&cands)
+        .map(|(&(from, to), (c, _))| PairCandidates {
+            from,
+            to,
+            results: &c.results,
+            eligible: &c.eligible,
+            // CYCLE_FROM_FIRST=1: start from the unflipped start's result where eligible.
+            pick: if std::env::var("CYCLE_FROM_FIRST").is_ok() && c.eligible[0] {
+                0
+            } else {
+                c.pick
+            },
+        })
+        .collect();
+    let tolerance = std::env::var("CYCLE_TAU")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(CycleParams::default().tolerance);
+    let picks = consistent_picks(
+        &sets,
+        &pcs,
+        &CycleParams {
+            tolerance,
+            ..CycleParams::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    report(
+        &format!(
+            "cycle-consistent pick (changed per round {:?})",
+            picks.changed
+        ),
+        &|p| picks.picks[p],
+    );
 }

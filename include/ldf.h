@@ -274,6 +274,107 @@ typedef struct LdfLgaBofParams {
   void *progress_user_data;
 } LdfLgaBofParams;
 
+// The parameters of the cycle-consistent pick (`ldf_match_collection`).
+typedef struct LdfCycleParams {
+  // Two images agree within this geodesic distance, a fraction of the target shape's
+  // diameter; > 0. Default 0.08.
+  double tolerance;
+  // At most this many rounds (each visits every pair once); >= 1. Default 8.
+  size_t rounds;
+} LdfCycleParams;
+
+// The spectral matcher's parameters (`LdfMatchParams.spectral`); distances in units of
+// each shape's geodesic diameter.
+typedef struct LdfSpectralParams {
+  // Candidates per point of the first shape, its nearest points of the second in
+  // feature space; >= 1. The affinity matrix is `(n x candidates)^2` doubles, at most
+  // `LDF_MAX_SPECTRAL_ASSIGNMENTS` assignments (`LDF_ERR_TOO_LARGE` beyond). Default 4.
+  size_t candidates;
+  // Width of the geodesic consistency term, > 0. Default 0.05.
+  double sigma;
+  // Assignments whose eigenvector entry is below this fraction of the largest are not
+  // taken; in [0, 1). Default 1e-3.
+  double min_confidence;
+  // 1 (default): points left without an assignment take their raw nearest match with
+  // confidence 0, so every point of the first shape has an image. 0: they are left
+  // out.
+  int32_t fill_unmatched;
+} LdfSpectralParams;
+
+// The orientation refinement's parameters (`LdfMatchParams.orientation`): it breaks the
+// left-right ambiguity of intrinsic features by keeping the matches whose matched
+// neighbours turn the same way on both surfaces and re-matching every point by
+// geodesic consistency with those. Distances in units of each shape's diameter.
+typedef struct LdfOrientParams {
+  // Matched neighbours within this distance (on both shapes) enter a match's test;
+  // in (0, 1]. Default 0.25.
+  double radius;
+  // At most this many of them, the nearest; >= 2. Default 20.
+  size_t neighbours;
+  // A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
+  // [-1, 1). Default 0.2.
+  double threshold;
+  // Candidates per point in the re-matching, nearest in feature space; >= 1.
+  // Default 32.
+  size_t candidates;
+  // Width of the consistency term; in (0, 1]. Default 0.05.
+  double sigma;
+  // Rounds of scoring and re-matching (fewer when the matches stop changing).
+  // Default 3.
+  size_t iterations;
+} LdfOrientParams;
+
+// The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
+// dense map between the shapes, seeded by the matches so far, grown in their spectral
+// bases one function at a time from `k_start` to `k_end`.
+typedef struct LdfZoomOutParams {
+  // The basis size of the fit to the seed matches; >= 1. Default 6.
+  size_t k_start;
+  // The final basis size; >= `k_start`, at most the features' basis width (the
+  // model's spectrum size). Default 40.
+  size_t k_end;
+  // Basis functions added per round; >= 1. Default 1.
+  size_t step;
+  // Vertices per shape used in the rounds; >= 1. Default 1000.
+  size_t samples;
+  // 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
+  // starts (the start map's columns 1..=f with their signs flipped every way),
+  // keeping the result whose matches are orientation-consistent and least distort
+  // the local geodesic distances; `2^f` times the cost, and the features need their
+  // geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains up to
+  // 5.5 points on SCAPE but loses about 10 on TOSCA (README, "ZoomOut").
+  size_t flips;
+} LdfZoomOutParams;
+
+// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
+// the defaults.
+typedef struct LdfMatchParams {
+  // `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
+  // does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
+  int32_t method;
+  // Used by `LDF_MATCH_SPECTRAL` only.
+  struct LdfSpectralParams spectral;
+  // 1: refine the method's matches with the orientation test, which breaks the
+  // left-right ambiguity (needs geometry; every point of the first shape then gets
+  // an image, confidence `1 - second / best` of the consistency scores; of the
+  // method's matches and each round's, the map of best consistency among
+  // orientation-consistent matches is returned). 0: no refinement (set it to match
+  // features extracted without geometry by raw or mutual matching). Default 1.
+  int32_t orient;
+  // Used when `orient` is 1.
+  struct LdfOrientParams orientation;
+  // 1: then refine by ZoomOut: every point of the first shape is matched again, to
+  // the point of the second nearest to its image under a smooth dense map seeded by
+  // the matches so far (confidence `1 - d1 / d2` of the spectral embedding
+  // distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
+  // It helps near-isometric pairs only (strict accuracy after the orientation test:
+  // SCAPE +4 to +7 points for LDF and LGA-BoF, TOSCA -1.5 to 0, FAUST across
+  // people -7 to +0.4). 0: no ZoomOut (the default).
+  int32_t zoomout;
+  // Used when `zoomout` is 1.
+  struct LdfZoomOutParams zoomout_params;
+} LdfMatchParams;
+
 // What one epoch of one layer did, passed to `LdfDbnEpochFn`.
 typedef struct LdfDbnEpochReport {
   // The layer being trained, 0-based from the bottom.
@@ -388,98 +489,6 @@ typedef struct LdfGeodesicParams {
   // Passed back to `progress` unchanged.
   void *progress_user_data;
 } LdfGeodesicParams;
-
-// The spectral matcher's parameters (`LdfMatchParams.spectral`); distances in units of
-// each shape's geodesic diameter.
-typedef struct LdfSpectralParams {
-  // Candidates per point of the first shape, its nearest points of the second in
-  // feature space; >= 1. The affinity matrix is `(n x candidates)^2` doubles, at most
-  // `LDF_MAX_SPECTRAL_ASSIGNMENTS` assignments (`LDF_ERR_TOO_LARGE` beyond). Default 4.
-  size_t candidates;
-  // Width of the geodesic consistency term, > 0. Default 0.05.
-  double sigma;
-  // Assignments whose eigenvector entry is below this fraction of the largest are not
-  // taken; in [0, 1). Default 1e-3.
-  double min_confidence;
-  // 1 (default): points left without an assignment take their raw nearest match with
-  // confidence 0, so every point of the first shape has an image. 0: they are left
-  // out.
-  int32_t fill_unmatched;
-} LdfSpectralParams;
-
-// The orientation refinement's parameters (`LdfMatchParams.orientation`): it breaks the
-// left-right ambiguity of intrinsic features by keeping the matches whose matched
-// neighbours turn the same way on both surfaces and re-matching every point by
-// geodesic consistency with those. Distances in units of each shape's diameter.
-typedef struct LdfOrientParams {
-  // Matched neighbours within this distance (on both shapes) enter a match's test;
-  // in (0, 1]. Default 0.25.
-  double radius;
-  // At most this many of them, the nearest; >= 2. Default 20.
-  size_t neighbours;
-  // A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
-  // [-1, 1). Default 0.2.
-  double threshold;
-  // Candidates per point in the re-matching, nearest in feature space; >= 1.
-  // Default 32.
-  size_t candidates;
-  // Width of the consistency term; in (0, 1]. Default 0.05.
-  double sigma;
-  // Rounds of scoring and re-matching (fewer when the matches stop changing).
-  // Default 3.
-  size_t iterations;
-} LdfOrientParams;
-
-// The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
-// dense map between the shapes, seeded by the matches so far, grown in their spectral
-// bases one function at a time from `k_start` to `k_end`.
-typedef struct LdfZoomOutParams {
-  // The basis size of the fit to the seed matches; >= 1. Default 6.
-  size_t k_start;
-  // The final basis size; >= `k_start`, at most the features' basis width (the
-  // model's spectrum size). Default 40.
-  size_t k_end;
-  // Basis functions added per round; >= 1. Default 1.
-  size_t step;
-  // Vertices per shape used in the rounds; >= 1. Default 1000.
-  size_t samples;
-  // 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
-  // starts (the start map's columns 1..=f with their signs flipped every way),
-  // keeping the result whose matches are orientation-consistent and least distort
-  // the local geodesic distances; `2^f` times the cost, and the features need their
-  // geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains up to
-  // 5.5 points on SCAPE but loses about 10 on TOSCA (README, "ZoomOut").
-  size_t flips;
-} LdfZoomOutParams;
-
-// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
-// the defaults.
-typedef struct LdfMatchParams {
-  // `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
-  // does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
-  int32_t method;
-  // Used by `LDF_MATCH_SPECTRAL` only.
-  struct LdfSpectralParams spectral;
-  // 1: refine the method's matches with the orientation test, which breaks the
-  // left-right ambiguity (needs geometry; every point of the first shape then gets
-  // an image, confidence `1 - second / best` of the consistency scores; of the
-  // method's matches and each round's, the map of best consistency among
-  // orientation-consistent matches is returned). 0: no refinement (set it to match
-  // features extracted without geometry by raw or mutual matching). Default 1.
-  int32_t orient;
-  // Used when `orient` is 1.
-  struct LdfOrientParams orientation;
-  // 1: then refine by ZoomOut: every point of the first shape is matched again, to
-  // the point of the second nearest to its image under a smooth dense map seeded by
-  // the matches so far (confidence `1 - d1 / d2` of the spectral embedding
-  // distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
-  // It helps near-isometric pairs only (strict accuracy after the orientation test:
-  // SCAPE +4 to +7 points for LDF and LGA-BoF, TOSCA -1.5 to 0, FAUST across
-  // people -7 to +0.4). 0: no ZoomOut (the default).
-  int32_t zoomout;
-  // Used when `zoomout` is 1.
-  struct LdfZoomOutParams zoomout_params;
-} LdfMatchParams;
 
 // What cleaning did, and the topology of the kept ("working") mesh.
 //
@@ -686,6 +695,37 @@ LdfStatus ldf_mesh_lgabof_descriptors(const struct LdfMesh *mesh,
                                       size_t n_points,
                                       const struct LdfLgaBofParams *params,
                                       float *out);
+
+// Fills `*out` with the defaults (the Rust `CycleParams::default()`). NULL `out`:
+// `LDF_ERR_NULL`.
+LdfStatus ldf_cycle_params_default(struct LdfCycleParams *out);
+
+// Matches `pair_count` ordered pairs of a collection of `count` features (`features`,
+// an array of handles; `pairs`, `2 x pair_count` indices into it, pair `i` from
+// `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults), which must ask for
+// ZoomOut from several starts (`zoomout = 1`, `zoomout_params.flips >= 1`; features
+// extracted with geometry and the basis), then picks each pair's map among the starts'
+// results by agreement with the maps composed through the other shapes (`x -> c -> y`
+// where both are listed), with `cycle` (NULL: the defaults). List the pairs that close
+// such triangles: every ordered pair of a few shapes, or each shape to and from a few
+// hub shapes; a pair in none keeps its own pick. `out` receives `pair_count` new
+// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
+// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
+// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
+// nothing written). Thread-safe; the same result whatever the thread count.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
+// a pair from a shape to itself or listed twice, features of different dimensions or
+// without geometry or basis, ZoomOut off or from one start, any parameter outside its
+// domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
+LdfStatus ldf_match_collection(const struct LdfFeatures *const *features,
+                               size_t count,
+                               const size_t *pairs,
+                               size_t pair_count,
+                               const struct LdfMatchParams *params,
+                               const struct LdfCycleParams *cycle,
+                               LdfProgressFn progress,
+                               void *progress_user_data,
+                               struct LdfMatches **out);
 
 // Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;
 // learning rate 0.1; momentum 0.5 for 5 epochs, then 0.9; weight decay 2e-4; initial

@@ -380,6 +380,22 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     assert!(kept as f64 > 0.95 * n as f64, "{kept} of {n} kept");
 }
 
+/// The SI-HKS at `points` with the geometry and the spectral basis (what ZoomOut needs).
+fn sihks_with_basis(model: &Model, mesh: &Mesh, points: &[u32]) -> Features {
+    model
+        .extract_with(
+            mesh,
+            Some(points),
+            &ExtractParams {
+                kind: FeatureKind::Sihks,
+                geometry: true,
+                basis: true,
+            },
+            &NoProgress,
+        )
+        .unwrap()
+}
+
 /// ZoomOut from several starts ([`ZoomOutParams::flips`]) leaves a *turned* start's
 /// basin: seeds that map the asymmetric tube end for end and round the other way (an
 /// orientation-preserving map, so the orientation test cannot refuse it, and bending
@@ -389,21 +405,10 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
 fn zoomout_from_flipped_starts_undoes_a_turned_start() {
     use ldf::matching::zoomout::{local_distortion, refine, ZoomOutParams};
     let (a, b, model, points) = posed_pair([30.0, -25.0, 20.0]);
-    let with_basis = |m: &Mesh| {
-        model
-            .extract_with(
-                m,
-                Some(&points),
-                &ExtractParams {
-                    kind: FeatureKind::Sihks,
-                    geometry: true,
-                    basis: true,
-                },
-                &NoProgress,
-            )
-            .unwrap()
-    };
-    let (fa, fb) = (with_basis(&a), with_basis(&b));
+    let (fa, fb) = (
+        sihks_with_basis(&model, &a, &points),
+        sihks_with_basis(&model, &b, &points),
+    );
     let (pa, pb) = (fa.point_set(), fb.point_set());
     // Vertex 0 and the last are the poles, then rings of AROUND vertices.
     let last = (RINGS * AROUND + 1) as u32;
@@ -453,6 +458,21 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
     .unwrap();
     let acc_truth = accuracy(&from_truth, &fa, &fb, |v| v, &b);
     assert!(acc_truth > 0.9, "from the truth, 8 starts: {acc_truth:.3}");
+    // The candidates behind that pick (what ldf::matching::cycle picks from): every
+    // start's result, the pick among the eligible ones, and it is refine's answer.
+    let cands = ldf::matching::zoomout::refine_candidates(
+        &pa,
+        &pb,
+        &identity,
+        &ZoomOutParams {
+            flips: 3,
+            ..one.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!((cands.results.len(), cands.eligible.len()), (8, 8));
+    assert!(cands.eligible[cands.pick]);
+    assert_eq!(cands.results[cands.pick], from_truth);
     let single = refine(&pa, &pb, &seeds, &one).unwrap();
     // The turn flips the sign of basis functions beyond the third here (3 flips, 8
     // starts, stay at 3%): all 5 non-constant functions of the start, 32 starts.
@@ -523,4 +543,115 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
     }];
     let range_message = local_distortion(&pa, &pb, &beyond).unwrap_err().to_string();
     assert!(range_message.contains("out of range"), "{range_message}");
+}
+
+/// Cycle-consistent matching over three poses of the asymmetric tube (every ordered
+/// pair, ZoomOut from 32 starts): each map right, the picks settled; a pair started on
+/// a wrong candidate put right by the others; a cancel from the progress callback
+/// stops it with `Cancelled`; matching without several starts, or naming a shape that
+/// is not there, is refused.
+#[test]
+fn cycle_consistent_matching_over_three_tube_poses() {
+    use ldf::matching::cycle::{consistent_picks, match_collection, CycleParams, PairCandidates};
+    use ldf::matching::zoomout::ZoomOutParams;
+    let (a, b, model, points) = posed_pair([30.0, -25.0, 20.0]);
+    let c = tube([-20.0, 35.0, -15.0], &ASYMMETRIC_BUMPS);
+    let meshes = [&a, &b, &c];
+    let features: Vec<Features> = meshes
+        .iter()
+        .map(|m| sihks_with_basis(&model, m, &points))
+        .collect();
+    let sets: Vec<_> = features.iter().map(|f| f.point_set()).collect();
+    let pairs: Vec<(usize, usize)> = (0..3)
+        .flat_map(|x| (0..3).filter(move |&y| y != x).map(move |y| (x, y)))
+        .collect();
+    let params = MatchParams {
+        method: MatchMethod::Raw,
+        orient: Some(OrientParams::default()),
+        zoomout: Some(ZoomOutParams {
+            k_end: 30,
+            samples: 600,
+            flips: 5,
+            ..ZoomOutParams::default()
+        }),
+        ..MatchParams::default()
+    };
+    let found =
+        match_collection(&sets, &pairs, &params, &CycleParams::default(), &NoProgress).unwrap();
+    assert_eq!(found.maps.len(), pairs.len());
+    assert_eq!(found.picks.changed.last(), Some(&0));
+    for (p, &(x, y)) in pairs.iter().enumerate() {
+        assert_eq!(found.candidates[p].results.len(), 32);
+        let acc = accuracy(&found.maps[p], &features[x], &features[y], |v| v, meshes[y]);
+        assert!(acc > 0.9, "{x} -> {y}: {acc:.3}");
+    }
+    // Started from the worst eligible candidate for 0 -> 1, the other two shapes put it
+    // right.
+    let acc_of = |p: usize, k: usize| {
+        let (x, y) = pairs[p];
+        accuracy(
+            &found.candidates[p].results[k],
+            &features[x],
+            &features[y],
+            |v| v,
+            meshes[y],
+        )
+    };
+    let c0 = &found.candidates[0];
+    let worst = (0..c0.results.len())
+        .filter(|&k| c0.eligible[k])
+        .min_by(|&i, &j| acc_of(0, i).total_cmp(&acc_of(0, j)))
+        .unwrap();
+    assert!(acc_of(0, worst) < 0.5);
+    let given: Vec<PairCandidates> = pairs
+        .iter()
+        .zip(&found.candidates)
+        .enumerate()
+        .map(|(p, (&(from, to), c))| PairCandidates {
+            from,
+            to,
+            results: &c.results,
+            eligible: &c.eligible,
+            pick: if p == 0 { worst } else { c.pick },
+        })
+        .collect();
+    let picks = consistent_picks(&sets, &given, &CycleParams::default()).unwrap();
+    assert!(acc_of(0, picks.picks[0]) > 0.9, "{picks:?}");
+    let cancelled = match_collection(
+        &sets,
+        &pairs,
+        &params,
+        &CycleParams::default(),
+        &|_: f64| false,
+    );
+    assert!(
+        matches!(cancelled, Err(ldf::Error::Cancelled(_))),
+        "{cancelled:?}"
+    );
+    let one_start = MatchParams {
+        zoomout: Some(ZoomOutParams::default()),
+        ..params.clone()
+    };
+    let refused = match_collection(
+        &sets,
+        &pairs,
+        &one_start,
+        &CycleParams::default(),
+        &NoProgress,
+    )
+    .unwrap_err();
+    assert!(refused.message().contains("flips"), "{}", refused.message());
+    let refused = match_collection(
+        &sets,
+        &[(0, 3)],
+        &params,
+        &CycleParams::default(),
+        &NoProgress,
+    )
+    .unwrap_err();
+    assert!(
+        refused.message().contains("out of range"),
+        "{}",
+        refused.message()
+    );
 }

@@ -48,7 +48,19 @@ pub struct Options {
     pub model_path: Option<PathBuf>,
     /// `ZoomOutParams::flips` of the ZoomOut rows (0: one start, the library default).
     pub zoomout_flips: usize,
+    /// Hub shapes per class of the cycle-consistency row ([`CYCLE_METHOD`], LDF only);
+    /// 0: no such row.
+    pub cycle_hubs: usize,
 }
+
+/// The collection-level row: spectral + orientation matches, ZoomOut from
+/// [`CYCLE_FLIPS`] sign flips (8 starts), and among each pair's results the one the
+/// other shapes' maps agree with ([`ldf::matching::cycle`]).
+pub const CYCLE_METHOD: &str = "spectral+orient+zoomout+cycle";
+pub const CYCLE_FLIPS: usize = 3;
+/// The feature of that row (LDF): one feature keeps its cost at about that of the
+/// per-pair matching of all three.
+pub const CYCLE_FEATURE: usize = 2;
 
 /// Seconds per stage of one test shape's extraction.
 #[derive(Clone, Copy, Default, Debug)]
@@ -249,6 +261,16 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
             *match_seconds.entry(*m).or_insert(0.0) += s;
         }
     }
+    if opts.cycle_hubs > 0 {
+        let t = Instant::now();
+        let scores = score_cycle(ds, &shapes, &jobs, opts.cycle_hubs, opts.pair_seed)?;
+        for (class, errors) in scores {
+            for (key, e) in errors {
+                tally.add(key, &class, e);
+            }
+        }
+        match_seconds.insert(CYCLE_METHOD, t.elapsed().as_secs_f64());
+    }
     let symmetry = score_symmetry(ds, &shapes, ds.headline);
     if let Some((_, (x, y))) = jobs.first() {
         write_pair(ds, &shapes[*x], &shapes[*y], &opts.out)?;
@@ -405,7 +427,9 @@ fn params(method: &str, zoomout_flips: usize) -> MatchParams {
     }
 }
 
-type PairScores = (Vec<(Key, Vec<f64>)>, [f64; METHODS.len()]);
+/// Per curve, one pair's errors.
+type ClassErrors = Vec<(Key, Vec<f64>)>;
+type PairScores = (ClassErrors, [f64; METHODS.len()]);
 
 /// The geodesic errors (in units of `b`'s diameter), strict and mirror-tolerant, of
 /// matching feature `f` (as [`FEATURES`]) of `a` to `b` with `params`; and whether `b`'s
@@ -487,6 +511,100 @@ fn score_pair(
         }
     }
     Ok((out, secs))
+}
+
+/// The [`CYCLE_METHOD`] row: each class's test shapes matched to and from `hubs` of
+/// them (a seeded draw; all when fewer) and the test pairs themselves, every pair's
+/// candidates from ZoomOut with [`CYCLE_FLIPS`], then the cycle-consistent picks.
+fn score_cycle(
+    ds: &Dataset,
+    shapes: &[TestShape],
+    jobs: &[(String, (usize, usize))],
+    hubs: usize,
+    seed: u64,
+) -> Result<Vec<(String, ClassErrors)>, String> {
+    use ldf::matching::cycle::{match_collection, CycleParams};
+    let f = CYCLE_FEATURE;
+    let mut by_class: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (class, (x, y)) in jobs {
+        for s in [*x, *y] {
+            let list = by_class.entry(class.as_str()).or_default();
+            if !list.contains(&s) {
+                list.push(s);
+            }
+        }
+    }
+    let mut edges: Vec<(usize, usize)> = jobs.iter().map(|(_, p)| *p).collect();
+    for list in by_class.values() {
+        let mut order = list.clone();
+        order.sort();
+        shuffle(&mut order, seed);
+        for &h in order.iter().take(hubs) {
+            for &s in list {
+                if s != h {
+                    edges.push((s, h));
+                    edges.push((h, s));
+                }
+            }
+        }
+    }
+    edges.sort();
+    edges.dedup();
+    let params = MatchParams {
+        zoomout: Some(ZoomOutParams {
+            flips: CYCLE_FLIPS,
+            ..ZoomOutParams::default()
+        }),
+        ..params("spectral+orient", 0)
+    };
+    let sets: Vec<_> = shapes.iter().map(|s| s.features[f].point_set()).collect();
+    println!(
+        "cycle consistency: matching {} pairs ({} hubs per class), ZoomOut from {} starts each",
+        edges.len(),
+        hubs,
+        1 << CYCLE_FLIPS
+    );
+    let b = Bar::new(1000, "cycle consistency: candidate maps");
+    let found = match_collection(
+        &sets,
+        &edges,
+        &params,
+        &CycleParams::default(),
+        &|f: f64| {
+            b.set((1000.0 * f) as u64);
+            true
+        },
+    )
+    .map_err(err)?;
+    b.finish();
+    println!(
+        "cycle consistency: picks changed per round {:?}",
+        found.picks.changed
+    );
+    let at: BTreeMap<(usize, usize), usize> =
+        edges.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+    let mut out = Vec::new();
+    for (class, (x, y)) in jobs {
+        let m = found.maps[at[&(*x, *y)]].clone();
+        let (a, b) = (&shapes[*x], &shapes[*y]);
+        let (strict, tolerant, has_mirror) = pair_errors_with(ds, a, b, f, |_, _| Ok(m.clone()))?;
+        let per_root_area = b.fps.diameter / b.area.sqrt();
+        let mut errors = Vec::new();
+        for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
+            let key = |mirror_tolerant| Key {
+                feature: FEATURES[f],
+                method: CYCLE_METHOD,
+                unit,
+                mirror_tolerant,
+            };
+            errors.push((key(false), strict.iter().map(|e| e * scale).collect()));
+            if has_mirror {
+                errors.push((key(true), tolerant.iter().map(|e| e * scale).collect()));
+            }
+        }
+        out.push((class.clone(), errors));
+    }
+    Ok(out)
 }
 
 /// Symmetry by mutual second-best matches (exclusion radius = `r`), scored on every
@@ -676,13 +794,16 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     .unwrap();
     writeln!(md, "|---|---|---|---|---|---|").unwrap();
     for feature in FEATURES {
-        for method in METHODS {
+        for method in METHODS.into_iter().chain([CYCLE_METHOD]) {
             let key = |m| Key {
                 feature,
                 method,
                 unit: "D",
                 mirror_tolerant: m,
             };
+            if method == CYCLE_METHOD && !r.tally.errors.contains_key(&key(false)) {
+                continue;
+            }
             let tol = if r.tally.errors.contains_key(&key(true)) {
                 format!("{:.1}%", 100.0 * r.tally.at(&key(true), h))
             } else {
@@ -769,8 +890,8 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
             (44.0, 160.0, 44.0),
         ];
         for (hue, feature) in hues.iter().zip(FEATURES) {
-            for method in METHODS {
-                let light = if method.ends_with("zoomout") {
+            for method in METHODS.into_iter().chain([CYCLE_METHOD]) {
+                let light = if method.ends_with("zoomout") || method == CYCLE_METHOD {
                     0.0
                 } else if method.ends_with("orient") {
                     0.25
@@ -846,6 +967,11 @@ pub fn oracle_matches(ds: &Dataset, a: &TestShape, b: &TestShape) -> Vec<Match> 
 }
 
 impl TestShape {
+    /// Feature `f`'s (as [`FEATURES`]) point set.
+    pub fn point_set(&self, f: usize) -> ldf::matching::PointSet<'_> {
+        self.features[f].point_set()
+    }
+
     /// The spectrum's eigenvalues (features extracted with the basis).
     pub fn eigenvalues(&self) -> &[f64] {
         &self.features[2]

@@ -122,6 +122,7 @@ fn main() {
         },
         model_path: None,
         zoomout_flips: 0,
+        cycle_hubs: 0,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

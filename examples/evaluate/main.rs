@@ -13,7 +13,10 @@
 //! `--max-pairs N` (test pairs per class, a seeded draw; default 0 = all),
 //! `--model FILE` (use a trained model), `--epochs N` (DBN epochs per layer),
 //! `--samples N` (feature points per shape; default 400), `--zoomout-flips F` (the
-//! ZoomOut rows from `2^F` starts, `ZoomOutParams::flips`; default 0, one start).
+//! ZoomOut rows from `2^F` starts, `ZoomOutParams::flips`; default 0, one start),
+//! `--cycle H` (adds the row `spectral+orient+zoomout+cycle` for LDF: every test shape
+//! of a class matched to and from `H` hub shapes of it, ZoomOut from 8 starts, each
+//! pair's result picked by cycle consistency, `ldf::matching::cycle`; default 0, off).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -32,9 +35,10 @@ fn main() {
     let mut max_pairs = 0;
     let mut model_path = None;
     let mut zoomout_flips = 0;
+    let mut cycle_hubs = 0;
     let mut params = ModelParams::default();
     let usage = "usage: evaluate [DATASET_DIR] [--out DIR] [--seed S] [--max-pairs N] \
-                 [--model FILE] [--epochs N] [--samples N] [--zoomout-flips F]";
+                 [--model FILE] [--epochs N] [--samples N] [--zoomout-flips F] [--cycle H]";
     while let Some(a) = args.next() {
         let mut value = |name: &str| {
             args.next()
@@ -52,6 +56,7 @@ fn main() {
             "--epochs" => params.dbn.epochs = number(value("--epochs")) as usize,
             "--samples" => params.samples = number(value("--samples")) as usize,
             "--zoomout-flips" => zoomout_flips = number(value("--zoomout-flips")) as usize,
+            "--cycle" => cycle_hubs = number(value("--cycle")) as usize,
             "-h" | "--help" => {
                 println!("{usage}");
                 return;
@@ -77,6 +82,7 @@ fn main() {
         out: out.unwrap_or_else(|| PathBuf::from("eval").join(&ds.name)),
         model_path,
         zoomout_flips,
+        cycle_hubs,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

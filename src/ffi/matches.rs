@@ -165,7 +165,7 @@ fn method_code(m: MatchMethod) -> i32 {
 }
 
 /// The C defaults, built from the Rust ones.
-fn default_params() -> LdfMatchParams {
+pub(super) fn default_params() -> LdfMatchParams {
     let d = MatchParams::default();
     LdfMatchParams {
         method: method_code(d.method),
@@ -177,7 +177,7 @@ fn default_params() -> LdfMatchParams {
     }
 }
 
-fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
+pub(super) fn match_params(p: &LdfMatchParams) -> Result<MatchParams> {
     let method = match p.method {
         LDF_MATCH_RAW => MatchMethod::Raw,
         LDF_MATCH_MUTUAL => MatchMethod::Mutual,
@@ -258,17 +258,26 @@ fn matches_ref<'a>(matches: *const LdfMatches) -> Result<&'a LdfMatches> {
 }
 
 fn hand_out(matches: Vec<Match>, source: &[u32], target: &[u32], out: *mut *mut LdfMatches) {
+    // SAFETY: `out` was checked non-NULL and aligned before any work.
+    unsafe { *out = boxed_matches(matches, source, target) };
+}
+
+/// A new `LdfMatches` handle, the vertices in the callers' numbering.
+pub(super) fn boxed_matches(
+    matches: Vec<Match>,
+    source: &[u32],
+    target: &[u32],
+) -> *mut LdfMatches {
     let boxed = Box::new(LdfMatches {
         magic: LIVE,
         source_vertices: matches.iter().map(|m| source[m.source as usize]).collect(),
         target_vertices: matches.iter().map(|m| target[m.target as usize]).collect(),
         matches,
     });
-    // SAFETY: `out` was checked non-NULL and aligned before any work.
-    unsafe { *out = Box::into_raw(boxed) };
+    Box::into_raw(boxed)
 }
 
-fn need_geometry(f: &LdfFeatures, name: &str, what: &str) -> Result<()> {
+pub(super) fn need_geometry(f: &LdfFeatures, name: &str, what: &str) -> Result<()> {
     if f.features.has_geometry() {
         return Ok(());
     }

@@ -13,6 +13,7 @@
 
 mod args;
 pub mod codebook;
+pub mod collection;
 pub mod dbn;
 pub mod features;
 pub mod geodesic;

@@ -4,13 +4,16 @@
 //! (mutual second-best matches on one shape), [`orient`] (a refinement that breaks
 //! the left-right ambiguity by the surfaces' orientation), and [`zoomout`] (a refinement
 //! through a smooth dense map in the shapes' spectral bases). [`match_points`] runs the
-//! method [`MatchParams`] names, then the refinements it asks for.
+//! method [`MatchParams`] names, then the refinements it asks for. Over a collection
+//! of shapes, [`cycle`] picks each pair's map among ZoomOut's candidates by agreement
+//! with the maps composed through the other shapes.
 //!
 //! Inputs are plain matrices, so any per-point feature works (LDF, LGA-BoF, SI-HKS):
 //! `features` row-major `n x dim` `f32`, and for the geometric terms the `n x n`
 //! geodesic distances between a shape's feature points with the shape's diameter, so
 //! every parameter is scale-free (in units of `D`).
 
+pub mod cycle;
 pub mod orient;
 pub mod raw;
 pub mod spectral;

@@ -473,13 +473,42 @@ fn nearest_checked(
 /// `b`), then every point of `a` matched to the point of `b` nearest in the final
 /// map's spectral embedding, with confidence `1 - d_1 / d_2` (squared embedding
 /// distances to the nearest and the second nearest point of `b`). Both point sets need
-/// their [`super::Surface`].
+/// their [`super::Surface`]. With [`ZoomOutParams::flips`], the pick among the starts'
+/// results ([`refine_candidates`]).
 pub fn refine(
     a: &PointSet,
     b: &PointSet,
     matches: &[Match],
     params: &ZoomOutParams,
 ) -> Result<Vec<Match>> {
+    let mut c = refine_candidates(a, b, matches, params)?;
+    Ok(c.results.swap_remove(c.pick))
+}
+
+/// What ZoomOut from several starts found: every start's result, which of them keep
+/// the orientation on the whole (the pool a pick is made from), and the pick.
+#[derive(Clone, Debug)]
+pub struct Candidates {
+    /// Per start (the start map with the signs of its columns `1..=flips` flipped as
+    /// the bits of the start's index say), the final matches.
+    pub results: Vec<Vec<Match>>,
+    /// Per start: whether its result may be picked (a positive mean orientation score;
+    /// every start when none has one).
+    pub eligible: Vec<bool>,
+    /// Among the eligible results the least distorted ([`local_distortion`]), the
+    /// unflipped start kept unless another is more than [`REPLACE_MARGIN`] less so.
+    pub pick: usize,
+}
+
+/// [`refine`], returning every start's result and the pick among them (one result,
+/// picked, when `flips = 0`): the candidates a collection-level pick
+/// ([`super::cycle`]) chooses from.
+pub fn refine_candidates(
+    a: &PointSet,
+    b: &PointSet,
+    matches: &[Match],
+    params: &ZoomOutParams,
+) -> Result<Candidates> {
     let (Some(sa), Some(sb)) = (a.surface, b.surface) else {
         return Err(Error::InvalidArgument(
             "ZoomOut needs both shapes' spectral bases".into(),
@@ -527,7 +556,11 @@ pub fn refine(
         Ok(point_matches(near))
     };
     if params.flips == 0 {
-        return grown(start);
+        return Ok(Candidates {
+            results: vec![grown(start)?],
+            eligible: vec![true],
+            pick: 0,
+        });
     }
     // Every start is grown in turn (each ZoomOut is parallel inside); the first of equal
     // scores wins, so the pick does not depend on the thread count.
@@ -549,9 +582,8 @@ pub fn refine(
     // Among the orientation-consistent results (all, when none is), the least distorted,
     // the first of equals.
     let any_consistent = results.iter().any(|r| r.0);
-    let pool: Vec<usize> = (0..results.len())
-        .filter(|&i| results[i].0 || !any_consistent)
-        .collect();
+    let eligible: Vec<bool> = results.iter().map(|r| r.0 || !any_consistent).collect();
+    let pool: Vec<usize> = (0..results.len()).filter(|&i| eligible[i]).collect();
     let mut best = pool[0];
     for &i in &pool[1..] {
         if results[i].1 < results[best].1 {
@@ -564,7 +596,11 @@ pub fn refine(
     if pool[0] == 0 && results[best].1 >= (1.0 - REPLACE_MARGIN) * results[0].1 {
         best = 0;
     }
-    Ok(results.swap_remove(best).2)
+    Ok(Candidates {
+        results: results.into_iter().map(|r| r.2).collect(),
+        eligible,
+        pick: best,
+    })
 }
 
 /// Matches from each point's nearest and second-nearest candidate, with confidence

@@ -495,6 +495,40 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
     EXPECT_ERR(ldf_symmetry(a, 0.08, NULL), LDF_ERR_NULL, "out");
     CHECK(untouched == SENTINEL);
 
+    /* Matching over a collection: refusals with a reason, nothing written. */
+    {
+        const LdfFeatures *two[2];
+        const LdfFeatures *dead[2];
+        size_t pairs[4] = {0, 1, 1, 0};
+        size_t far[2] = {0, 2};
+        LdfMatches *outs[2];
+        LdfCycleParams cp;
+        LdfMatchParams zp;
+        two[0] = a;
+        two[1] = b;
+        dead[0] = a;
+        dead[1] = (const LdfFeatures *)fake;
+        CHECK(ldf_cycle_params_default(&cp) == LDF_OK && cp.tolerance == 0.08 && cp.rounds == 8);
+        EXPECT_ERR(ldf_cycle_params_default(NULL), LDF_ERR_NULL, "out");
+        CHECK(ldf_match_params_default(&zp) == LDF_OK);
+        zp.zoomout = 1;
+        zp.zoomout_params.flips = 2;
+        outs[0] = outs[1] = (LdfMatches *)SENTINEL;
+        EXPECT_ERR(ldf_match_collection(NULL, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_NULL, "features");
+        EXPECT_ERR(ldf_match_collection(two, 2, NULL, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_NULL, "pairs");
+        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, NULL), LDF_ERR_NULL, "out");
+        EXPECT_ERR(ldf_match_collection(dead, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "live");
+        EXPECT_ERR(ldf_match_collection(two, 2, far, 1, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "out of range");
+        /* Features without the basis: ZoomOut cannot run. */
+        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "bases");
+        zp.zoomout_params.flips = 0;
+        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "flips");
+        zp.zoomout_params.flips = 2;
+        cp.tolerance = -1.0;
+        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "tolerance");
+        CHECK(outs[0] == (LdfMatches *)SENTINEL && outs[1] == (LdfMatches *)SENTINEL);
+    }
+
     ldf_matches_free(NULL);
     ldf_features_free(a_sihks);
     ldf_features_free(b_plain);

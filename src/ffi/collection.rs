@@ -1,0 +1,124 @@
+//! Matching over a collection of shapes (`ldf_match_collection`): each listed pair's
+//! map picked among ZoomOut's candidates by cycle consistency with the others
+//! (`crate::matching::cycle`).
+
+use std::ffi::c_void;
+
+use super::args::{read_params, slice, slice_mut};
+use super::features::features_ref;
+use super::matches::{boxed_matches, default_params, match_params, need_geometry, LdfMatches};
+use super::progress::{LdfProgressFn, Watched};
+use super::status::{guard, guard_here, LdfStatus};
+use crate::error::{Error, Result};
+use crate::matching::cycle::{match_collection, CycleParams};
+
+/// The parameters of the cycle-consistent pick (`ldf_match_collection`).
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct LdfCycleParams {
+    /// Two images agree within this geodesic distance, a fraction of the target shape's
+    /// diameter; > 0. Default 0.08.
+    pub tolerance: f64,
+    /// At most this many rounds (each visits every pair once); >= 1. Default 8.
+    pub rounds: usize,
+}
+
+fn default_cycle() -> LdfCycleParams {
+    let d = CycleParams::default();
+    LdfCycleParams {
+        tolerance: d.tolerance,
+        rounds: d.rounds,
+    }
+}
+
+/// Fills `*out` with the defaults (the Rust `CycleParams::default()`). NULL `out`:
+/// `LDF_ERR_NULL`.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_cycle_params_default(out: *mut LdfCycleParams) -> LdfStatus {
+    guard_here(|| {
+        // SAFETY: checked non-NULL and aligned; the caller promises it is writable.
+        unsafe { slice_mut(out, 1, "out")?[0] = default_cycle() };
+        Ok(())
+    })
+}
+
+/// Matches `pair_count` ordered pairs of a collection of `count` features (`features`,
+/// an array of handles; `pairs`, `2 x pair_count` indices into it, pair `i` from
+/// `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults), which must ask for
+/// ZoomOut from several starts (`zoomout = 1`, `zoomout_params.flips >= 1`; features
+/// extracted with geometry and the basis), then picks each pair's map among the starts'
+/// results by agreement with the maps composed through the other shapes (`x -> c -> y`
+/// where both are listed), with `cycle` (NULL: the defaults). List the pairs that close
+/// such triangles: every ordered pair of a few shapes, or each shape to and from a few
+/// hub shapes; a pair in none keeps its own pick. `out` receives `pair_count` new
+/// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
+/// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
+/// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
+/// nothing written). Thread-safe; the same result whatever the thread count.
+/// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
+/// a pair from a shape to itself or listed twice, features of different dimensions or
+/// without geometry or basis, ZoomOut off or from one start, any parameter outside its
+/// domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_match_collection(
+    features: *const *const super::features::LdfFeatures,
+    count: usize,
+    pairs: *const usize,
+    pair_count: usize,
+    params: *const super::matches::LdfMatchParams,
+    cycle: *const LdfCycleParams,
+    progress: LdfProgressFn,
+    progress_user_data: *mut c_void,
+    out: *mut *mut LdfMatches,
+) -> LdfStatus {
+    guard(|| {
+        // SAFETY: the caller promises `pair_count` writable pointers, or NULL.
+        let out = unsafe { slice_mut(out, pair_count, "out")? };
+        // SAFETY: the caller promises `count` handles and `2 x pair_count` indices.
+        let handles = unsafe { slice(features, count, "features")? };
+        let flat = unsafe {
+            slice(
+                pairs,
+                pair_count.checked_mul(2).ok_or_else(|| {
+                    Error::InvalidArgument(format!("pair_count {pair_count} is absurd"))
+                })?,
+                "pairs",
+            )?
+        };
+        let shapes = handles
+            .iter()
+            .enumerate()
+            .map(|(i, &f)| {
+                let name = format!("features[{i}]");
+                let f = features_ref(f, &name)?;
+                need_geometry(f, &name, "cycle-consistent matching")?;
+                Ok(f)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let list: Vec<(usize, usize)> = flat.chunks_exact(2).map(|p| (p[0], p[1])).collect();
+        // SAFETY: the caller promises a params struct or NULL.
+        let p = unsafe { read_params(params, default_params())? };
+        let mp = match_params(&p)?;
+        // SAFETY: as above.
+        let c = unsafe { read_params(cycle, default_cycle())? };
+        let sets: Vec<_> = shapes.iter().map(|f| f.features.point_set()).collect();
+        let watched = Watched::new(progress, progress_user_data);
+        let found = watched.finish(
+            match_collection(
+                &sets,
+                &list,
+                &mp,
+                &CycleParams {
+                    tolerance: c.tolerance,
+                    rounds: c.rounds,
+                },
+                &watched,
+            ),
+            "cycle-consistent matching",
+        )?;
+        for ((slot, m), &(x, y)) in out.iter_mut().zip(found.maps).zip(&list) {
+            *slot = boxed_matches(m, &shapes[x].input_vertices, &shapes[y].input_vertices);
+        }
+        Ok(())
+    })
+}
