@@ -20,7 +20,8 @@
 //! class) gets the 2^F ZoomOut results and the library's pick among them, then picks by
 //! cycle consistency (`ldf::matching::cycle`'s rule, here with every other shape as an
 //! intermediate); prints the study pairs' strict share for the one start, the pick,
-//! each round and the best candidate (`CYCLE_TAU`: the agreement radius, default 0.08).
+//! and the best candidate (`CYCLE_TAU`: the agreement radius, default 0.08;
+//! `CYCLE_FROM_FIRST=1`: the rounds start from the unflipped start's results).
 //! `--zo-study F`: for the first variant, ZoomOut from its start map with the signs of
 //! the map's columns 1..=F flipped every way (2^F starts), one line per start: pair,
 //! start, strict share, mean orientation score, `|C^T C - I|_F`, geodesic quality, the

@@ -13,11 +13,11 @@
 //! SCAPE, LDF, spectral + orientation matches, ZoomOut from 8 starts
 //! (`examples/evaluate --cycle 8`: the 100 test pairs and each of the 36 test shapes
 //! to and from 8 hubs, 562 maps): 89.0% of the matches within 0.08 D, against 79.3%
-//! from one start. A first version, which updated every pair at once from the previous
-//! round's picks, gave 88.6% there with 27 picks still flipping after 8 rounds, and on
-//! 40 pairs of 12 shapes with every ordered pair computed (`match_study
-//! --cycle-study 3`) 95.0% against 89.5% for the pairs' own picks (96.8% for the best
-//! candidate of each).
+//! from one start (a first version, which updated every pair at once from the previous
+//! round's picks, gave 88.6% there with 27 picks still flipping after 8 rounds). On 40
+//! pairs of 12 shapes with every ordered pair computed (`match_study --cycle-study 3`,
+//! LDF raw + orientation): 95.0% against 89.5% for the pairs' own picks and 77.7% for
+//! one start (96.8% for the best candidate of each), settled in 3 rounds.
 //!
 //! # What it cannot do
 //!
@@ -25,9 +25,11 @@
 //! of one shape is turned, the compositions agree with them, and they stay; and the
 //! rounds start from the pairs' own picks, so where those are wrong as often as right
 //! the cycles can settle on wrong maps. On TOSCA (`evaluate --cycle 8`) it gives 83.0%
-//! within 0.125 D against 92.4% from one start: the 8-start picks it starts from are
-//! right in 83% there, and it gains on some classes (victoria 71 -> 97%) and loses on
-//! others (michael 95 -> 54%). It needs
+//! within 0.125 D against 92.4% from one start, gaining on some classes (victoria 71 ->
+//! 97%) and losing on others (michael 95 -> 54%); started from the one-start results
+//! (`match_study --cycle-study`, every ordered pair) it falls from 92.1% to 77.2%:
+//! among poses that far from isometric, wrong candidates agree with each other more
+//! than the right ones do. It is for near-isometric collections. It needs
 //! the candidates of the pairs that close cycles (`x -> c` and `c -> y` for the pair
 //! `x -> y`); the caller decides which pairs to compute (every ordered pair, or each
 //! shape to and from a few hub shapes).
