@@ -69,8 +69,10 @@ fn tubes_are_closed_outward_and_bend_near_isometrically() {
     }
 }
 
-/// Features whose values do not matter: the orientation test reads geometry only.
-fn geometry_of(mesh: &Mesh, points: &[u32], model: &Model) -> Features {
+/// The SI-HKS at `points` with the geometry, and with the spectral basis (what ZoomOut
+/// needs) when `basis`. (Where only the geometry is read, as by the orientation test,
+/// the feature values do not matter.)
+fn sihks_at(mesh: &Mesh, points: &[u32], model: &Model, basis: bool) -> Features {
     model
         .extract_with(
             mesh,
@@ -78,7 +80,7 @@ fn geometry_of(mesh: &Mesh, points: &[u32], model: &Model) -> Features {
             &ExtractParams {
                 kind: FeatureKind::Sihks,
                 geometry: true,
-                basis: false,
+                basis,
             },
             &NoProgress,
         )
@@ -155,11 +157,11 @@ fn orientation_scores_tell_a_reflection_from_a_bend() {
     let mirror = reflected(&bent);
     let model = Model::train(&[&a], &small_params(), &NoProgress).unwrap();
     let points = a.farthest_points(120, 0).unwrap();
-    let fa = geometry_of(&a, &points, &model);
+    let fa = sihks_at(&a, &points, &model, false);
     let identity = identity(points.len());
     let params = OrientParams::default();
     for (other, sign) in [(&bent, 1.0), (&mirror, -1.0)] {
-        let fb = geometry_of(other, &points, &model);
+        let fb = sihks_at(other, &points, &model, false);
         let s = orientation_scores(&fa.point_set(), &fb.point_set(), &identity, &params);
         let mean = s.iter().sum::<f64>() / s.len() as f64;
         let agree = s.iter().filter(|&&x| x * sign > 0.5).count() as f64 / s.len() as f64;
@@ -358,8 +360,8 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     let (a, b, model, points) = posed_pair([30.0, -20.0, 25.0]);
     let n = points.len();
     let (mut fa, mut fb) = (
-        geometry_of(&a, &points, &model),
-        geometry_of(&b, &points, &model),
+        sihks_at(&a, &points, &model, false),
+        sihks_at(&b, &points, &model, false),
     );
     // One feature each: point i of `a` sits next to point (i + n/2) mod n of `b`.
     fa.dim = 1;
@@ -380,22 +382,6 @@ fn refinement_never_returns_a_map_worse_than_its_input() {
     assert!(kept as f64 > 0.95 * n as f64, "{kept} of {n} kept");
 }
 
-/// The SI-HKS at `points` with the geometry and the spectral basis (what ZoomOut needs).
-fn sihks_with_basis(model: &Model, mesh: &Mesh, points: &[u32]) -> Features {
-    model
-        .extract_with(
-            mesh,
-            Some(points),
-            &ExtractParams {
-                kind: FeatureKind::Sihks,
-                geometry: true,
-                basis: true,
-            },
-            &NoProgress,
-        )
-        .unwrap()
-}
-
 /// ZoomOut from several starts ([`ZoomOutParams::flips`]) leaves a *turned* start's
 /// basin: seeds that map the asymmetric tube end for end and round the other way (an
 /// orientation-preserving map, so the orientation test cannot refuse it, and bending
@@ -406,8 +392,8 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
     use ldf::matching::zoomout::{local_distortion, refine, ZoomOutParams};
     let (a, b, model, points) = posed_pair([30.0, -25.0, 20.0]);
     let (fa, fb) = (
-        sihks_with_basis(&model, &a, &points),
-        sihks_with_basis(&model, &b, &points),
+        sihks_at(&a, &points, &model, true),
+        sihks_at(&b, &points, &model, true),
     );
     let (pa, pb) = (fa.point_set(), fb.point_set());
     // Vertex 0 and the last are the poles, then rings of AROUND vertices.
@@ -445,31 +431,17 @@ fn zoomout_from_flipped_starts_undoes_a_turned_start() {
         flips: 0,
         ..ZoomOutParams::default()
     };
+    let eight = ZoomOutParams {
+        flips: 3,
+        ..one.clone()
+    };
     // From right seeds, several starts keep the right map.
-    let from_truth = refine(
-        &pa,
-        &pb,
-        &identity,
-        &ZoomOutParams {
-            flips: 3,
-            ..one.clone()
-        },
-    )
-    .unwrap();
+    let from_truth = refine(&pa, &pb, &identity, &eight).unwrap();
     let acc_truth = accuracy(&from_truth, &fa, &fb, |v| v, &b);
     assert!(acc_truth > 0.9, "from the truth, 8 starts: {acc_truth:.3}");
     // The candidates behind that pick (what ldf::matching::cycle picks from): every
     // start's result, the pick among the eligible ones, and it is refine's answer.
-    let cands = ldf::matching::zoomout::refine_candidates(
-        &pa,
-        &pb,
-        &identity,
-        &ZoomOutParams {
-            flips: 3,
-            ..one.clone()
-        },
-    )
-    .unwrap();
+    let cands = ldf::matching::zoomout::refine_candidates(&pa, &pb, &identity, &eight).unwrap();
     assert_eq!((cands.results.len(), cands.eligible.len()), (8, 8));
     assert!(cands.eligible[cands.pick]);
     assert_eq!(cands.results[cands.pick], from_truth);
@@ -559,7 +531,7 @@ fn cycle_consistent_matching_over_three_tube_poses() {
     let meshes = [&a, &b, &c];
     let features: Vec<Features> = meshes
         .iter()
-        .map(|m| sihks_with_basis(&model, m, &points))
+        .map(|m| sihks_at(m, &points, &model, true))
         .collect();
     let sets: Vec<_> = features.iter().map(|f| f.point_set()).collect();
     let pairs: Vec<(usize, usize)> = (0..3)

@@ -493,24 +493,37 @@ fn score_pair(
     for (f, feature) in FEATURES.iter().enumerate() {
         for (m, method) in METHODS.iter().enumerate() {
             let t = Instant::now();
-            let (strict, tolerant, has_mirror) =
-                pair_errors(ds, a, b, f, &params(method, zoomout_flips))?;
+            let errors = pair_errors(ds, a, b, f, &params(method, zoomout_flips))?;
             secs[m] += t.elapsed().as_secs_f64();
-            for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
-                let key = |mirror_tolerant| Key {
-                    feature,
-                    method,
-                    unit,
-                    mirror_tolerant,
-                };
-                out.push((key(false), strict.iter().map(|e| e * scale).collect()));
-                if has_mirror {
-                    out.push((key(true), tolerant.iter().map(|e| e * scale).collect()));
-                }
-            }
+            out.extend(curves_of(feature, method, errors, per_root_area));
         }
     }
     Ok((out, secs))
+}
+
+/// One pair's errors (strict, mirror-tolerant, whether there is a mirror map) as the
+/// curves' entries, in units of the diameter and of sqrt(area) (`per_root_area`: the
+/// diameter over sqrt(area)).
+fn curves_of(
+    feature: &'static str,
+    method: &'static str,
+    (strict, tolerant, has_mirror): (Vec<f64>, Vec<f64>, bool),
+    per_root_area: f64,
+) -> ClassErrors {
+    let mut out = Vec::new();
+    for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
+        let key = |mirror_tolerant| Key {
+            feature,
+            method,
+            unit,
+            mirror_tolerant,
+        };
+        out.push((key(false), strict.iter().map(|e| e * scale).collect()));
+        if has_mirror {
+            out.push((key(true), tolerant.iter().map(|e| e * scale).collect()));
+        }
+    }
+    out
 }
 
 /// The [`CYCLE_METHOD`] row: each class's test shapes matched to and from `hubs` of
@@ -587,22 +600,12 @@ fn score_cycle(
     for (class, (x, y)) in jobs {
         let m = found.maps[at[&(*x, *y)]].clone();
         let (a, b) = (&shapes[*x], &shapes[*y]);
-        let (strict, tolerant, has_mirror) = pair_errors_with(ds, a, b, f, |_, _| Ok(m.clone()))?;
+        let errors = pair_errors_with(ds, a, b, f, |_, _| Ok(m.clone()))?;
         let per_root_area = b.fps.diameter / b.area.sqrt();
-        let mut errors = Vec::new();
-        for (unit, scale) in [("D", 1.0), ("sqrtA", per_root_area)] {
-            let key = |mirror_tolerant| Key {
-                feature: FEATURES[f],
-                method: CYCLE_METHOD,
-                unit,
-                mirror_tolerant,
-            };
-            errors.push((key(false), strict.iter().map(|e| e * scale).collect()));
-            if has_mirror {
-                errors.push((key(true), tolerant.iter().map(|e| e * scale).collect()));
-            }
-        }
-        out.push((class.clone(), errors));
+        out.push((
+            class.clone(),
+            curves_of(FEATURES[f], CYCLE_METHOD, errors, per_root_area),
+        ));
     }
     Ok(out)
 }

@@ -146,28 +146,14 @@ pub fn match_collection(
         Some(z) if z.flips > 0 => z.clone(),
         _ => {
             return Err(Error::InvalidArgument(
-                "cycle consistency picks among ZoomOut's starts: MatchParams.zoomout with                  flips >= 1"
+                "cycle consistency picks among ZoomOut's starts: MatchParams.zoomout with \
+                 flips >= 1"
                     .into(),
             ))
         }
     };
-    // The pairs' own checks of consistent_picks, before the costly part.
-    let mut seen = std::collections::HashSet::with_capacity(pairs.len());
-    for (p, &(x, y)) in pairs.iter().enumerate() {
-        let what = format!("pair {p} ({x} -> {y})");
-        if x >= shapes.len() || y >= shapes.len() {
-            return Err(Error::InvalidArgument(format!(
-                "{what}: shape index out of range ({} shapes)",
-                shapes.len()
-            )));
-        }
-        if x == y {
-            return Err(Error::InvalidArgument(format!("{what}: a shape to itself")));
-        }
-        if !seen.insert((x, y)) {
-            return Err(Error::InvalidArgument(format!("{what}: given twice")));
-        }
-    }
+    // consistent_picks' own check of the pairs, before the costly part.
+    pair_index(shapes.len(), pairs)?;
     let before = MatchParams {
         zoomout: None,
         ..params.clone()
@@ -209,6 +195,27 @@ pub fn match_collection(
     })
 }
 
+/// Each ordered pair's position in `pairs`, once every pair is checked: shapes in
+/// `0..shapes`, not a shape to itself, not given twice.
+fn pair_index(shapes: usize, pairs: &[(usize, usize)]) -> Result<HashMap<(usize, usize), usize>> {
+    let mut index = HashMap::with_capacity(pairs.len());
+    for (p, &(x, y)) in pairs.iter().enumerate() {
+        let what = format!("pair {p} ({x} -> {y})");
+        if x >= shapes || y >= shapes {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: shape index out of range ({shapes} shapes)"
+            )));
+        }
+        if x == y {
+            return Err(Error::InvalidArgument(format!("{what}: a shape to itself")));
+        }
+        if index.insert((x, y), p).is_some() {
+            return Err(Error::InvalidArgument(format!("{what}: given twice")));
+        }
+    }
+    Ok(index)
+}
+
 /// Picks each pair's candidate by cycle consistency (see the module docs). `shapes`
 /// give each shape's point distances and diameter; `pairs` name shapes by index into
 /// it, each ordered pair at most once.
@@ -222,23 +229,12 @@ pub fn consistent_picks(
         s.validate(&format!("shape {i}"), true)?;
     }
     let points = |s: usize| shapes[s].len();
-    let mut index: HashMap<(usize, usize), usize> = HashMap::with_capacity(pairs.len());
+    let ends: Vec<(usize, usize)> = pairs.iter().map(|pc| (pc.from, pc.to)).collect();
+    let index = pair_index(shapes.len(), &ends)?;
     // Per pair, per candidate: the image of every point of `from` (u32::MAX: none).
     let mut images: Vec<Vec<Vec<u32>>> = Vec::with_capacity(pairs.len());
     for (p, pc) in pairs.iter().enumerate() {
         let what = format!("pair {p} ({} -> {})", pc.from, pc.to);
-        if pc.from >= shapes.len() || pc.to >= shapes.len() {
-            return Err(Error::InvalidArgument(format!(
-                "{what}: shape index out of range ({} shapes)",
-                shapes.len()
-            )));
-        }
-        if pc.from == pc.to {
-            return Err(Error::InvalidArgument(format!("{what}: a shape to itself")));
-        }
-        if index.insert((pc.from, pc.to), p).is_some() {
-            return Err(Error::InvalidArgument(format!("{what}: given twice")));
-        }
         if pc.results.is_empty() || pc.eligible.len() != pc.results.len() {
             return Err(Error::InvalidArgument(format!(
                 "{what}: {} candidates, {} eligibility flags (at least one candidate, one \
@@ -448,7 +444,8 @@ mod tests {
     fn an_ineligible_candidate_is_never_picked() {
         let (shapes, pairs) = collection(4, |x, _| (x == 0) as usize);
         let results = [map(0), map(N / 2), map(3)];
-        // The right map ineligible: the pairs keep the turned one or take the turned one.
+        // The right map ineligible: a start on it is refused, and from the turned map
+        // no pair moves to it, however well it agrees.
         let picks = run(&shapes, &pairs, &results, &[false, true, true]);
         assert!(picks.is_err(), "picks start on an ineligible candidate");
         let (shapes, pairs) = collection(4, |_, _| 1);
