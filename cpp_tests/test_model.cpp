@@ -344,8 +344,22 @@ int main(int, char** argv) {
     };
     const size_t to_itself[2] = {1, 1};
     refused_collection(to_itself, 1, "itself", "a shape matched to itself");
+    cp.vote_rounds = LDF_MAX_VOTE_ROUNDS + 1;
+    refused_collection(pairs, 2, "vote_rounds", "more rounds of the vote than the most");
+    cp.vote_rounds = 1;
+    // From one start: each pair's own map, ldf_match's.
     mp.zoomout_params.flips = 0;
-    refused_collection(pairs, 2, "flips", "the collection call without several ZoomOut starts");
+    LdfMatches* one[2] = {nullptr, nullptr};
+    CHECK_OK(ldf_match_collection(both, 2, pairs, 2, &mp, &cp, nullptr, nullptr, one));
+    MatchesPtr one_forward(one[0]), one_backward(one[1]);
+    LdfMatches* one_single_raw = nullptr;
+    CHECK_OK(ldf_match(za.get(), zb.get(), &mp, &one_single_raw));
+    MatchesPtr one_single(one_single_raw);
+    CHECK(ldf_matches_count(one_forward.get()) == n && ldf_matches_count(one_single.get()) == n,
+          "one start: every point matched");
+    CHECK_OK(ldf_matches_get(one_forward.get(), s1.data(), d1.data(), c1.data(), n));
+    CHECK_OK(ldf_matches_get(one_single.get(), s2.data(), d2.data(), c2.data(), n));
+    CHECK(s1 == s2 && d1 == d2, "one start: the collection's map is the pair's own");
     mp.zoomout_params.flips = 3;
   }
   mp.zoomout_params.flips = 7;

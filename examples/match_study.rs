@@ -774,4 +774,37 @@ fn cycle_study(
         ),
         &|p| picks.picks[p],
     );
+    let picked: Vec<Vec<ldf::matching::Match>> = cands
+        .iter()
+        .zip(&picks.picks)
+        .map(|((c, _), &k)| c.results[k].clone())
+        .collect();
+    for rounds in 1..=3 {
+        let voted = ldf::matching::cycle::vote_maps(
+            &sets,
+            ordered,
+            &picked,
+            &CycleParams {
+                tolerance,
+                ..CycleParams::default()
+            },
+            rounds,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mean = jobs
+            .iter()
+            .map(|(_, x, y)| {
+                let p = index[&(*x, *y)];
+                let (a, b) = (&extracted[*x], &extracted[*y]);
+                let (s, _, _) = pair_errors_with(ds, a, b, v.feature, |_, _| Ok(voted[p].clone()))
+                    .unwrap_or_else(|e| panic!("{e}"));
+                fraction(&s, h)
+            })
+            .sum::<f64>()
+            / jobs.len().max(1) as f64;
+        println!(
+            "| cycle pick, then {rounds} rounds of the pointwise vote | {:.1}% |",
+            100.0 * mean
+        );
+    }
 }

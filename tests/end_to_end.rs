@@ -554,6 +554,11 @@ fn cycle_consistent_matching_over_three_tube_poses() {
     assert_eq!(found.picks.changed.last(), Some(&0));
     for (p, &(x, y)) in pairs.iter().enumerate() {
         assert_eq!(found.candidates[p].results.len(), 32);
+        // One shape between: two images per point, too few for the vote to change one.
+        assert_eq!(
+            found.maps[p], found.candidates[p].results[found.picks.picks[p]],
+            "{x} -> {y}"
+        );
         let acc = accuracy(&found.maps[p], &features[x], &features[y], |v| v, meshes[y]);
         assert!(acc > 0.9, "{x} -> {y}: {acc:.3}");
     }
@@ -604,15 +609,21 @@ fn cycle_consistent_matching_over_three_tube_poses() {
         zoomout: Some(ZoomOutParams::default()),
         ..params.clone()
     };
-    let refused = match_collection(
+    // From one start: each pair's own map (the vote then has too few images here).
+    let single = match_collection(
         &sets,
         &pairs,
         &one_start,
         &CycleParams::default(),
         &NoProgress,
     )
-    .unwrap_err();
-    assert!(refused.message().contains("flips"), "{}", refused.message());
+    .unwrap();
+    for (p, &(x, y)) in pairs.iter().enumerate() {
+        let own = match_points(&sets[x], &sets[y], &one_start).unwrap();
+        assert_eq!(single.maps[p], own, "{x} -> {y}");
+        assert_eq!(single.candidates[p].results.len(), 1);
+    }
+    assert_eq!(single.picks.picks, vec![0; pairs.len()]);
     let refused = match_collection(
         &sets,
         &[(0, 3)],

@@ -57,6 +57,13 @@ pub struct Options {
 /// [`CYCLE_FLIPS`] sign flips (8 starts), and among each pair's results the one the
 /// other shapes' maps agree with ([`ldf::matching::cycle`]).
 pub const CYCLE_METHOD: &str = "spectral+orient+zoomout+cycle";
+/// The same maps after one round of the pointwise vote through the others
+/// ([`ldf::matching::cycle::vote_maps`], the library's default).
+pub const VOTE_METHOD: &str = "spectral+orient+zoomout+cycle+vote";
+/// The vote on the one-start maps instead (no cycle pick among the starts).
+pub const VOTE_FIRST_METHOD: &str = "spectral+orient+zoomout+vote";
+/// The collection rows, in the table's order.
+const COLLECTION_METHODS: [&str; 3] = [VOTE_FIRST_METHOD, CYCLE_METHOD, VOTE_METHOD];
 pub const CYCLE_FLIPS: usize = 3;
 /// The feature of that row (LDF): one feature keeps its cost at about that of the
 /// per-pair matching of all three.
@@ -526,9 +533,10 @@ fn curves_of(
     out
 }
 
-/// The [`CYCLE_METHOD`] row: each class's test shapes matched to and from `hubs` of
-/// them (a seeded draw; all when fewer) and the test pairs themselves, every pair's
-/// candidates from ZoomOut with [`CYCLE_FLIPS`], then the cycle-consistent picks.
+/// The collection rows ([`COLLECTION_METHODS`]): each class's test shapes matched to
+/// and from `hubs` of them (a seeded draw; all when fewer) and the test pairs
+/// themselves, every pair's candidates from ZoomOut with [`CYCLE_FLIPS`], then the
+/// cycle-consistent picks, and the vote on them or on the one-start maps.
 fn score_cycle(
     ds: &Dataset,
     shapes: &[TestShape],
@@ -536,7 +544,7 @@ fn score_cycle(
     hubs: usize,
     seed: u64,
 ) -> Result<Vec<(String, ClassErrors)>, String> {
-    use ldf::matching::cycle::{match_collection, CycleParams};
+    use ldf::matching::cycle::{match_collection, vote_maps, CycleParams};
     let f = CYCLE_FEATURE;
     let mut by_class: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (class, (x, y)) in jobs {
@@ -594,18 +602,32 @@ fn score_cycle(
         "cycle consistency: picks changed per round {:?}",
         found.picks.changed
     );
+    // The vote on each pair's unflipped start instead (ZoomOut from one start).
+    let first: Vec<Vec<ldf::matching::Match>> = found
+        .candidates
+        .iter()
+        .map(|c| c.results[0].clone())
+        .collect();
+    let first_voted = vote_maps(&sets, &edges, &first, &CycleParams::default(), 1).map_err(err)?;
     let at: BTreeMap<(usize, usize), usize> =
         edges.iter().enumerate().map(|(i, &p)| (p, i)).collect();
     let mut out = Vec::new();
     for (class, (x, y)) in jobs {
-        let m = found.maps[at[&(*x, *y)]].clone();
+        let p = at[&(*x, *y)];
+        let picked = &found.candidates[p].results[found.picks.picks[p]];
         let (a, b) = (&shapes[*x], &shapes[*y]);
-        let errors = pair_errors_with(ds, a, b, f, |_, _| Ok(m.clone()))?;
         let per_root_area = b.fps.diameter / b.area.sqrt();
-        out.push((
-            class.clone(),
-            curves_of(FEATURES[f], CYCLE_METHOD, errors, per_root_area),
-        ));
+        for (method, m) in [
+            (VOTE_FIRST_METHOD, &first_voted[p]),
+            (CYCLE_METHOD, picked),
+            (VOTE_METHOD, &found.maps[p]),
+        ] {
+            let errors = pair_errors_with(ds, a, b, f, |_, _| Ok(m.clone()))?;
+            out.push((
+                class.clone(),
+                curves_of(FEATURES[f], method, errors, per_root_area),
+            ));
+        }
     }
     Ok(out)
 }
@@ -797,14 +819,14 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     .unwrap();
     writeln!(md, "|---|---|---|---|---|---|").unwrap();
     for feature in FEATURES {
-        for method in METHODS.into_iter().chain([CYCLE_METHOD]) {
+        for method in METHODS.into_iter().chain(COLLECTION_METHODS) {
             let key = |m| Key {
                 feature,
                 method,
                 unit: "D",
                 mirror_tolerant: m,
             };
-            if method == CYCLE_METHOD && !r.tally.errors.contains_key(&key(false)) {
+            if !METHODS.contains(&method) && !r.tally.errors.contains_key(&key(false)) {
                 continue;
             }
             let tol = if r.tally.errors.contains_key(&key(true)) {
@@ -893,8 +915,8 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
             (44.0, 160.0, 44.0),
         ];
         for (hue, feature) in hues.iter().zip(FEATURES) {
-            for method in METHODS.into_iter().chain([CYCLE_METHOD]) {
-                let light = if method.ends_with("zoomout") || method == CYCLE_METHOD {
+            for method in METHODS.into_iter().chain(COLLECTION_METHODS) {
+                let light = if method.contains("zoomout") {
                     0.0
                 } else if method.ends_with("orient") {
                     0.25
@@ -916,7 +938,11 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
                     label: format!("{feature} {method}"),
                     points: thresholds().zip(all).collect(),
                     colour: (mix(hue.0), mix(hue.1), mix(hue.2)),
-                    width: if method.starts_with("spectral") { 3 } else { 1 },
+                    width: match method {
+                        VOTE_METHOD => 5,
+                        m if m.starts_with("spectral") => 3,
+                        _ => 1,
+                    },
                 });
             }
         }

@@ -14,9 +14,12 @@
 //! `--model FILE` (use a trained model), `--epochs N` (DBN epochs per layer),
 //! `--samples N` (feature points per shape; default 400), `--zoomout-flips F` (the
 //! ZoomOut rows from `2^F` starts, `ZoomOutParams::flips`; default 0, one start),
-//! `--cycle H` (adds the row `spectral+orient+zoomout+cycle` for LDF: every test shape
-//! of a class matched to and from `H` hub shapes of it, ZoomOut from 8 starts, each
-//! pair's result picked by cycle consistency, `ldf::matching::cycle`; default 0, off).
+//! `--cycle H` (adds three collection rows for LDF: every test shape of a class matched
+//! to and from `H` hub shapes of it, ZoomOut from 8 starts; `+cycle`, each pair's
+//! result picked by cycle consistency, `ldf::matching::cycle`; `+cycle+vote`, those
+//! maps after a round of the pointwise vote through the other shapes, what
+//! `match_collection` returns by default; `spectral+orient+zoomout+vote`, the vote on
+//! the one-start maps instead; default 0, off).
 
 #[path = "../common/mod.rs"]
 mod common;

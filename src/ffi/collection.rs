@@ -21,13 +21,23 @@ pub struct LdfCycleParams {
     pub tolerance: f64,
     /// At most this many rounds (each visits every pair once); >= 1. Default 8.
     pub rounds: usize,
+    /// Rounds of the pointwise vote after the picks: each point of `x` takes, among its
+    /// images directly and through every listed `x -> c -> y`, the one most agree with
+    /// (the direct one on ties; kept where fewer than three are known). 0: none, the
+    /// picked maps as they are. At most `LDF_MAX_VOTE_ROUNDS`. Default 1.
+    pub vote_rounds: usize,
 }
+
+/// The most rounds of the pointwise vote (`LdfCycleParams.vote_rounds`).
+// A literal, so cbindgen can emit it; a test ties it to the Rust constant.
+pub const LDF_MAX_VOTE_ROUNDS: usize = 16;
 
 fn default_cycle() -> LdfCycleParams {
     let d = CycleParams::default();
     LdfCycleParams {
         tolerance: d.tolerance,
         rounds: d.rounds,
+        vote_rounds: d.vote_rounds,
     }
 }
 
@@ -44,21 +54,26 @@ pub unsafe extern "C" fn ldf_cycle_params_default(out: *mut LdfCycleParams) -> L
 
 /// Matches `pair_count` ordered pairs of a collection of `count` features (`features`,
 /// an array of handles; `pairs`, `2 x pair_count` indices into it, pair `i` from
-/// `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults), which must ask for
-/// ZoomOut from several starts (`zoomout = 1`, `zoomout_params.flips >= 1`; features
-/// extracted with geometry and the basis), then picks each pair's map among the starts'
-/// results by agreement with the maps composed through the other shapes (`x -> c -> y`
-/// where both are listed), with `cycle` (NULL: the defaults). List the pairs that close
-/// such triangles: every ordered pair of a few shapes, or each shape to and from a few
-/// hub shapes; a pair in none keeps its own pick. `out` receives `pair_count` new
+/// `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults; features extracted
+/// with geometry). With ZoomOut from several starts (`zoomout = 1`,
+/// `zoomout_params.flips >= 1`, features extracted with the basis) it picks each pair's
+/// map among the starts' results by agreement with the maps composed through the other
+/// shapes (`x -> c -> y` where both are listed), with `cycle` (NULL: the defaults);
+/// otherwise each pair has its one map. Then `cycle.vote_rounds` rounds of a pointwise
+/// vote through the same triangles correct the maps point by point (two points may
+/// then share an image). List the pairs that close such triangles: every ordered pair
+/// of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
+/// its own map. The picks suit near-isometric collections (SCAPE: 79.3% -> 89.0%
+/// within 0.08 D, 92.4% with the vote); on TOSCA they harm, and one start with the
+/// vote is better (92.4% -> 93.7% within 0.125 D; README, "Evaluation"). `out` receives `pair_count` new
 /// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
 /// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
 /// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
 /// nothing written). Thread-safe; the same result whatever the thread count.
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
 /// a pair from a shape to itself or listed twice, features of different dimensions or
-/// without geometry or basis, ZoomOut off or from one start, any parameter outside its
-/// domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
+/// without geometry, without the basis where ZoomOut is asked for, any parameter outside
+/// its domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_match_collection(
     features: *const *const super::features::LdfFeatures,
@@ -111,6 +126,7 @@ pub unsafe extern "C" fn ldf_match_collection(
                 &CycleParams {
                     tolerance: c.tolerance,
                     rounds: c.rounds,
+                    vote_rounds: c.vote_rounds,
                 },
                 &watched,
             ),
@@ -121,4 +137,20 @@ pub unsafe extern "C" fn ldf_match_collection(
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_c_defaults_are_the_rust_defaults() {
+        let c = default_cycle();
+        let d = CycleParams::default();
+        assert_eq!(
+            (c.tolerance, c.rounds, c.vote_rounds),
+            (d.tolerance, d.rounds, d.vote_rounds)
+        );
+        assert_eq!(LDF_MAX_VOTE_ROUNDS, crate::matching::cycle::MAX_VOTE_ROUNDS);
+    }
 }

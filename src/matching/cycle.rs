@@ -10,14 +10,20 @@
 //! keeps the surface's orientation and nearly every geodesic distance). Other shapes
 //! can: when most maps of the collection are right, the compositions through them
 //! mostly give the right map, and a turned candidate disagrees with every one of them.
+//! Then a pointwise vote ([`vote_maps`], one round by default) corrects what the
+//! picked map still gets wrong on a part (a limb taken for its mirror, errors just
+//! above the tolerance): each point takes, among its direct image and its images
+//! through the other shapes, the one most of them agree with.
 //! SCAPE, LDF, spectral + orientation matches, ZoomOut from 8 starts
 //! (`examples/evaluate --cycle 8`: the 100 test pairs and each of the 36 test shapes
-//! to and from 8 hubs, 562 maps): 89.0% of the matches within 0.08 D, against 79.3%
-//! from one start (a first version, which updated every pair at once from the previous
-//! round's picks, gave 88.6% there with 27 picks still flipping after 8 rounds). On 40
-//! pairs of 12 shapes with every ordered pair computed (`match_study --cycle-study 3`,
-//! LDF raw + orientation): 95.0% against 89.5% for the pairs' own picks and 77.7% for
-//! one start (96.8% for the best candidate of each), settled in 3 rounds.
+//! to and from 8 hubs, 562 maps): 89.0% of the matches within 0.08 D with the picks,
+//! **92.4%** after the vote, against 79.3% from one start (a first version of the
+//! picks, which updated every pair at once from the previous round's picks, gave 88.6%
+//! there with 27 picks still flipping after 8 rounds). On 40 pairs of 12 shapes with
+//! every ordered pair computed (`match_study --cycle-study 3`, LDF raw + orientation):
+//! picks 95.0% against 89.5% for the pairs' own picks and 77.7% for one start (96.8%
+//! for the best candidate of each), settled in 3 rounds; after the vote 99.7% (the
+//! same after 1, 2 or 3 rounds of it).
 //!
 //! # What it cannot do
 //!
@@ -29,7 +35,10 @@
 //! 97%) and losing on others (michael 95 -> 54%); started from the one-start results
 //! (`match_study --cycle-study`, every ordered pair) it falls from 92.1% to 77.2%:
 //! among poses that far from isometric, wrong candidates agree with each other more
-//! than the right ones do. It is for near-isometric collections. It needs
+//! than the right ones do. It is for near-isometric collections; on the others,
+//! match from one start and let the vote alone correct the maps ([`match_collection`]
+//! without several starts: TOSCA 92.4% -> 93.7%, with the picks and the vote 83.9%).
+//! The vote needs at least two shapes between `x` and `y` (three images). It needs
 //! the candidates of the pairs that close cycles (`x -> c` and `c -> y` for the pair
 //! `x -> y`); the caller decides which pairs to compute (every ordered pair, or each
 //! shape to and from a few hub shapes).
@@ -44,8 +53,11 @@
 //! ties), with the others' current picks. A change raises the total score of all
 //! triangles, so the rounds end: when a round changes nothing (or after `rounds`).
 //! (Updating all pairs at once, from the previous round's picks, does not settle: on
-//! SCAPE 27 of 562 picks still flipped back and forth after 8 rounds.) Deterministic,
-//! the same whatever the thread count.
+//! SCAPE 27 of 562 picks still flipped back and forth after 8 rounds.) Then the vote,
+//! through the same triangles: a point of `x` has the image of the direct map and one
+//! per triangle, `second(first(p))`; with at least three, it takes the one within
+//! `tolerance` of the most others (the direct one on ties). Every pair votes at once
+//! from the previous round's maps. Deterministic, the same whatever the thread count.
 
 use std::collections::HashMap;
 
@@ -64,7 +76,14 @@ pub struct CycleParams {
     pub tolerance: f64,
     /// At most this many rounds (each visits every pair once). Default 8.
     pub rounds: usize,
+    /// [`match_collection`] only: rounds of [`vote_maps`] after the picks (0: none, the
+    /// picked candidates as they are). Default 1; at most [`MAX_VOTE_ROUNDS`].
+    pub vote_rounds: usize,
 }
+
+/// The most rounds of [`vote_maps`] [`CycleParams::vote_rounds`] takes (each is cheap,
+/// but the votes settle in one or two).
+pub const MAX_VOTE_ROUNDS: usize = 16;
 
 impl CycleParams {
     /// `tolerance` a positive number, `rounds` at least 1.
@@ -81,6 +100,12 @@ impl CycleParams {
                 "cycle consistency: rounds must be at least 1".into(),
             ));
         }
+        if self.vote_rounds > MAX_VOTE_ROUNDS {
+            return Err(Error::InvalidArgument(format!(
+                "cycle consistency: vote_rounds {} is above {MAX_VOTE_ROUNDS}",
+                self.vote_rounds
+            )));
+        }
         Ok(())
     }
 }
@@ -90,6 +115,7 @@ impl Default for CycleParams {
         CycleParams {
             tolerance: 0.08,
             rounds: 8,
+            vote_rounds: 1,
         }
     }
 }
@@ -119,21 +145,25 @@ pub struct Picks {
 /// The maps of a collection's pairs ([`match_collection`]).
 #[derive(Clone, Debug)]
 pub struct CollectionMaps {
-    /// Per pair (in the order given), the picked candidate's matches.
+    /// Per pair (in the order given), its map: the picked candidate's matches, after
+    /// [`CycleParams::vote_rounds`] rounds of [`vote_maps`].
     pub maps: Vec<Vec<Match>>,
-    /// Per pair, ZoomOut's candidates and the pair's own pick.
+    /// Per pair, ZoomOut's candidates and the pair's own pick (without several
+    /// starts: the pair's one map).
     pub candidates: Vec<Candidates>,
-    /// The cycle-consistent picks.
+    /// The cycle-consistent picks (without several starts: all 0, no rounds).
     pub picks: Picks,
 }
 
-/// Matches every ordered pair of `pairs` (indices into `shapes`) by `params`, keeping
-/// all of ZoomOut's candidates (`params.zoomout` with `flips >= 1`), then picks each
-/// pair's map by [`consistent_picks`]. `pairs` should close triangles (`x -> c`,
-/// `c -> y` beside `x -> y`): every ordered pair of a few shapes, or each shape to and
-/// from a few hub shapes; a pair in no triangle keeps its own pick. In parallel over
-/// pairs; the same result whatever the thread count. `progress` hears the share of
-/// pairs matched (the picks take a moment after), and may cancel.
+/// Matches every ordered pair of `pairs` (indices into `shapes`) by `params`, then,
+/// with ZoomOut from several starts (`params.zoomout` with `flips >= 1`), keeps all of
+/// its candidates and picks each pair's map by [`consistent_picks`]; otherwise each
+/// pair has its one map (the picks are then trivial). Then [`CycleParams::vote_rounds`]
+/// rounds of [`vote_maps`]. `pairs` should close triangles (`x -> c`, `c -> y` beside
+/// `x -> y`): every ordered pair of a few shapes, or each shape to and from a few hub
+/// shapes; a pair in no triangle keeps its own map. In parallel over pairs; the same
+/// result whatever the thread count. `progress` hears the share of pairs matched (the
+/// picks and votes take a moment after), and may cancel.
 pub fn match_collection(
     shapes: &[PointSet],
     pairs: &[(usize, usize)],
@@ -142,20 +172,20 @@ pub fn match_collection(
     progress: &dyn Progress,
 ) -> Result<CollectionMaps> {
     cycle.validate()?;
-    let zoom = match &params.zoomout {
-        Some(z) if z.flips > 0 => z.clone(),
-        _ => {
-            return Err(Error::InvalidArgument(
-                "cycle consistency picks among ZoomOut's starts: MatchParams.zoomout with \
-                 flips >= 1"
-                    .into(),
-            ))
-        }
-    };
-    // consistent_picks' own check of the pairs, before the costly part.
+    let zoom = params.zoomout.clone().filter(|z| z.flips > 0);
+    // consistent_picks' and vote_maps' own checks, before the costly part.
     pair_index(shapes.len(), pairs)?;
+    if cycle.vote_rounds > 0 {
+        for (i, s) in shapes.iter().enumerate() {
+            s.validate(&format!("shape {i}"), true)?;
+        }
+    }
     let before = MatchParams {
-        zoomout: None,
+        zoomout: if zoom.is_some() {
+            None
+        } else {
+            params.zoomout.clone()
+        },
         ..params.clone()
     };
     let tracker = Tracker::new(progress);
@@ -165,7 +195,15 @@ pub fn match_collection(
         .map(|&(x, y)| {
             tracker.check("cycle-consistent matching")?;
             let (a, b) = (&shapes[x], &shapes[y]);
-            let c = refine_candidates(a, b, &match_points(a, b, &before)?, &zoom)?;
+            let m = match_points(a, b, &before)?;
+            let c = match &zoom {
+                Some(z) => refine_candidates(a, b, &m, z)?,
+                None => Candidates {
+                    results: vec![m],
+                    eligible: vec![true],
+                    pick: 0,
+                },
+            };
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             tracker.report(n as f64 / pairs.len() as f64);
             Ok(c)
@@ -182,12 +220,23 @@ pub fn match_collection(
             pick: c.pick,
         })
         .collect();
-    let picks = consistent_picks(shapes, &given, cycle)?;
-    let maps = candidates
+    let picks = if zoom.is_some() {
+        consistent_picks(shapes, &given, cycle)?
+    } else {
+        Picks {
+            picks: vec![0; pairs.len()],
+            changed: Vec::new(),
+        }
+    };
+    let picked: Vec<Vec<Match>> = candidates
         .iter()
         .zip(&picks.picks)
         .map(|(c, &k)| c.results[k].clone())
         .collect();
+    let maps = match cycle.vote_rounds {
+        0 => picked,
+        r => vote_maps(shapes, pairs, &picked, cycle, r)?,
+    };
     Ok(CollectionMaps {
         maps,
         candidates,
@@ -214,6 +263,46 @@ fn pair_index(shapes: usize, pairs: &[(usize, usize)]) -> Result<HashMap<(usize,
         }
     }
     Ok(index)
+}
+
+/// The image of every point of a map's first shape (`u32::MAX`: none), once the
+/// matches are checked against the shapes' point counts `na` and `nb`.
+fn images_of(matches: &[Match], na: usize, nb: usize, what: &str) -> Result<Vec<u32>> {
+    let mut img = vec![u32::MAX; na];
+    for m in matches {
+        let (s, t) = (m.source as usize, m.target as usize);
+        if s >= na || t >= nb {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: match {s} -> {t} out of range ({na} and {nb} points)"
+            )));
+        }
+        if img[s] != u32::MAX {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: point {s} matched twice"
+            )));
+        }
+        img[s] = m.target;
+    }
+    Ok(img)
+}
+
+/// Every triangle `x -> c -> y` whose three maps are among `pairs`, as their positions
+/// `[direct x -> y, first x -> c, second c -> y]`, in the order of the direct pairs
+/// and then of `c`.
+fn triangles_of(
+    shapes: usize,
+    pairs: &[(usize, usize)],
+    index: &HashMap<(usize, usize), usize>,
+) -> Vec<[usize; 3]> {
+    let mut triangles = Vec::new();
+    for (d, &(x, y)) in pairs.iter().enumerate() {
+        for c in 0..shapes {
+            if let (Some(&f), Some(&s)) = (index.get(&(x, c)), index.get(&(c, y))) {
+                triangles.push([d, f, s]);
+            }
+        }
+    }
+    triangles
 }
 
 /// Picks each pair's candidate by cycle consistency (see the module docs). `shapes`
@@ -250,38 +339,15 @@ pub fn consistent_picks(
             )));
         }
         let (na, nb) = (points(pc.from), points(pc.to));
-        let mut per = Vec::with_capacity(pc.results.len());
-        for (k, matches) in pc.results.iter().enumerate() {
-            let mut img = vec![u32::MAX; na];
-            for m in matches {
-                let (s, t) = (m.source as usize, m.target as usize);
-                if s >= na || t >= nb {
-                    return Err(Error::InvalidArgument(format!(
-                        "{what}, candidate {k}: match {s} -> {t} out of range ({na} and {nb} \
-                         points)"
-                    )));
-                }
-                if img[s] != u32::MAX {
-                    return Err(Error::InvalidArgument(format!(
-                        "{what}, candidate {k}: point {s} matched twice"
-                    )));
-                }
-                img[s] = m.target;
-            }
-            per.push(img);
-        }
+        let per = pc
+            .results
+            .iter()
+            .enumerate()
+            .map(|(k, matches)| images_of(matches, na, nb, &format!("{what}, candidate {k}")))
+            .collect::<Result<Vec<_>>>()?;
         images.push(per);
     }
-    // Every triangle x -> c -> y whose three maps are given, as the pairs
-    // [direct x -> y, first x -> c, second c -> y]; per pair, the triangles it is in.
-    let mut triangles: Vec<[usize; 3]> = Vec::new();
-    for (d, pc) in pairs.iter().enumerate() {
-        for c in 0..shapes.len() {
-            if let (Some(&f), Some(&s)) = (index.get(&(pc.from, c)), index.get(&(c, pc.to))) {
-                triangles.push([d, f, s]);
-            }
-        }
-    }
+    let triangles = triangles_of(shapes.len(), &ends, &index);
     let mut member: Vec<Vec<usize>> = vec![Vec::new(); pairs.len()];
     for (t, tri) in triangles.iter().enumerate() {
         for &p in tri {
@@ -350,6 +416,138 @@ pub fn consistent_picks(
         }
     }
     Ok(Picks { picks, changed })
+}
+
+/// Corrects the maps of a collection point by point: each point of `x` in the map
+/// `x -> y` takes, among its direct image and its images through every other shape
+/// whose maps close a triangle (`x -> c -> y`), the one most of them agree with
+/// (within `params.tolerance` of `y`'s diameter; the direct image on ties, and kept
+/// where fewer than three images are known). `rounds` rounds, each from the previous
+/// round's maps (all pairs at once, so the same whatever the order and thread count).
+/// A voted match's confidence becomes the share of images that agree with it (the
+/// others keep theirs). `maps[i]` is
+/// pair `pairs[i]`'s map, each point of its first shape at most once; the result may
+/// send two points to one.
+///
+/// Why: after [`consistent_picks`] a pair's map can still be wrong on a part (a limb
+/// taken for its mirror, an error just above the tolerance) where most maps composed
+/// through the others are right there.
+pub fn vote_maps(
+    shapes: &[PointSet],
+    pairs: &[(usize, usize)],
+    maps: &[Vec<Match>],
+    params: &CycleParams,
+    rounds: usize,
+) -> Result<Vec<Vec<Match>>> {
+    params.validate()?;
+    for (i, s) in shapes.iter().enumerate() {
+        s.validate(&format!("shape {i}"), true)?;
+    }
+    let index = pair_index(shapes.len(), pairs)?;
+    if maps.len() != pairs.len() {
+        return Err(Error::InvalidArgument(format!(
+            "map voting: {} maps for {} pairs (one each)",
+            maps.len(),
+            pairs.len()
+        )));
+    }
+    let mut images = pairs
+        .iter()
+        .zip(maps)
+        .enumerate()
+        .map(|(p, (&(x, y), m))| {
+            images_of(
+                m,
+                shapes[x].len(),
+                shapes[y].len(),
+                &format!("pair {p} ({x} -> {y})"),
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let triangles = triangles_of(shapes.len(), pairs, &index);
+    let mut through: Vec<Vec<(usize, usize)>> = vec![Vec::new(); pairs.len()];
+    for t in &triangles {
+        through[t[0]].push((t[1], t[2]));
+    }
+    // The given confidences, for the points the votes leave alone.
+    let mut confidence: Vec<Vec<f64>> = images
+        .iter()
+        .zip(maps)
+        .map(|(img, m)| {
+            let mut c = vec![0.0; img.len()];
+            for x in m {
+                c[x.source as usize] = x.confidence;
+            }
+            c
+        })
+        .collect();
+    for _ in 0..rounds {
+        let next: Vec<(Vec<u32>, Vec<f64>)> = (0..pairs.len())
+            .into_par_iter()
+            .map(|d| {
+                let end = &shapes[pairs[d].1];
+                let (nb, within) = (end.len(), params.tolerance * end.diameter);
+                let mut img = images[d].clone();
+                let mut conf = confidence[d].clone();
+                let mut votes = Vec::with_capacity(through[d].len() + 1);
+                for (p, slot) in img.iter_mut().enumerate() {
+                    votes.clear();
+                    votes.push(*slot);
+                    for &(f, s) in &through[d] {
+                        let j = images[f][p];
+                        votes.push(if j == u32::MAX {
+                            j
+                        } else {
+                            images[s][j as usize]
+                        });
+                    }
+                    votes.retain(|&v| v != u32::MAX);
+                    if votes.len() < 3 {
+                        continue;
+                    }
+                    let support = |v: u32| {
+                        votes
+                            .iter()
+                            .filter(|&&u| end.distances[v as usize * nb + u as usize] <= within)
+                            .count()
+                    };
+                    // The direct image first, so that it wins ties.
+                    let (mut best, mut most) = (votes[0], 0);
+                    if *slot == u32::MAX {
+                        most = 1; // a point the map left out: taken only when two agree
+                    }
+                    for &v in &votes {
+                        let n = support(v);
+                        if n > most {
+                            (best, most) = (v, n);
+                        }
+                    }
+                    if most >= 2 || *slot != u32::MAX {
+                        *slot = best;
+                        conf[p] = support(best) as f64 / votes.len() as f64;
+                    }
+                }
+                (img, conf)
+            })
+            .collect();
+        (images, confidence) = next.into_iter().unzip();
+    }
+    Ok(images
+        .iter()
+        .zip(&confidence)
+        .map(|(img, conf)| {
+            img.iter()
+                .zip(conf)
+                .enumerate()
+                .filter(|(_, (&t, _))| t != u32::MAX)
+                .map(|(s, (&t, &c))| Match {
+                    source: s as u32,
+                    target: t,
+                    confidence: c,
+                })
+                .collect()
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -481,6 +679,139 @@ mod tests {
         assert_eq!(one, on(3));
         // Shifted by one point: within the tolerance of the right map, so as good.
         assert!(one.picks.iter().all(|&p| p == 0 || p == 2), "{one:?}");
+    }
+
+    /// Shapes, ordered pairs, a map per pair.
+    type Mapped = (Vec<PointSet<'static>>, Vec<(usize, usize)>, Vec<Vec<Match>>);
+
+    /// Every ordered pair of `k` rings mapped by `map(0)` (right), but for those that
+    /// `change` edits.
+    fn right_maps(k: usize, change: impl Fn(usize, usize, &mut Vec<Match>)) -> Mapped {
+        let (shapes, pairs) = collection(k, |_, _| 0);
+        let ends: Vec<(usize, usize)> = pairs.iter().map(|p| (p.0, p.1)).collect();
+        let maps = ends
+            .iter()
+            .map(|&(x, y)| {
+                let mut m = map(0);
+                change(x, y, &mut m);
+                m
+            })
+            .collect();
+        (shapes, ends, maps)
+    }
+
+    fn target_of(m: &[Match], s: u32) -> Option<u32> {
+        m.iter().find(|x| x.source == s).map(|x| x.target)
+    }
+
+    #[test]
+    fn a_part_wrong_in_one_map_is_voted_right() {
+        // Points 0..6 of 0 -> 1 sent half a ring away (a limb taken for its mirror);
+        // point 9 left out.
+        let (shapes, pairs, maps) = right_maps(5, |x, y, m| {
+            if (x, y) == (0, 1) {
+                for t in &mut m[..6] {
+                    t.target = (t.target + N as u32 / 2) % N as u32;
+                }
+                m.remove(9);
+            }
+        });
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1))
+                .unwrap()
+        };
+        let voted = on(1);
+        assert_eq!(voted, on(3));
+        let wrong = pairs.iter().position(|&p| p == (0, 1)).unwrap();
+        for (p, m) in voted.iter().enumerate() {
+            assert_eq!(m.len(), N, "pair {:?}", pairs[p]);
+            for s in 0..N as u32 {
+                assert_eq!(target_of(m, s), Some(s), "pair {:?}, point {s}", pairs[p]);
+            }
+        }
+        // The corrected points: the 3 shapes between against the direct image; the
+        // filled one: the 3 images through them.
+        let conf = |s: u32| {
+            voted[wrong]
+                .iter()
+                .find(|x| x.source == s)
+                .unwrap()
+                .confidence
+        };
+        assert_eq!(conf(0), 0.75);
+        assert_eq!(conf(9), 1.0);
+        assert_eq!(conf(12), 1.0);
+        // More rounds change no image once every map is right (only the confidences,
+        // every image now agreeing); none gives the maps back.
+        let targets = |maps: &[Vec<Match>]| -> Vec<Vec<(u32, u32)>> {
+            maps.iter()
+                .map(|m| m.iter().map(|x| (x.source, x.target)).collect())
+                .collect()
+        };
+        let three = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 3).unwrap();
+        assert_eq!(targets(&three), targets(&voted));
+        assert!(three.iter().flatten().all(|x| x.confidence == 1.0));
+        let none = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 0).unwrap();
+        assert_eq!(none[wrong].len(), N - 1);
+        assert_eq!(target_of(&none[wrong], 0), Some(N as u32 / 2));
+    }
+
+    #[test]
+    fn ties_and_too_few_images_keep_the_direct_one() {
+        // Four rings: 0 -> 1's point 0 has three images (direct, through 2, through 3),
+        // all different: a tie, the direct one stays.
+        let (shapes, pairs, maps) = right_maps(4, |x, y, m| match (x, y) {
+            (0, 1) => m[0].target = 5,
+            (0, 2) => m[0].target = 10,
+            _ => {}
+        });
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        let p01 = pairs.iter().position(|&p| p == (0, 1)).unwrap();
+        assert_eq!(target_of(&voted[p01], 0), Some(5));
+        // Three rings: one image through the other shape, two in all: nothing changes.
+        let (shapes, pairs, maps) = right_maps(3, |x, y, m| {
+            if (x, y) == (0, 1) {
+                m[0].target = 5;
+            }
+        });
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        assert_eq!(voted, maps);
+    }
+
+    #[test]
+    fn bad_maps_are_refused_with_a_reason() {
+        let (shapes, pairs, maps) = right_maps(3, |_, _, _| {});
+        let params = CycleParams::default();
+        let with = |edit: &dyn Fn(&mut Vec<Vec<Match>>)| {
+            let mut m = maps.clone();
+            edit(&mut m);
+            vote_maps(&shapes, &pairs, &m, &params, 1)
+                .unwrap_err()
+                .message()
+                .to_string()
+        };
+        assert!(with(&|m| {
+            m.pop();
+        })
+        .contains("one each"));
+        assert!(with(&|m| m[2][4].target = N as u32).contains("out of range"));
+        assert!(with(&|m| m[1][4].source = 3).contains("matched twice"));
+        let e = vote_maps(&shapes, &[(0, 0)], &maps[..1], &params, 1).unwrap_err();
+        assert!(e.message().contains("itself"), "{}", e.message());
+        let absurd = CycleParams {
+            vote_rounds: MAX_VOTE_ROUNDS + 1,
+            ..params.clone()
+        };
+        let e = vote_maps(&shapes, &pairs, &maps, &absurd, 1).unwrap_err();
+        assert!(e.message().contains("vote_rounds"), "{}", e.message());
+        let f = vec![0.0f32; N];
+        let bare = [PointSet::new(&f, 1), PointSet::new(&f, 1)];
+        let e = vote_maps(&bare, &[(0, 1)], &maps[..1], &params, 1).unwrap_err();
+        assert!(e.message().contains("distances"), "{}", e.message());
     }
 
     #[test]

@@ -508,7 +508,7 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
         two[1] = b;
         dead[0] = a;
         dead[1] = (const LdfFeatures *)fake;
-        CHECK(ldf_cycle_params_default(&cp) == LDF_OK && cp.tolerance == 0.08 && cp.rounds == 8);
+        CHECK(ldf_cycle_params_default(&cp) == LDF_OK && cp.tolerance == 0.08 && cp.rounds == 8 && cp.vote_rounds == 1);
         EXPECT_ERR(ldf_cycle_params_default(NULL), LDF_ERR_NULL, "out");
         CHECK(ldf_match_params_default(&zp) == LDF_OK);
         zp.zoomout = 1;
@@ -521,11 +521,21 @@ static void test_match(const LdfModel *model, LdfMesh *ma, LdfMesh *mb) {
         EXPECT_ERR(ldf_match_collection(two, 2, far, 1, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "out of range");
         /* Features without the basis: ZoomOut cannot run. */
         EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "bases");
-        zp.zoomout_params.flips = 0;
-        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "flips");
-        zp.zoomout_params.flips = 2;
+        /* Without ZoomOut: each pair's own map (no basis needed), then the vote (too few
+           images with two shapes: the maps as they are). */
+        zp.zoomout = 0;
+        CHECK(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs) == LDF_OK);
+        CHECK(outs[0] != (LdfMatches *)SENTINEL && ldf_matches_count(outs[0]) > 0 &&
+              ldf_matches_count(outs[1]) > 0);
+        ldf_matches_free(outs[0]);
+        ldf_matches_free(outs[1]);
+        outs[0] = outs[1] = (LdfMatches *)SENTINEL;
+        zp.zoomout = 1;
         cp.tolerance = -1.0;
         EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "tolerance");
+        cp.tolerance = 0.08;
+        cp.vote_rounds = LDF_MAX_VOTE_ROUNDS + 1;
+        EXPECT_ERR(ldf_match_collection(two, 2, pairs, 2, &zp, &cp, NULL, NULL, outs), LDF_ERR_INVALID_ARG, "vote_rounds");
         CHECK(outs[0] == (LdfMatches *)SENTINEL && outs[1] == (LdfMatches *)SENTINEL);
     }
 
