@@ -316,20 +316,25 @@ int main(int, char** argv) {
     LdfCycleParams cp;
     CHECK_OK(ldf_cycle_params_default(&cp));
     CHECK(cp.tolerance > 0 && cp.rounds >= 1, "cycle defaults in their domains");
-    LdfMatches* found[2] = {nullptr, nullptr};
-    CHECK_OK(ldf_match_collection(both, 2, pairs, 2, &mp, &cp, nullptr, nullptr, found));
-    MatchesPtr forward(found[0]), backward(found[1]);
-    LdfMatches* single_raw = nullptr;
-    CHECK_OK(ldf_match(za.get(), zb.get(), &mp, &single_raw));
-    MatchesPtr single(single_raw);
-    const size_t n = ldf_matches_count(forward.get());
-    CHECK(n == 100 && ldf_matches_count(backward.get()) == 100 && ldf_matches_count(single.get()) == n,
-          "the collection's maps cover every point");
-    std::vector<uint32_t> s1(n), d1(n), s2(n), d2(n);
-    std::vector<double> c1(n), c2(n);
-    CHECK_OK(ldf_matches_get(forward.get(), s1.data(), d1.data(), c1.data(), n));
-    CHECK_OK(ldf_matches_get(single.get(), s2.data(), d2.data(), c2.data(), n));
-    CHECK(s1 == s2 && d1 == d2, "without a triangle the collection's map is the pair's own");
+    // The collection call's maps, both ways; the forward one must be ldf_match's.
+    auto same_as_pair = [&](const std::string& what) {
+      LdfMatches* found[2] = {nullptr, nullptr};
+      CHECK_OK(ldf_match_collection(both, 2, pairs, 2, &mp, &cp, nullptr, nullptr, found));
+      MatchesPtr forward(found[0]), backward(found[1]);
+      LdfMatches* single_raw = nullptr;
+      CHECK_OK(ldf_match(za.get(), zb.get(), &mp, &single_raw));
+      MatchesPtr single(single_raw);
+      const size_t n = ldf_matches_count(forward.get());
+      CHECK(n == 100 && ldf_matches_count(backward.get()) == 100 &&
+                ldf_matches_count(single.get()) == n,
+            what + ": the collection's maps cover every point");
+      std::vector<uint32_t> s1(n), d1(n), s2(n), d2(n);
+      std::vector<double> c1(n), c2(n);
+      CHECK_OK(ldf_matches_get(forward.get(), s1.data(), d1.data(), c1.data(), n));
+      CHECK_OK(ldf_matches_get(single.get(), s2.data(), d2.data(), c2.data(), n));
+      CHECK(s1 == s2 && d1 == d2, what + ": the collection's map is the pair's own");
+    };
+    same_as_pair("8 starts, no triangle");
     // A refused collection call: the invalid-argument status, nothing written, and a
     // message naming `needle` (read before the check, so the line shows this call's).
     auto refused_collection = [&](const size_t* list, size_t n_pairs, const char* needle,
@@ -347,19 +352,9 @@ int main(int, char** argv) {
     cp.vote_rounds = LDF_MAX_VOTE_ROUNDS + 1;
     refused_collection(pairs, 2, "vote_rounds", "more rounds of the vote than the most");
     cp.vote_rounds = 1;
-    // From one start: each pair's own map, ldf_match's.
+    // From one start: nothing to pick, each pair's own map, ldf_match's.
     mp.zoomout_params.flips = 0;
-    LdfMatches* one[2] = {nullptr, nullptr};
-    CHECK_OK(ldf_match_collection(both, 2, pairs, 2, &mp, &cp, nullptr, nullptr, one));
-    MatchesPtr one_forward(one[0]), one_backward(one[1]);
-    LdfMatches* one_single_raw = nullptr;
-    CHECK_OK(ldf_match(za.get(), zb.get(), &mp, &one_single_raw));
-    MatchesPtr one_single(one_single_raw);
-    CHECK(ldf_matches_count(one_forward.get()) == n && ldf_matches_count(one_single.get()) == n,
-          "one start: every point matched");
-    CHECK_OK(ldf_matches_get(one_forward.get(), s1.data(), d1.data(), c1.data(), n));
-    CHECK_OK(ldf_matches_get(one_single.get(), s2.data(), d2.data(), c2.data(), n));
-    CHECK(s1 == s2 && d1 == d2, "one start: the collection's map is the pair's own");
+    same_as_pair("one start");
     mp.zoomout_params.flips = 3;
   }
   mp.zoomout_params.flips = 7;
