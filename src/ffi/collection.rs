@@ -63,9 +63,10 @@ pub unsafe extern "C" fn ldf_cycle_params_default(out: *mut LdfCycleParams) -> L
 /// vote through the same triangles correct the maps point by point (two points may
 /// then share an image). List the pairs that close such triangles: every ordered pair
 /// of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
-/// its own map. The picks suit near-isometric collections (SCAPE: 79.3% -> 89.0%
-/// within 0.08 D, 92.4% with the vote); on TOSCA they harm, and one start with the
-/// vote is better (92.4% -> 93.7% within 0.125 D; README, "Evaluation"). `out` receives `pair_count` new
+/// its own map. The picks suit near-isometric collections (one body in many poses;
+/// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.4% with the vote); on TOSCA and FAUST they
+/// harm, and one start with the vote is better (TOSCA 92.4% -> 93.7% within 0.125 D,
+/// FAUST 76.4% -> 82.9% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
 /// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
 /// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
 /// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,

@@ -37,7 +37,9 @@
 //! among poses that far from isometric, wrong candidates agree with each other more
 //! than the right ones do. It is for near-isometric collections; on the others,
 //! match from one start and let the vote alone correct the maps ([`match_collection`]
-//! without several starts: TOSCA 92.4% -> 93.7%, with the picks and the vote 83.9%).
+//! without several starts: TOSCA 92.4% -> 93.7% within 0.125 D, with the picks and the
+//! vote 83.9%; FAUST, across people, 76.4% -> 82.9% within 0.08 D, with the picks and
+//! the vote 53.2%).
 //! The vote needs at least two shapes between `x` and `y` (three images). It needs
 //! the candidates of the pairs that close cycles (`x -> c` and `c -> y` for the pair
 //! `x -> y`); the caller decides which pairs to compute (every ordered pair, or each
