@@ -136,6 +136,16 @@
 // The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
 
+// In [`vote_maps`], the direct image of a point counts as this many images: another
+// image replaces it only when at least this many more compositions agree with it than
+// with the direct one. With 1, three images (two shapes between) let two agreeing
+// compositions overrule every direct image, and compositions of two maps are wrong
+// more often than one map: on the demo's four test tubes (maps 66% right) the vote
+// then fell to 53%; with 2 it leaves them as they are, and on SCAPE (8 shapes
+// between) it corrects more (one start + vote 82.7% -> 85.0%, picks + vote 92.4% ->
+// 92.9%; TOSCA one start + vote 93.7% -> 93.2%, FAUST 82.9% -> 84.3%).
+#define DIRECT_VOTES 2
+
 // A trained vocabulary of geometric words: descriptor parameters, scaling, words and
 // their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
 // `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
@@ -286,7 +296,8 @@ typedef struct LdfCycleParams {
   size_t rounds;
   // Rounds of the pointwise vote after the picks: each point of `x` takes, among its
   // images directly and through every listed `x -> c -> y`, the one most agree with
-  // (the direct one on ties; kept where fewer than three are known). 0: none, the
+  // (the direct one counting twice and winning ties; kept where fewer than three are
+  // known). 0: none, the
   // picked maps as they are. At most `LDF_MAX_VOTE_ROUNDS`. Default 1.
   size_t vote_rounds;
 } LdfCycleParams;
@@ -720,9 +731,9 @@ LdfStatus ldf_cycle_params_default(struct LdfCycleParams *out);
 // then share an image). List the pairs that close such triangles: every ordered pair
 // of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
 // its own map. The picks suit near-isometric collections (one body in many poses;
-// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.4% with the vote); on TOSCA and FAUST they
-// harm, and one start with the vote is better (TOSCA 92.4% -> 93.7% within 0.125 D,
-// FAUST 76.4% -> 82.9% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
+// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.9% with the vote); on TOSCA and FAUST they
+// harm, and one start with the vote is better (TOSCA 92.4% -> 93.2% within 0.125 D,
+// FAUST 76.4% -> 84.3% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
 // handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
 // only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
 // (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,

@@ -10,7 +10,7 @@
 //!     cargo run --release --example demo -- ../shared/data/scape --max-pairs 40
 //!
 //! With a path it runs the same pipeline on that data set (see `evaluate` for the
-//! options, which it shares). Output goes to `demo_out/` (or `--out DIR`).
+//! options, which it shares: `--max-pairs N`, `--cycle H`). Output goes to `demo_out/` (or `--out DIR`).
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -67,6 +67,7 @@ fn main() {
     let mut out = PathBuf::from("demo_out");
     let mut dir = None;
     let mut max_pairs = 0usize;
+    let mut cycle = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -77,9 +78,17 @@ fn main() {
                     .and_then(|v| v.parse().ok())
                     .expect("--max-pairs needs a number")
             }
+            "--cycle" => {
+                cycle = Some(
+                    it.next()
+                        .and_then(|v| v.parse().ok())
+                        .expect("--cycle needs a number of hubs"),
+                )
+            }
             s if s.starts_with("--") => {
                 eprintln!(
-                    "unknown option {s}; usage: demo [DATASET_DIR] [--out DIR] [--max-pairs N]"
+                    "unknown option {s}; usage: demo [DATASET_DIR] [--out DIR] [--max-pairs N] \
+                     [--cycle H]"
                 );
                 std::process::exit(2)
             }
@@ -122,7 +131,9 @@ fn main() {
         },
         model_path: None,
         zoomout_flips: 0,
-        cycle_hubs: 0,
+        // Off by default: on the four test tubes (two shapes between each pair) the
+        // collection rows gain nothing (README, "Collection rows").
+        cycle_hubs: cycle.unwrap_or(0),
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

@@ -23,7 +23,8 @@ pub struct LdfCycleParams {
     pub rounds: usize,
     /// Rounds of the pointwise vote after the picks: each point of `x` takes, among its
     /// images directly and through every listed `x -> c -> y`, the one most agree with
-    /// (the direct one on ties; kept where fewer than three are known). 0: none, the
+    /// (the direct one counting twice and winning ties; kept where fewer than three are
+    /// known). 0: none, the
     /// picked maps as they are. At most `LDF_MAX_VOTE_ROUNDS`. Default 1.
     pub vote_rounds: usize,
 }
@@ -64,9 +65,9 @@ pub unsafe extern "C" fn ldf_cycle_params_default(out: *mut LdfCycleParams) -> L
 /// then share an image). List the pairs that close such triangles: every ordered pair
 /// of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
 /// its own map. The picks suit near-isometric collections (one body in many poses;
-/// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.4% with the vote); on TOSCA and FAUST they
-/// harm, and one start with the vote is better (TOSCA 92.4% -> 93.7% within 0.125 D,
-/// FAUST 76.4% -> 82.9% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
+/// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.9% with the vote); on TOSCA and FAUST they
+/// harm, and one start with the vote is better (TOSCA 92.4% -> 93.2% within 0.125 D,
+/// FAUST 76.4% -> 84.3% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
 /// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
 /// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
 /// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,

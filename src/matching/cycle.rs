@@ -17,13 +17,13 @@
 //! SCAPE, LDF, spectral + orientation matches, ZoomOut from 8 starts
 //! (`examples/evaluate --cycle 8`: the 100 test pairs and each of the 36 test shapes
 //! to and from 8 hubs, 562 maps): 89.0% of the matches within 0.08 D with the picks,
-//! **92.4%** after the vote, against 79.3% from one start (a first version of the
+//! **92.9%** after the vote, against 79.3% from one start (a first version of the
 //! picks, which updated every pair at once from the previous round's picks, gave 88.6%
 //! there with 27 picks still flipping after 8 rounds). On 40 pairs of 12 shapes with
 //! every ordered pair computed (`match_study --cycle-study 3`, LDF raw + orientation):
 //! picks 95.0% against 89.5% for the pairs' own picks and 77.7% for one start (96.8%
-//! for the best candidate of each), settled in 3 rounds; after the vote 99.7% (the
-//! same after 1, 2 or 3 rounds of it).
+//! for the best candidate of each), settled in 3 rounds; after the vote 99.7% (99.7,
+//! 99.6% after 2, 3 rounds of it).
 //!
 //! # What it cannot do
 //!
@@ -37,9 +37,9 @@
 //! among poses that far from isometric, wrong candidates agree with each other more
 //! than the right ones do. It is for near-isometric collections; on the others,
 //! match from one start and let the vote alone correct the maps ([`match_collection`]
-//! without several starts: TOSCA 92.4% -> 93.7% within 0.125 D, with the picks and the
-//! vote 83.9%; FAUST, across people, 76.4% -> 82.9% within 0.08 D, with the picks and
-//! the vote 53.2%).
+//! without several starts: TOSCA 92.4% -> 93.2% within 0.125 D, with the picks and the
+//! vote 83.4%; FAUST, across people, 76.4% -> 84.3% within 0.08 D, with the picks and
+//! the vote 54.6%).
 //! The vote needs at least two shapes between `x` and `y` (three images). It needs
 //! the candidates of the pairs that close cycles (`x -> c` and `c -> y` for the pair
 //! `x -> y`); the caller decides which pairs to compute (every ordered pair, or each
@@ -58,7 +58,8 @@
 //! SCAPE 27 of 562 picks still flipped back and forth after 8 rounds.) Then the vote,
 //! through the same triangles: a point of `x` has the image of the direct map and one
 //! per triangle, `second(first(p))`; with at least three, it takes the one within
-//! `tolerance` of the most others (the direct one on ties). Every pair votes at once
+//! `tolerance` of the most others (the direct one counting twice, [`DIRECT_VOTES`], and
+//! winning ties). Every pair votes at once
 //! from the previous round's maps. Deterministic, the same whatever the thread count.
 
 use std::collections::HashMap;
@@ -82,6 +83,16 @@ pub struct CycleParams {
     /// picked candidates as they are). Default 1; at most [`MAX_VOTE_ROUNDS`].
     pub vote_rounds: usize,
 }
+
+/// In [`vote_maps`], the direct image of a point counts as this many images: another
+/// image replaces it only when at least this many more compositions agree with it than
+/// with the direct one. With 1, three images (two shapes between) let two agreeing
+/// compositions overrule every direct image, and compositions of two maps are wrong
+/// more often than one map: on the demo's four test tubes (maps 66% right) the vote
+/// then fell to 53%; with 2 it leaves them as they are, and on SCAPE (8 shapes
+/// between) it corrects more (one start + vote 82.7% -> 85.0%, picks + vote 92.4% ->
+/// 92.9%; TOSCA one start + vote 93.7% -> 93.2%, FAUST 82.9% -> 84.3%).
+pub const DIRECT_VOTES: usize = 2;
 
 /// The most rounds of [`vote_maps`] [`CycleParams::vote_rounds`] takes (each is cheap,
 /// but the votes settle in one or two).
@@ -423,8 +434,9 @@ pub fn consistent_picks(
 /// Corrects the maps of a collection point by point: each point of `x` in the map
 /// `x -> y` takes, among its direct image and its images through every other shape
 /// whose maps close a triangle (`x -> c -> y`), the one most of them agree with
-/// (within `params.tolerance` of `y`'s diameter; the direct image on ties, and kept
-/// where fewer than three images are known). `rounds` rounds, each from the previous
+/// (within `params.tolerance` of `y`'s diameter; the direct image counting as
+/// [`DIRECT_VOTES`] and winning ties, and kept where fewer than three images are
+/// known). `rounds` rounds, each from the previous
 /// round's maps (all pairs at once, so the same whatever the order and thread count).
 /// A voted match's confidence becomes the share of images that agree with it (the
 /// others keep theirs). `maps[i]` is
@@ -503,19 +515,26 @@ pub fn vote_maps(
                             images[s][j as usize]
                         });
                     }
+                    let direct = *slot != u32::MAX;
                     votes.retain(|&v| v != u32::MAX);
                     if votes.len() < 3 {
                         continue;
                     }
-                    let support = |v: u32| {
+                    let weight = |i: usize| if i == 0 && direct { DIRECT_VOTES } else { 1 };
+                    let support = |v: u32| -> usize {
                         votes
                             .iter()
-                            .filter(|&&u| end.distances[v as usize * nb + u as usize] <= within)
-                            .count()
+                            .enumerate()
+                            .filter(|&(_, &u)| {
+                                end.distances[v as usize * nb + u as usize] <= within
+                            })
+                            .map(|(i, _)| weight(i))
+                            .sum()
                     };
+                    let total: usize = (0..votes.len()).map(weight).sum();
                     // The direct image first, so that it wins ties.
                     let (mut best, mut most) = (votes[0], 0);
-                    if *slot == u32::MAX {
+                    if !direct {
                         most = 1; // a point the map left out: taken only when two agree
                     }
                     for &v in &votes {
@@ -524,9 +543,9 @@ pub fn vote_maps(
                             (best, most) = (v, n);
                         }
                     }
-                    if most >= 2 || *slot != u32::MAX {
+                    if most >= 2 || direct {
                         *slot = best;
-                        conf[p] = support(best) as f64 / votes.len() as f64;
+                        conf[p] = most as f64 / total as f64;
                     }
                 }
                 (img, conf)
@@ -735,8 +754,8 @@ mod tests {
                 assert_eq!(target_of(m, s), Some(s), "pair {:?}, point {s}", pairs[p]);
             }
         }
-        // The corrected points: the 3 shapes between against the direct image; the
-        // filled one: the 3 images through them.
+        // The corrected points: the 3 shapes between against the direct image (which
+        // counts twice: 3 of 5); the filled one: the 3 images through them.
         let conf = |s: u32| {
             voted[wrong]
                 .iter()
@@ -744,7 +763,7 @@ mod tests {
                 .unwrap()
                 .confidence
         };
-        assert_eq!(conf(0), 0.75);
+        assert_eq!(conf(0), 0.6);
         assert_eq!(conf(9), 1.0);
         assert_eq!(conf(12), 1.0);
         // More rounds change no image once every map is right (only the confidences,
@@ -763,7 +782,7 @@ mod tests {
     }
 
     #[test]
-    fn ties_and_too_few_images_keep_the_direct_one() {
+    fn ties_too_few_images_and_two_against_one_keep_the_direct_one() {
         // Four rings: 0 -> 1's point 0 has three images (direct, through 2, through 3),
         // all different: a tie, the direct one stays.
         let (shapes, pairs, maps) = right_maps(4, |x, y, m| match (x, y) {
@@ -774,6 +793,15 @@ mod tests {
         let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
         let p01 = pairs.iter().position(|&p| p == (0, 1)).unwrap();
         assert_eq!(target_of(&voted[p01], 0), Some(5));
+        // Four rings, 0 -> 1's point 3 sent elsewhere, both compositions agreeing on the
+        // right image: two against the direct one, which counts twice, so it stays.
+        let (shapes, pairs, maps) = right_maps(4, |x, y, m| {
+            if (x, y) == (0, 1) {
+                m[3].target = 15;
+            }
+        });
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        assert_eq!(target_of(&voted[p01], 3), Some(15));
         // Three rings: one image through the other shape, two in all: nothing changes.
         let (shapes, pairs, maps) = right_maps(3, |x, y, m| {
             if (x, y) == (0, 1) {
