@@ -136,16 +136,6 @@
 // The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
 
-// In [`vote_maps`], the direct image of a point counts as this many images: another
-// image replaces it only when at least this many more compositions agree with it than
-// with the direct one. With 1, three images (two shapes between) let two agreeing
-// compositions overrule every direct image, and compositions of two maps are wrong
-// more often than one map: on the demo's four test tubes (maps 66% right) the vote
-// then fell to 53%; with 2 it leaves them as they are, and on SCAPE (8 shapes
-// between) it corrects more (one start + vote 82.7% -> 85.0%, picks + vote 92.4% ->
-// 92.9%; TOSCA one start + vote 93.7% -> 93.2%, FAUST 82.9% -> 84.3%).
-#define DIRECT_VOTES 2
-
 // A trained vocabulary of geometric words: descriptor parameters, scaling, words and
 // their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
 // `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
