@@ -786,9 +786,9 @@ fn cycle_study(
             &picked,
             &CycleParams {
                 tolerance,
+                vote_rounds: rounds,
                 ..CycleParams::default()
             },
-            rounds,
         )
         .unwrap_or_else(|e| panic!("{e}"));
         let mean = jobs

@@ -608,7 +608,7 @@ fn score_cycle(
         .iter()
         .map(|c| c.results[0].clone())
         .collect();
-    let first_voted = vote_maps(&sets, &edges, &first, &CycleParams::default(), 1).map_err(err)?;
+    let first_voted = vote_maps(&sets, &edges, &first, &CycleParams::default()).map_err(err)?;
     let at: BTreeMap<(usize, usize), usize> =
         edges.iter().enumerate().map(|(i, &p)| (p, i)).collect();
     let mut out = Vec::new();

@@ -59,8 +59,8 @@
 //! through the same triangles: a point of `x` has the image of the direct map and one
 //! per triangle, `second(first(p))`; with at least three, it takes the one within
 //! `tolerance` of the most others (the direct one counting twice, [`DIRECT_VOTES`], and
-//! winning ties). Every pair votes at once
-//! from the previous round's maps. Deterministic, the same whatever the thread count.
+//! winning ties). Every pair votes at once from the previous round's maps.
+//! Deterministic, the same whatever the thread count.
 
 use std::collections::HashMap;
 
@@ -79,7 +79,7 @@ pub struct CycleParams {
     pub tolerance: f64,
     /// At most this many rounds (each visits every pair once). Default 8.
     pub rounds: usize,
-    /// [`match_collection`] only: rounds of [`vote_maps`] after the picks (0: none, the
+    /// Rounds of [`vote_maps`] ([`match_collection`]: after the picks; 0: none, the
     /// picked candidates as they are). Default 1; at most [`MAX_VOTE_ROUNDS`].
     pub vote_rounds: usize,
 }
@@ -248,7 +248,7 @@ pub fn match_collection(
         .collect();
     let maps = match cycle.vote_rounds {
         0 => picked,
-        r => vote_maps(shapes, pairs, &picked, cycle, r)?,
+        _ => vote_maps(shapes, pairs, &picked, cycle)?,
     };
     Ok(CollectionMaps {
         maps,
@@ -436,12 +436,11 @@ pub fn consistent_picks(
 /// whose maps close a triangle (`x -> c -> y`), the one most of them agree with
 /// (within `params.tolerance` of `y`'s diameter; the direct image counting as
 /// [`DIRECT_VOTES`] and winning ties, and kept where fewer than three images are
-/// known). `rounds` rounds, each from the previous
+/// known). `params.vote_rounds` rounds (0: the maps as given), each from the previous
 /// round's maps (all pairs at once, so the same whatever the order and thread count).
-/// A voted match's confidence becomes the share of images that agree with it (the
-/// others keep theirs). `maps[i]` is
-/// pair `pairs[i]`'s map, each point of its first shape at most once; the result may
-/// send two points to one.
+/// A voted match's confidence becomes the share of images, so weighted, that agree
+/// with it (the others keep theirs). `maps[i]` is pair `pairs[i]`'s map, each point of
+/// its first shape at most once; the result may send two points to one.
 ///
 /// Why: after [`consistent_picks`] a pair's map can still be wrong on a part (a limb
 /// taken for its mirror, an error just above the tolerance) where most maps composed
@@ -451,7 +450,6 @@ pub fn vote_maps(
     pairs: &[(usize, usize)],
     maps: &[Vec<Match>],
     params: &CycleParams,
-    rounds: usize,
 ) -> Result<Vec<Vec<Match>>> {
     params.validate()?;
     for (i, s) in shapes.iter().enumerate() {
@@ -495,7 +493,7 @@ pub fn vote_maps(
             c
         })
         .collect();
-    for _ in 0..rounds {
+    for _ in 0..params.vote_rounds {
         let next: Vec<(Vec<u32>, Vec<f64>)> = (0..pairs.len())
             .into_par_iter()
             .map(|d| {
@@ -742,7 +740,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1))
+                .install(|| vote_maps(&shapes, &pairs, &maps, &CycleParams::default()))
                 .unwrap()
         };
         let voted = on(1);
@@ -773,10 +771,28 @@ mod tests {
                 .map(|m| m.iter().map(|x| (x.source, x.target)).collect())
                 .collect()
         };
-        let three = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 3).unwrap();
+        let three = vote_maps(
+            &shapes,
+            &pairs,
+            &maps,
+            &CycleParams {
+                vote_rounds: 3,
+                ..CycleParams::default()
+            },
+        )
+        .unwrap();
         assert_eq!(targets(&three), targets(&voted));
         assert!(three.iter().flatten().all(|x| x.confidence == 1.0));
-        let none = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 0).unwrap();
+        let none = vote_maps(
+            &shapes,
+            &pairs,
+            &maps,
+            &CycleParams {
+                vote_rounds: 0,
+                ..CycleParams::default()
+            },
+        )
+        .unwrap();
         assert_eq!(none[wrong].len(), N - 1);
         assert_eq!(target_of(&none[wrong], 0), Some(N as u32 / 2));
     }
@@ -790,7 +806,7 @@ mod tests {
             (0, 2) => m[0].target = 10,
             _ => {}
         });
-        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default()).unwrap();
         let p01 = pairs.iter().position(|&p| p == (0, 1)).unwrap();
         assert_eq!(target_of(&voted[p01], 0), Some(5));
         // Four rings, 0 -> 1's point 3 sent elsewhere, both compositions agreeing on the
@@ -800,7 +816,7 @@ mod tests {
                 m[3].target = 15;
             }
         });
-        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default()).unwrap();
         assert_eq!(target_of(&voted[p01], 3), Some(15));
         // Three rings: one image through the other shape, two in all: nothing changes.
         let (shapes, pairs, maps) = right_maps(3, |x, y, m| {
@@ -808,7 +824,7 @@ mod tests {
                 m[0].target = 5;
             }
         });
-        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default(), 1).unwrap();
+        let voted = vote_maps(&shapes, &pairs, &maps, &CycleParams::default()).unwrap();
         assert_eq!(voted, maps);
     }
 
@@ -819,7 +835,7 @@ mod tests {
         let with = |edit: &dyn Fn(&mut Vec<Vec<Match>>)| {
             let mut m = maps.clone();
             edit(&mut m);
-            vote_maps(&shapes, &pairs, &m, &params, 1)
+            vote_maps(&shapes, &pairs, &m, &params)
                 .unwrap_err()
                 .message()
                 .to_string()
@@ -830,17 +846,17 @@ mod tests {
         .contains("one each"));
         assert!(with(&|m| m[2][4].target = N as u32).contains("out of range"));
         assert!(with(&|m| m[1][4].source = 3).contains("matched twice"));
-        let e = vote_maps(&shapes, &[(0, 0)], &maps[..1], &params, 1).unwrap_err();
+        let e = vote_maps(&shapes, &[(0, 0)], &maps[..1], &params).unwrap_err();
         assert!(e.message().contains("itself"), "{}", e.message());
         let absurd = CycleParams {
             vote_rounds: MAX_VOTE_ROUNDS + 1,
             ..params.clone()
         };
-        let e = vote_maps(&shapes, &pairs, &maps, &absurd, 1).unwrap_err();
+        let e = vote_maps(&shapes, &pairs, &maps, &absurd).unwrap_err();
         assert!(e.message().contains("vote_rounds"), "{}", e.message());
         let f = vec![0.0f32; N];
         let bare = [PointSet::new(&f, 1), PointSet::new(&f, 1)];
-        let e = vote_maps(&bare, &[(0, 1)], &maps[..1], &params, 1).unwrap_err();
+        let e = vote_maps(&bare, &[(0, 1)], &maps[..1], &params).unwrap_err();
         assert!(e.message().contains("distances"), "{}", e.message());
     }
 
