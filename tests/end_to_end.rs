@@ -638,3 +638,71 @@ fn cycle_consistent_matching_over_three_tube_poses() {
         refused.message()
     );
 }
+
+/// Five poses of the asymmetric tube, raw + orientation matches (no ZoomOut, so maps
+/// with errors left to correct), every ordered pair: three shapes between each pair,
+/// four images per point, enough for the vote to overrule a direct image.
+#[test]
+fn the_collection_call_votes_through_five_tube_poses() {
+    use ldf::matching::cycle::{match_collection, vote_maps, CycleParams};
+    let (a, b, model, points) = posed_pair([30.0, -25.0, 20.0]);
+    let others = [
+        [-20.0, 35.0, -15.0],
+        [40.0, 10.0, -30.0],
+        [-35.0, -20.0, 25.0],
+    ];
+    let rest: Vec<Mesh> = others.iter().map(|&d| tube(d, &ASYMMETRIC_BUMPS)).collect();
+    let meshes: Vec<&Mesh> = [&a, &b].into_iter().chain(&rest).collect();
+    let features: Vec<Features> = meshes
+        .iter()
+        .map(|m| sihks_at(m, &points, &model, false))
+        .collect();
+    let sets: Vec<_> = features.iter().map(|f| f.point_set()).collect();
+    let n = meshes.len();
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
+        .collect();
+    let params = MatchParams {
+        method: MatchMethod::Raw,
+        orient: Some(OrientParams::default()),
+        ..MatchParams::default()
+    };
+    let own: Vec<Vec<Match>> = pairs
+        .iter()
+        .map(|&(x, y)| match_points(&sets[x], &sets[y], &params).unwrap())
+        .collect();
+    let run = |cycle: &CycleParams| {
+        match_collection(&sets, &pairs, &params, cycle, &NoProgress)
+            .unwrap()
+            .maps
+    };
+    // Without the vote: each pair's own map; with it: the vote on those maps.
+    let off = CycleParams {
+        vote_rounds: 0,
+        ..CycleParams::default()
+    };
+    assert_eq!(run(&off), own);
+    let voted = run(&CycleParams::default());
+    assert_eq!(
+        voted,
+        vote_maps(&sets, &pairs, &own, &CycleParams::default()).unwrap()
+    );
+    let mean = |maps: &[Vec<Match>]| {
+        pairs
+            .iter()
+            .zip(maps)
+            .map(|(&(x, y), m)| accuracy(m, &features[x], &features[y], |v| v, meshes[y]))
+            .sum::<f64>()
+            / pairs.len() as f64
+    };
+    let (before, after) = (mean(&own), mean(&voted));
+    let moved = own
+        .iter()
+        .zip(&voted)
+        .flat_map(|(o, v)| o.iter().zip(v))
+        .filter(|(o, v)| o.target != v.target)
+        .count();
+    println!("raw + orientation {before:.3}, after the vote {after:.3}, {moved} images moved");
+    assert!(moved > 0, "the vote changed no image");
+    assert!(after >= before, "the vote lost: {before:.3} -> {after:.3}");
+}

@@ -211,11 +211,7 @@ pub fn match_collection(
             let m = match_points(a, b, &before)?;
             let c = match &zoom {
                 Some(z) => refine_candidates(a, b, &m, z)?,
-                None => Candidates {
-                    results: vec![m],
-                    eligible: vec![true],
-                    pick: 0,
-                },
+                None => Candidates::single(m),
             };
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             tracker.report(n as f64 / pairs.len() as f64);

@@ -500,6 +500,17 @@ pub struct Candidates {
     pub pick: usize,
 }
 
+impl Candidates {
+    /// One map, the only candidate and the pick.
+    pub fn single(matches: Vec<Match>) -> Candidates {
+        Candidates {
+            results: vec![matches],
+            eligible: vec![true],
+            pick: 0,
+        }
+    }
+}
+
 /// [`refine`], returning every start's result and the pick among them (one result,
 /// picked, when `flips = 0`): the candidates a collection-level pick
 /// ([`super::cycle`]) chooses from.
@@ -556,11 +567,7 @@ pub fn refine_candidates(
         Ok(point_matches(near))
     };
     if params.flips == 0 {
-        return Ok(Candidates {
-            results: vec![grown(start)?],
-            eligible: vec![true],
-            pick: 0,
-        });
+        return Ok(Candidates::single(grown(start)?));
     }
     // Every start is grown in turn (each ZoomOut is parallel inside); the first of equal
     // scores wins, so the pick does not depend on the thread count.
