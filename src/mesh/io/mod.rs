@@ -29,6 +29,19 @@
 //! reservations are capped (see `reserve_for`) and a file that holds fewer elements than
 //! it declares fails when its data runs out, with the count reached.
 //!
+//! # Bounded reading
+//! What a reader buffers is bounded whatever the file holds: a text line (OFF, OBJ,
+//! ASCII PLY) longer than [`MAX_LINE_BYTES`] and a PLY header longer than
+//! `MAX_PLY_HEADER_BYTES` (in `ply.rs`) are refused with [`Error::Format`], so a file that
+//! is one endless line (`/dev/zero` under a mesh's name) gives a status, never an
+//! allocation that grows until the process aborts. [`read_mesh`] also refuses a PLY
+//! file too short for the element counts its header declares, before reading its
+//! payload (see `ply.rs`). Everything else grows only as data actually arrives, so
+//! memory stays proportional to the file's size.
+//!
+//! A UTF-8 byte-order mark at the start of an OFF or OBJ file is skipped (editors on
+//! Windows write one); left in place it would hide the first line's keyword.
+//!
 //! # Files
 //! `off.rs`, `ply.rs` and `obj.rs` hold one reader each, `write.rs` the writers; this
 //! file holds the result type, the dispatch on extensions and what the readers share.
@@ -45,7 +58,7 @@ pub use write::{write_obj, write_off, write_ply};
 
 use crate::error::{Error, Result};
 use std::fs::File;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
 /// Raw arrays as read from a file, in the file's own vertex order (never renumbered,
@@ -65,10 +78,17 @@ pub fn read_mesh(path: &Path) -> Result<MeshArrays> {
     let format = FileFormat::of(path)?;
     let file =
         File::open(path).map_err(|e| Error::Io(format!("{}: cannot open: {e}", path.display())))?;
+    // A regular file's size bounds what its header may declare; a device or a pipe has
+    // none to give (the line and header bounds still hold there).
+    let size = file
+        .metadata()
+        .ok()
+        .filter(|m| m.is_file())
+        .map(|m| m.len());
     let reader = BufReader::new(file);
     let result = match format {
         FileFormat::Off => read_off(reader),
-        FileFormat::Ply => read_ply(reader),
+        FileFormat::Ply => ply::read_ply_sized(reader, size),
         FileFormat::Obj => read_obj(reader),
     };
     result.map_err(|e| in_file(path, e))
@@ -128,6 +148,11 @@ fn in_file(path: &Path, error: Error) -> Error {
 /// hostile header (10^15 vertices) must not make us allocate what it claims; real meshes
 /// larger than this still load, their vectors growing as the data actually arrives.
 const MAX_RESERVED_ITEMS: usize = 1 << 20;
+
+/// The longest text line the readers accept, in bytes (1 MiB, the end of line not
+/// counted). Real lines are under 100 bytes (an OBJ polygon of 10,000 corners is about
+/// 70 KiB); the bound only stops a line without end from growing one buffer without limit.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// How many items to reserve for `declared` items read from a file.
 fn reserve_for(declared: usize) -> usize {
@@ -191,6 +216,9 @@ impl TriangleSink {
     }
 }
 
+/// The UTF-8 encoding of U+FEFF, the byte-order mark some editors put first in a file.
+const UTF8_BOM: &[u8] = b"\xef\xbb\xbf";
+
 /// The lines of a text format with content, `#` comments cut and ends trimmed, each with
 /// its 1-based line number.
 struct TextLines<R> {
@@ -220,16 +248,30 @@ impl<R: BufRead> TextLines<R> {
             // our own (binary files are the usual cause) instead of std's "invalid UTF-8".
             let mut bytes = std::mem::take(&mut self.line).into_bytes();
             bytes.clear();
-            let read = self.reader.read_until(b'\n', &mut bytes).map_err(|e| {
-                Error::Io(format!(
-                    "{}: read error after line {}: {e}",
-                    self.format, self.line_number
-                ))
-            })?;
+            // At most one byte past the bound is buffered: enough to tell a line that
+            // is too long from one that just fits.
+            let read = (&mut self.reader)
+                .take(MAX_LINE_BYTES as u64 + 1)
+                .read_until(b'\n', &mut bytes)
+                .map_err(|e| {
+                    Error::Io(format!(
+                        "{}: read error after line {}: {e}",
+                        self.format, self.line_number
+                    ))
+                })?;
             if read == 0 {
                 return Ok(None);
             }
             self.line_number += 1;
+            if bytes.len() > MAX_LINE_BYTES && bytes.last() != Some(&b'\n') {
+                return Err(Error::Format(format!(
+                    "{}: line {} is longer than {MAX_LINE_BYTES} bytes (is this a binary file?)",
+                    self.format, self.line_number
+                )));
+            }
+            if self.line_number == 1 && bytes.starts_with(UTF8_BOM) {
+                bytes.drain(..UTF8_BOM.len());
+            }
             self.line = String::from_utf8(bytes).map_err(|_| {
                 Error::Format(format!(
                     "{}: line {} is not UTF-8 text (is this a binary file?)",
@@ -305,6 +347,76 @@ mod tests {
         assert!(
             matches!(&err, Error::Format(m) if m.contains("line 2 is not UTF-8")),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn text_lines_refuse_a_line_without_end() {
+        // An endless line (what /dev/zero gives) is refused after the bound, not buffered.
+        let endless = BufReader::new(std::io::repeat(b'0'));
+        let mut lines = TextLines::new(endless, "T", 0);
+        let err = lines.next_content().unwrap_err();
+        assert!(
+            matches!(&err, Error::Format(m) if m == "T: line 1 is longer than 1048576 bytes (is this a binary file?)"),
+            "{err:?}"
+        );
+        // A line of exactly the bound is read, with or without its end of line.
+        let mut text = vec![b'7'; MAX_LINE_BYTES];
+        let mut lines = TextLines::new(&text[..], "T", 0);
+        assert_eq!(
+            lines.next_content().unwrap().unwrap().1.len(),
+            MAX_LINE_BYTES
+        );
+        text.extend_from_slice(b"\nx\n");
+        let mut lines = TextLines::new(&text[..], "T", 0);
+        assert_eq!(
+            lines.next_content().unwrap().unwrap().1.len(),
+            MAX_LINE_BYTES
+        );
+        assert_eq!(lines.next_content().unwrap(), Some((2, "x")));
+        text.insert(0, b'7');
+        let mut lines = TextLines::new(&text[..], "T", 0);
+        assert!(lines.next_content().is_err());
+    }
+
+    #[test]
+    fn text_lines_skip_a_byte_order_mark_on_the_first_line_only() {
+        let mut lines = TextLines::new(&b"\xef\xbb\xbfv 1\n\xef\xbb\xbfv 2\n"[..], "T", 0);
+        assert_eq!(lines.next_content().unwrap(), Some((1, "v 1")));
+        assert_eq!(lines.next_content().unwrap(), Some((2, "\u{feff}v 2")));
+    }
+
+    /// `/dev/zero` under a mesh's name: an endless file of one line and no header end.
+    #[cfg(unix)]
+    #[test]
+    fn read_mesh_gives_a_status_for_an_endless_file() {
+        for ext in ["obj", "off", "ply"] {
+            let path = temp_path(&format!("zero.{ext}"));
+            let _ = std::fs::remove_file(&path);
+            std::os::unix::fs::symlink("/dev/zero", &path).unwrap();
+            let result = read_mesh(&path);
+            std::fs::remove_file(&path).unwrap();
+            let err = result.unwrap_err();
+            assert!(
+                matches!(&err, Error::Format(m) if m.contains("longer than") || m.contains("no 'end_header' within")),
+                "{ext}: {err:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn read_mesh_refuses_a_ply_too_short_for_its_counts_before_reading_it() {
+        let path = temp_path("short.ply");
+        let header = "ply\nformat binary_little_endian 1.0\nelement vertex 3000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+        let mut bytes = header.as_bytes().to_vec();
+        bytes.extend_from_slice(&[0; 36]);
+        std::fs::write(&path, &bytes).unwrap();
+        let err = read_mesh(&path);
+        std::fs::remove_file(&path).unwrap();
+        let err = err.unwrap_err();
+        assert!(
+            matches!(&err, Error::Format(m) if m.ends_with("PLY: header declares 3000000000 vertices and 1 faces, at least 36000000013 bytes of data, but the file has 36 bytes after the header")),
+            "{err:?}"
         );
     }
 

@@ -245,6 +245,13 @@ mod tests {
     }
 
     #[test]
+    fn a_byte_order_mark_does_not_hide_the_first_vertex() {
+        let mesh = read("\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert_eq!(mesh.positions, [0., 0., 0., 1., 0., 0., 0., 1., 0.]);
+        assert_eq!(mesh.triangles, [0, 1, 2]);
+    }
+
+    #[test]
     fn reads_an_empty_file_as_an_empty_mesh() {
         // Whether no triangles is acceptable is the later validation's call.
         assert_eq!(read("# nothing\n").unwrap(), MeshArrays::default());

@@ -361,6 +361,12 @@ mod tests {
     }
 
     #[test]
+    fn a_byte_order_mark_does_not_hide_the_keyword() {
+        let mesh = read(&format!("\u{feff}{TETRA}")).unwrap();
+        assert_eq!(mesh.triangles.len(), 12);
+    }
+
+    #[test]
     fn ignores_content_after_the_last_face() {
         let mesh = read(&format!("{TETRA}3 0 1 2\nwhatever\n")).unwrap();
         assert_eq!(mesh.triangles.len(), 12);

@@ -12,6 +12,12 @@
 //! to f64), and a `face` element with a `vertex_indices` (or `vertex_index`) list of any
 //! integer types. Everything else, properties and elements, is read past and ignored.
 //! In ASCII, blank lines are skipped, so an element without properties takes no line.
+//!
+//! Bounds: the header is read here, at most [`MAX_PLY_HEADER_BYTES`], before the crate
+//! parses it (its own reader would buffer a line without end); an ASCII list's length
+//! must fit its declared count type (`uchar`: at most 255), as it must in binary; and
+//! when the file's size is known ([`super::read_mesh`]), a header whose element counts
+//! need more bytes than the file holds after it is refused before any payload is read.
 
 use super::{check_index, reserve_for, too_few_corners, MeshArrays, TextLines, TriangleSink};
 use crate::error::{Error, Result};
@@ -25,13 +31,33 @@ use std::io::{BufRead, ErrorKind, Read};
 /// `vertex_index` is what some writers use.
 const INDEX_LIST_NAMES: [&str; 2] = ["vertex_indices", "vertex_index"];
 
+/// The longest PLY header read, in bytes. Real headers take a few hundred bytes, a few
+/// KiB with long comments; past this the file is refused rather than buffered.
+pub const MAX_PLY_HEADER_BYTES: usize = 256 << 10;
+
 /// Reads a PLY mesh (see the module doc for what is needed and what is ignored).
 pub fn read_ply<R: BufRead>(reader: R) -> Result<MeshArrays> {
-    let mut reader = Reader::new(reader);
+    read_ply_sized(reader, None)
+}
+
+/// [`read_ply`] of a file of `file_size` bytes, when known: a header that declares more
+/// data than the file holds is refused before the payload is read.
+pub(super) fn read_ply_sized<R: BufRead>(
+    mut reader: R,
+    file_size: Option<u64>,
+) -> Result<MeshArrays> {
+    let header_bytes = read_header_bytes(&mut reader)?;
+    let header_len = header_bytes.len() as u64;
+    // The crate parses the bounded copy; chained, whatever of it the crate does not take
+    // as header stays in front of the payload.
+    let mut reader = Reader::new(std::io::Cursor::new(header_bytes).chain(reader));
     let header = Parser::<Ignored>::new()
         .read_header(&mut reader)
         .map_err(|e| crate_error("header", &e))?;
     let layout = Layout::of(&header)?;
+    if let Some(size) = file_size {
+        check_size(&header, &layout, size.saturating_sub(header_len))?;
+    }
     // The crate counts the lines it consumed: the first payload line is `line()`.
     let header_lines = reader.line().saturating_sub(1);
     let mut payload = match header.encoding {
@@ -84,6 +110,80 @@ pub fn read_ply<R: BufRead>(reader: R) -> Result<MeshArrays> {
 
 fn format_error(message: String) -> Error {
     Error::Format(format!("PLY: {message}"))
+}
+
+/// The header's bytes through its `end_header` line (or all there is, if the file ends
+/// first: the crate then says what is missing), at most [`MAX_PLY_HEADER_BYTES`].
+fn read_header_bytes<R: BufRead>(reader: &mut R) -> Result<Vec<u8>> {
+    let mut header = Vec::new();
+    loop {
+        let start = header.len();
+        let budget = (MAX_PLY_HEADER_BYTES - start) as u64 + 1;
+        let read = (&mut *reader)
+            .take(budget)
+            .read_until(b'\n', &mut header)
+            .map_err(|e| Error::Io(format!("PLY: header: read error: {e}")))?;
+        if read == 0 {
+            return Ok(header);
+        }
+        if header.len() > MAX_PLY_HEADER_BYTES {
+            return Err(format_error(format!(
+                "header: no 'end_header' within {MAX_PLY_HEADER_BYTES} bytes (is this a PLY file?)"
+            )));
+        }
+        if header[start..].trim_ascii() == b"end_header" {
+            return Ok(header);
+        }
+    }
+}
+
+/// Refuses a header whose elements, up to the last one read, need more than `available`
+/// payload bytes: the smallest each item can take (binary: its scalars and list counts;
+/// ASCII: one digit and a separator per value), a face's index list at least 3 corners.
+fn check_size(header: &Header, layout: &Layout, available: u64) -> Result<()> {
+    let binary = header.encoding != Encoding::Ascii;
+    let value_bytes = |t: &ScalarType| -> u64 {
+        if !binary {
+            return 2;
+        }
+        match t {
+            ScalarType::Char | ScalarType::UChar => 1,
+            ScalarType::Short | ScalarType::UShort => 2,
+            ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+            ScalarType::Double => 8,
+        }
+    };
+    let mut needed = 0u64;
+    let (mut have_vertices, mut have_faces) = (false, false);
+    for element in header.elements.values() {
+        if have_vertices && have_faces {
+            break; // Not read (see `read_ply_sized`).
+        }
+        let mut item = 0u64;
+        for (name, property) in &element.properties {
+            item += match &property.data_type {
+                PropertyType::Scalar(t) => value_bytes(t),
+                PropertyType::List(count, value) => {
+                    let corners = u64::from(element.name == "face" && name == layout.index_list);
+                    value_bytes(count) + 3 * corners * value_bytes(value)
+                }
+            };
+        }
+        needed = needed.saturating_add((element.count as u64).saturating_mul(item));
+        have_vertices |= element.name == "vertex";
+        have_faces |= element.name == "face";
+    }
+    // An ASCII file's last value may lack its end of line.
+    if needed > available.saturating_add(u64::from(!binary)) {
+        let count = |name: &str| header.elements.get(name).map_or(0, |e| e.count);
+        return Err(format_error(format!(
+            "header declares {} vertices and {} faces, at least {needed} bytes of data, \
+             but the file has {available} bytes after the header",
+            count("vertex"),
+            count("face")
+        )));
+    }
+    Ok(())
 }
 
 /// Maps an error of ply-rs-bw: malformed data is a format error, anything else came from
@@ -321,12 +421,21 @@ fn read_ascii<R: BufRead>(
         next += 1;
         let value = match property.data_type {
             PropertyType::Scalar(_) => AsciiValue::Scalar(token),
-            PropertyType::List(..) => {
+            PropertyType::List(ref count_type, _) => {
                 let count: usize = token.parse().map_err(|_| {
                     at(format!(
                         "list length '{token}' of '{name}' is not a non-negative integer"
                     ))
                 })?;
+                // Binary cannot hold more than the count type does; ASCII must not either,
+                // or a file would read differently once converted.
+                let (type_name, max) = count_range(count_type);
+                if count as u64 > max {
+                    return Err(at(format!(
+                        "list length {count} of '{name}' does not fit its declared count type \
+                         {type_name} (at most {max})"
+                    )));
+                }
                 let available = tokens.len() - next;
                 if count > available {
                     return Err(at(format!(
@@ -340,6 +449,20 @@ fn read_ascii<R: BufRead>(
         take(name, value).map_err(at)?;
     }
     Ok(())
+}
+
+/// A list count type's PLY name and largest value (a float count, which only an element
+/// we skip may have, is not bounded).
+fn count_range(t: &ScalarType) -> (&'static str, u64) {
+    match t {
+        ScalarType::Char => ("char", i8::MAX as u64),
+        ScalarType::UChar => ("uchar", u8::MAX.into()),
+        ScalarType::Short => ("short", i16::MAX as u64),
+        ScalarType::UShort => ("ushort", u16::MAX.into()),
+        ScalarType::Int => ("int", i32::MAX as u64),
+        ScalarType::UInt => ("uint", u32::MAX.into()),
+        ScalarType::Float | ScalarType::Double => ("float", u64::MAX),
+    }
 }
 
 /// A binary element whose properties are all read past.
@@ -820,6 +943,68 @@ mod tests {
                 "PLY: header declares {} faces but the file ends after 0",
                 1u64 << 60
             )
+        );
+    }
+
+    #[test]
+    fn an_ascii_list_length_must_fit_its_count_type() {
+        let mut text = research_header("ascii", 3, 1);
+        text += "0 0 0\n1 0 0\n0 1 0\n300";
+        for _ in 0..300 {
+            text += " 0";
+        }
+        text += "\n";
+        assert_eq!(
+            format_message(text.as_bytes()),
+            "PLY: line 14: face 0: list length 300 of 'vertex_indices' does not fit its \
+             declared count type uchar (at most 255)"
+        );
+        // 255 fits (and is then read as the polygon it is).
+        let text = text.replacen("\n300 0", "\n255", 1);
+        let mesh = read_ply(text.as_bytes()).unwrap();
+        assert_eq!(mesh.triangles.len(), 3 * 253);
+    }
+
+    #[test]
+    fn the_header_read_is_bounded() {
+        let mut bytes = b"ply\nformat ascii 1.0\ncomment ".to_vec();
+        bytes.extend(std::iter::repeat_n(b'x', MAX_PLY_HEADER_BYTES));
+        let m = format_message(&bytes);
+        assert_eq!(
+            m,
+            "PLY: header: no 'end_header' within 262144 bytes (is this a PLY file?)"
+        );
+        // An endless header line too.
+        let endless = std::io::BufReader::new(std::io::repeat(0));
+        assert!(matches!(read_ply(endless), Err(Error::Format(_))));
+    }
+
+    #[test]
+    fn a_known_file_size_must_hold_the_declared_counts() {
+        let bytes = square(false);
+        let payload = (bytes.len() - research_header("binary_little_endian", 4, 2).len()) as u64;
+        // 4 vertices of 12 bytes, 2 faces of 1 + 3 x 4 at least: exactly the payload.
+        assert_eq!(payload, 4 * 12 + 2 * 13);
+        assert!(read_ply_sized(&bytes[..], Some(bytes.len() as u64)).is_ok());
+        let err = read_ply_sized(&bytes[..], Some(bytes.len() as u64 - 1)).unwrap_err();
+        assert!(
+            matches!(&err, Error::Format(m) if m == "PLY: header declares 4 vertices and 2 faces, at least 74 bytes of data, but the file has 73 bytes after the header"),
+            "{err:?}"
+        );
+        // ASCII: two bytes a value at least; an element after vertex and face is not read.
+        let text = format!(
+            "{}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+            research_header("ascii", 3, 1).replace(
+                "end_header",
+                "element junk 99999\nproperty int a\nend_header"
+            )
+        );
+        assert!(read_ply_sized(text.as_bytes(), Some(text.len() as u64)).is_ok());
+        let huge = text.replacen("vertex 3", "vertex 3000000", 1);
+        let err = read_ply_sized(huge.as_bytes(), Some(huge.len() as u64)).unwrap_err();
+        assert!(
+            matches!(&err, Error::Format(m) if m.contains("at least 18000008 bytes")),
+            "{err:?}"
         );
     }
 
