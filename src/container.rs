@@ -17,8 +17,10 @@
 //! so an interrupted save never leaves a half-written file under the final name.
 
 use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::Path;
 use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use safetensors::tensor::{Dtype, SafeTensors};
 
@@ -408,12 +410,17 @@ impl TensorFile {
         Ok(file)
     }
 
-    /// Writes the file atomically (temporary sibling, then rename).
+    /// Writes the file atomically (temporary sibling, then rename). Thread-safe, also
+    /// for saves to one path: each save has a temporary of its own (the process id and a
+    /// process-wide count), so concurrent saves never write or rename each other's; the
+    /// last rename wins, and the file is always one whole save.
     pub fn save(&self, path: &Path) -> Result<()> {
+        static SAVES: AtomicU64 = AtomicU64::new(0);
         let bytes = self.to_bytes()?;
         let io = |e: std::io::Error| Error::Io(format!("cannot write {}: {e}", path.display()));
         let mut tmp = path.as_os_str().to_owned();
-        tmp.push(format!(".tmp{}", std::process::id()));
+        let save = SAVES.fetch_add(1, Ordering::Relaxed);
+        tmp.push(format!(".tmp{}-{save}", std::process::id()));
         let tmp = std::path::PathBuf::from(tmp);
         std::fs::write(&tmp, &bytes).map_err(io)?;
         std::fs::rename(&tmp, path).map_err(|e| {
@@ -422,9 +429,32 @@ impl TensorFile {
         })
     }
 
+    /// Reads a file of `kind` written by [`TensorFile::save`]. Only a regular file is
+    /// read: a device or a pipe (`/dev/zero` given as a path) has no size to bound the
+    /// read, and would be read until memory runs out. A file too large to hold in memory
+    /// gives `Error::TooLarge`, not an abort.
     pub fn load(path: &Path, kind: &str, max_version: u32) -> Result<TensorFile> {
-        let bytes = std::fs::read(path)
-            .map_err(|e| Error::Io(format!("cannot read {}: {e}", path.display())))?;
+        let cannot = |e: std::io::Error| Error::Io(format!("cannot read {}: {e}", path.display()));
+        let file = std::fs::File::open(path).map_err(cannot)?;
+        let meta = file.metadata().map_err(cannot)?;
+        if !meta.is_file() {
+            return Err(Error::Io(format!(
+                "cannot read {}: not a regular file",
+                path.display()
+            )));
+        }
+        let mut bytes = Vec::new();
+        let len = usize::try_from(meta.len()).unwrap_or(usize::MAX);
+        bytes.try_reserve_exact(len).map_err(|_| {
+            Error::TooLarge(format!(
+                "{}: {len} bytes do not fit in memory",
+                path.display()
+            ))
+        })?;
+        // At most the size it had when opened: a file that grows meanwhile is read as it was.
+        file.take(meta.len())
+            .read_to_end(&mut bytes)
+            .map_err(cannot)?;
         TensorFile::from_bytes(&bytes, kind, max_version).map_err(|e| match e {
             Error::Format(m) => Error::Format(format!("{}: {m}", path.display())),
             Error::Unsupported(m) => Error::Unsupported(format!("{}: {m}", path.display())),
@@ -557,6 +587,41 @@ mod tests {
         let foreign = safetensors::tensor::serialize([("x", view)], None).unwrap();
         let e = TensorFile::from_bytes(&foreign, "codebook", 1).unwrap_err();
         assert!(e.message().contains("another tool"), "{e}");
+    }
+
+    /// Issue 25: the temporary name was the path plus the process id, shared by every
+    /// thread, so concurrent saves to one path renamed each other's files away.
+    #[test]
+    fn concurrent_saves_to_one_path_all_succeed_and_leave_a_whole_file() {
+        let dir = std::env::temp_dir().join(format!("ldf-container-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("shared.safetensors");
+        let f = sample();
+        std::thread::scope(|s| {
+            for _ in 0..8 {
+                s.spawn(|| {
+                    for _ in 0..250 {
+                        f.save(&path).unwrap();
+                    }
+                });
+            }
+        });
+        assert_eq!(TensorFile::load(&path, "codebook", 1).unwrap(), f);
+        // No temporary is left behind.
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn load_refuses_what_is_not_a_regular_file() {
+        for path in ["/dev/zero", "/"] {
+            let e = TensorFile::load(Path::new(path), "codebook", 1).unwrap_err();
+            assert!(
+                matches!(&e, Error::Io(m) if m.contains("not a regular file")),
+                "{path}: {e:?}"
+            );
+        }
     }
 
     #[test]
