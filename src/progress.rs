@@ -85,6 +85,14 @@ impl<'a> Tracker<'a> {
         self.cancelled.load(Ordering::Relaxed)
     }
 
+    /// Reports the end (1.0) and then [`Tracker::check`]s: the last report is a chance to
+    /// cancel like any other, so a computation calls this before it keeps or returns
+    /// its result, never a bare `report(1.0)` whose answer is dropped.
+    pub fn finish(&self, what: &str) -> Result<()> {
+        self.report(1.0);
+        self.check(what)
+    }
+
     /// `Err(Error::Cancelled)` once a cancel was asked for.
     pub fn check(&self, what: &str) -> Result<()> {
         if self.is_cancelled() {
@@ -142,6 +150,19 @@ mod tests {
         assert!(!t.report(0.9)); // sticky, the sink is not called again
         assert!(t.check("the test").is_err());
         assert_eq!(*seen.lock().unwrap(), vec![0.1, 0.7]);
+    }
+
+    #[test]
+    fn a_cancel_at_the_final_report_is_an_error() {
+        let sink = |f: f64| f < 1.0;
+        let t = Tracker::new(&sink);
+        assert!(t.report(0.5));
+        match t.finish("the test") {
+            Err(Error::Cancelled(m)) => assert!(m.contains("the test was cancelled"), "{m}"),
+            other => panic!("expected a cancel, got {other:?}"),
+        }
+        let go_on = |_: f64| true;
+        assert!(Tracker::new(&go_on).finish("the test").is_ok());
     }
 
     #[test]

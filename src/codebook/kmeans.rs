@@ -210,7 +210,7 @@ pub fn cluster(
     };
     let mut result = state.run(params, progress)?;
     result.anomalous_clusters = anomalous;
-    progress.report(1.0);
+    progress.finish("k-means")?;
     Ok(result)
 }
 

@@ -106,12 +106,14 @@ impl Codebook {
             .collect::<Result<_>>()?;
         tracker.check("codebook training")?;
         let views: Vec<&[f64]> = blocks.iter().map(Vec::as_slice).collect();
-        fit(
+        let codebook = fit(
             &views,
             params.descriptor.clone(),
             params,
             &Span::new(&tracker, 0.7, 0.3),
-        )
+        )?;
+        tracker.finish("codebook training")?;
+        Ok(codebook)
     }
 
     /// Trains on caller-computed descriptors: one `n_i x dim` row-major block per

@@ -108,7 +108,7 @@ impl Mesh {
         }
         let tracker = Tracker::new(progress);
         let fps = Arc::new(self.sample_with_fields(samples, seed, &tracker)?);
-        tracker.report(1.0);
+        tracker.finish("the farthest point sampling")?;
         *slot = Some((key, fps.clone()));
         Ok(fps)
     }

@@ -1282,7 +1282,8 @@ pub fn smallest_eigenpairs_with_progress(
     let result = solve(l, mass, k, options, &tracker);
     tracker.check("the eigen-solve")?;
     let pairs = result?;
-    tracker.report(1.0);
+    // A cancel at the last report counts too: the caller then caches nothing.
+    tracker.finish("the eigen-solve")?;
     Ok(pairs)
 }
 

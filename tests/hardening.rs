@@ -1,0 +1,208 @@
+//! Issue 25's classes that show at the C boundary: a cancel at the last progress report
+//! (fraction 1.0) gives `LDF_ERR_CANCELLED` and leaves nothing cached or made.
+
+use std::ffi::c_void;
+use std::ptr;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use ldf::ffi::*;
+use ldf::shapes::icosphere;
+
+/// Counts its calls and cancels at the last report only.
+unsafe extern "C" fn cancel_at_end(fraction: f64, user_data: *mut c_void) -> i32 {
+    // SAFETY: every test passes a live `AtomicUsize`.
+    let calls = unsafe { &*(user_data as *const AtomicUsize) };
+    calls.fetch_add(1, Ordering::Relaxed);
+    i32::from(fraction >= 1.0)
+}
+
+/// Counts its calls and never cancels.
+unsafe extern "C" fn count_only(_fraction: f64, user_data: *mut c_void) -> i32 {
+    // SAFETY: as above.
+    let calls = unsafe { &*(user_data as *const AtomicUsize) };
+    calls.fetch_add(1, Ordering::Relaxed);
+    0
+}
+
+type Callback = unsafe extern "C" fn(f64, *mut c_void) -> i32;
+
+fn user(calls: &AtomicUsize) -> *mut c_void {
+    calls as *const AtomicUsize as *mut c_void
+}
+
+/// A fresh mesh handle (its own, empty caches).
+fn new_mesh() -> *mut LdfMesh {
+    let (p, t) = icosphere(2);
+    let mut mesh = ptr::null_mut();
+    // SAFETY: the arrays hold what the counts say.
+    let status =
+        unsafe { ldf_mesh_new(p.as_ptr(), p.len() / 3, t.as_ptr(), t.len() / 3, &mut mesh) };
+    assert_eq!(status, LDF_OK);
+    mesh
+}
+
+fn spectrum_params(callback: Callback, calls: &AtomicUsize) -> LdfSpectrumParams {
+    LdfSpectrumParams {
+        k: 20,
+        progress: Some(callback),
+        progress_user_data: user(calls),
+    }
+}
+
+fn sihks_params(spectrum: LdfSpectrumParams) -> LdfSihksParams {
+    let mut p = std::mem::MaybeUninit::uninit();
+    // SAFETY: as above.
+    let p = unsafe {
+        assert_eq!(ldf_sihks_params_default(p.as_mut_ptr()), LDF_OK);
+        p.assume_init()
+    };
+    LdfSihksParams { spectrum, ..p }
+}
+
+/// Runs one spectral call three times on a fresh mesh: cancelled at 1.0 (the callback
+/// was called, the status says cancelled), then with a callback that goes on (it is
+/// called: nothing was cached), then again (not called: now it is cached).
+fn check_spectral_call(name: &str, call: impl Fn(*const LdfMesh, LdfSpectrumParams) -> LdfStatus) {
+    let mesh = new_mesh();
+    let calls = AtomicUsize::new(0);
+    let status = call(mesh, spectrum_params(cancel_at_end, &calls));
+    assert_eq!(status, LDF_ERR_CANCELLED, "{name}");
+    assert!(calls.load(Ordering::Relaxed) > 0, "{name}");
+    let again = AtomicUsize::new(0);
+    assert_eq!(
+        call(mesh, spectrum_params(count_only, &again)),
+        LDF_OK,
+        "{name}"
+    );
+    assert!(
+        again.load(Ordering::Relaxed) > 0,
+        "{name}: the cancelled spectrum was cached"
+    );
+    let cached = AtomicUsize::new(0);
+    assert_eq!(
+        call(mesh, spectrum_params(count_only, &cached)),
+        LDF_OK,
+        "{name}"
+    );
+    assert_eq!(cached.load(Ordering::Relaxed), 0, "{name}");
+    // SAFETY: a live handle, freed once.
+    unsafe { ldf_mesh_free(mesh) };
+}
+
+#[test]
+fn a_cancel_at_the_last_report_cancels_the_spectral_calls() {
+    let n = icosphere(2).0.len() / 3;
+    check_spectral_call("ldf_mesh_spectrum_with_params", |mesh, p| {
+        let mut values = vec![0.0; 20];
+        let mut vectors = vec![0.0; 20 * n];
+        // SAFETY: the outputs hold k and n x k doubles.
+        let s = unsafe {
+            ldf_mesh_spectrum_with_params(mesh, &p, values.as_mut_ptr(), vectors.as_mut_ptr())
+        };
+        if s != LDF_OK {
+            assert!(
+                values.iter().chain(&vectors).all(|&x| x == 0.0),
+                "written on failure"
+            );
+        }
+        s
+    });
+    check_spectral_call("ldf_mesh_sihks", |mesh, p| {
+        let sp = sihks_params(p);
+        let mut out = vec![0.0; n * sp.frequencies];
+        // SAFETY: the output holds n x frequencies doubles.
+        unsafe { ldf_mesh_sihks(mesh, &sp, out.as_mut_ptr()) }
+    });
+    check_spectral_call("ldf_mesh_hks", |mesh, p| {
+        let times = [0.1, 1.0];
+        let mut out = vec![0.0; n * times.len()];
+        // SAFETY: the output holds n x n_times doubles.
+        unsafe { ldf_mesh_hks(mesh, times.as_ptr(), times.len(), &p, out.as_mut_ptr()) }
+    });
+    check_spectral_call("ldf_mesh_wks", |mesh, p| {
+        let mut out = vec![0.0; n * 4];
+        // SAFETY: the output holds n x n_energies doubles.
+        unsafe { ldf_mesh_wks(mesh, 4, &p, out.as_mut_ptr()) }
+    });
+}
+
+fn codebook_params(callback: Option<Callback>, calls: &AtomicUsize) -> LdfCodebookParams {
+    let mut p = std::mem::MaybeUninit::uninit();
+    // SAFETY: as above.
+    let mut p = unsafe {
+        assert_eq!(ldf_codebook_params_default(p.as_mut_ptr()), LDF_OK);
+        p.assume_init()
+    };
+    p.n_words = 6;
+    p.sihks.spectrum.k = 20;
+    p.agd_samples = 16;
+    p.progress = callback;
+    p.progress_user_data = user(calls);
+    p
+}
+
+#[test]
+fn a_cancel_at_the_last_report_cancels_codebook_training_and_the_lga_bof() {
+    let mesh = new_mesh();
+    let calls = AtomicUsize::new(0);
+    let p = codebook_params(Some(cancel_at_end), &calls);
+    let mut codebook = ptr::null_mut();
+    let meshes = [mesh as *const LdfMesh];
+    // SAFETY: one live mesh; `codebook` is an out-parameter.
+    let status = unsafe { ldf_codebook_train(meshes.as_ptr(), 1, &p, &mut codebook) };
+    assert_eq!(status, LDF_ERR_CANCELLED);
+    assert!(calls.load(Ordering::Relaxed) > 0);
+    assert!(codebook.is_null(), "a codebook was made");
+    let p = codebook_params(None, &calls);
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { ldf_codebook_train(meshes.as_ptr(), 1, &p, &mut codebook) },
+        LDF_OK
+    );
+
+    // The LGA-BoF on a fresh mesh computes its descriptor, the spectrum with it.
+    let other = new_mesh();
+    let bof_len = unsafe { ldf_codebook_bof_len(codebook) };
+    let points = [0u32, 5, 17];
+    let bags = |callback: Callback, calls: &AtomicUsize| {
+        let mut lp = std::mem::MaybeUninit::uninit();
+        // SAFETY: as above.
+        let mut lp = unsafe {
+            assert_eq!(ldf_lgabof_params_default(lp.as_mut_ptr()), LDF_OK);
+            lp.assume_init()
+        };
+        lp.progress = Some(callback);
+        lp.progress_user_data = user(calls);
+        let mut out = vec![0.0f32; points.len() * bof_len];
+        // SAFETY: live handles; the output holds n_points x bof_len floats.
+        let status = unsafe {
+            ldf_mesh_lgabof(
+                other,
+                codebook,
+                points.as_ptr(),
+                points.len(),
+                &lp,
+                out.as_mut_ptr(),
+            )
+        };
+        if status != LDF_OK {
+            assert!(out.iter().all(|&x| x == 0.0), "written on failure");
+        }
+        status
+    };
+    let calls = AtomicUsize::new(0);
+    assert_eq!(bags(cancel_at_end, &calls), LDF_ERR_CANCELLED);
+    assert!(calls.load(Ordering::Relaxed) > 0);
+    let again = AtomicUsize::new(0);
+    assert_eq!(bags(count_only, &again), LDF_OK);
+    assert!(
+        again.load(Ordering::Relaxed) > 0,
+        "the cancelled spectrum was cached"
+    );
+    // SAFETY: live handles, freed once.
+    unsafe {
+        ldf_codebook_free(codebook);
+        ldf_mesh_free(other);
+        ldf_mesh_free(mesh);
+    }
+}
