@@ -1030,7 +1030,10 @@ LdfStatus ldf_matches_points(const struct LdfMatches *matches,
 // a `RowMajor` matrix); `triangles` holds `n_triangles * 3` 0-based vertex indices. Both
 // are copied. The mesh is validated and cleaned (see `LdfMeshReport` and the README):
 // - refused with `LDF_ERR_INVALID_MESH`: zero vertices or triangles, a NaN or infinite
-//   coordinate, an index `>= n_vertices`, or no usable triangle after cleaning;
+//   coordinate, a coordinate outside the accepted range (magnitude at most 1e30, and
+//   the triangles spanning at least 1e-30 along some axis: outside it areas overflow or
+//   underflow `double`; rescale such a mesh), an index `>= n_vertices`, or no usable
+//   triangle after cleaning;
 // - refused with `LDF_ERR_TOO_LARGE`: counts whose byte size overflows;
 // - dropped and reported: triangles with a repeated index or zero area, duplicates,
 //   unreferenced vertices, and every connected component but the largest by area.

@@ -358,3 +358,34 @@ fn random_soups_are_cleaned_consistently() {
         "only {built} of 300 soups gave a mesh: the generator is too harsh"
     );
 }
+
+/// Issue 25: a mesh scaled by 1e100 had an infinite area and one at 1e-100 was refused as
+/// "zero area"; outside the accepted coordinate range both are refused naming the range,
+/// and well inside it the area is finite and scales as it should.
+#[test]
+fn coordinates_outside_the_accepted_range_are_refused_naming_it() {
+    let (p, t) = icosphere(1);
+    let scaled = |s: f64| p.iter().map(|x| x * s).collect::<Vec<f64>>();
+    let m = invalid_mesh(Mesh::new(&scaled(1e100), &t));
+    assert!(
+        m.contains("outside the accepted coordinate range (magnitude at most 1e30"),
+        "{m}"
+    );
+    let m = invalid_mesh(Mesh::new(&scaled(1e-100), &t));
+    assert!(
+        m.contains("outside the accepted coordinate range (an extent of at least 1e-30"),
+        "{m}"
+    );
+    assert!(!m.contains("zero area"), "{m}");
+    // One far unreferenced vertex is refused too: every coordinate must be in range.
+    let mut far = p.clone();
+    far.extend_from_slice(&[0.0, -1e31, 0.0]);
+    assert!(invalid_mesh(Mesh::new(&far, &t)).contains("vertex 42 is (0e0, -1e31, 0e0)"));
+    let unit = Mesh::new(&p, &t).unwrap().total_area();
+    for s in [1e25, 1e-25] {
+        let mesh = Mesh::new(&scaled(s), &t).unwrap();
+        assert!(mesh.report().is_untouched(), "{s}");
+        let ratio = mesh.total_area() / (unit * s * s);
+        assert!((ratio - 1.0).abs() < 1e-12, "{s}: {ratio}");
+    }
+}

@@ -23,6 +23,18 @@ pub(crate) struct Cleaned {
 
 pub(crate) const LEFT_OUT: u32 = u32::MAX;
 
+/// The largest coordinate magnitude accepted. Areas are products of two lengths and the
+/// geometry squares them (`|e1 x e2|^2`, fourth powers of lengths): from 1e30 these stay
+/// below 1e122, far inside `f64`; at 1e100 they overflow and a mesh's area is infinite.
+pub const MAX_COORDINATE: f64 = 1e30;
+
+/// The smallest extent accepted for what the triangles span (the largest side of their
+/// bounding box). At 1e-30 fourth powers of lengths are 1e-120, far above `f64`'s
+/// smallest normal (2.2e-308); at 1e-100 they underflow to 0 and every triangle would
+/// read as zero area. Triangles far smaller than the mesh that holds them are still
+/// judged by [`super::ZERO_AREA_RELATIVE`].
+pub const MIN_EXTENT: f64 = 1e-30;
+
 /// Refuses what cannot be repaired: empty input, non-finite coordinates, indices out of
 /// range, more vertices than a `u32` index can name.
 pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
@@ -50,6 +62,18 @@ pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()>
             p[0], p[1], p[2]
         )));
     }
+    let mut too_far = positions
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.iter().any(|x| x.abs() > MAX_COORDINATE));
+    if let Some((first, p)) = too_far.next() {
+        let count = 1 + too_far.count();
+        return Err(Error::InvalidMesh(format!(
+            "vertex {first} is ({:e}, {:e}, {:e}), outside the accepted coordinate range \
+             (magnitude at most {MAX_COORDINATE:e}; rescale the mesh); {count} vertex(es) in all",
+            p[0], p[1], p[2]
+        )));
+    }
     let mut out_of_range = triangles
         .iter()
         .enumerate()
@@ -60,6 +84,23 @@ pub(crate) fn validate(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()>
             "triangle {first} is ({}, {}, {}) but vertex indices must be below {n}; \
              {count} triangle(s) in all",
             t[0], t[1], t[2]
+        )));
+    }
+    // The extent of what the triangles use (an unreferenced vertex far away must not hide
+    // a mesh that is too small).
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for &i in triangles.iter().flatten() {
+        let p = positions[i as usize];
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let extent = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+    if extent < MIN_EXTENT {
+        return Err(Error::InvalidMesh(format!(
+            "the triangles span at most {extent:e} along any axis, outside the accepted \
+             coordinate range (an extent of at least {MIN_EXTENT:e}; rescale the mesh)"
         )));
     }
     Ok(())

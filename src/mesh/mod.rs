@@ -3,8 +3,16 @@
 //! # What cleaning does
 //!
 //! Refused outright (an [`Error`], no mesh): no vertices or no triangles, a non-finite
-//! coordinate, a triangle index `>= n`, more than `u32::MAX` vertices, and a mesh where
-//! no triangle survives the steps below.
+//! coordinate, a coordinate outside the accepted range (below), a triangle index `>= n`,
+//! more than `u32::MAX` vertices, and a mesh where no triangle survives the steps below.
+//!
+//! # The accepted coordinate range
+//! Every coordinate's magnitude is at most [`MAX_COORDINATE`] (1e30), and what the
+//! triangles span (the largest side of their bounding box) is at least [`MIN_EXTENT`]
+//! (1e-30). Within it, the squared areas the geometry computes (fourth powers of
+//! lengths) stay far inside `f64`; outside it a mesh at scale 1e100 would have an
+//! infinite area and one at 1e-100 only "zero-area" triangles. Refused with
+//! [`Error::InvalidMesh`] and a message that gives the range: rescale such a mesh.
 //!
 //! Dropped, and reported per element ([`TriangleStatus`], [`VertexStatus`]) and in total
 //! ([`MeshReport`]), in this order:
@@ -42,6 +50,7 @@ use std::sync::OnceLock;
 use crate::error::{Error, Result};
 use crate::operators::Operators;
 
+pub use clean::{MAX_COORDINATE, MIN_EXTENT};
 pub use geometry::{BoundingBox, ZERO_AREA_RELATIVE};
 pub use report::{MeshReport, TriangleStatus, VertexStatus};
 
