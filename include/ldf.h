@@ -231,13 +231,14 @@ typedef struct LdfCodebookParams {
   // `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
   int32_t descriptor;
   // The SI-HKS parameters; `sihks.spectrum.k` is the number of eigenpairs (0 = 100,
-  // or fewer on small meshes); `sihks.spectrum.progress` is not called (use
-  // `progress` below).
+  // or fewer on small meshes; at most 1000); `sihks.spectrum.progress` is not called
+  // (use `progress` below).
   struct LdfSihksParams sihks;
   // WKS energies, for the WKS descriptors. Default 6.
   size_t wks_energies;
-  // Farthest point samples of the AGD estimate, and their seed. Default 400 and 0
-  // (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes from it).
+  // Farthest point samples of the AGD estimate (1 to 4000), and their seed. Default
+  // 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
+  // from it).
   size_t agd_samples;
   uint64_t agd_seed;
   // `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.

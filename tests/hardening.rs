@@ -1,12 +1,18 @@
-//! Issue 25's classes that show at the C boundary: a cancel at the last progress report
-//! (fraction 1.0) gives `LDF_ERR_CANCELLED` and leaves nothing cached or made.
+//! Issue 25's classes that show at the C boundary or in stored files: a cancel at the
+//! last progress report (fraction 1.0) gives `LDF_ERR_CANCELLED` and leaves nothing
+//! cached or made, and a codebook file whose stored descriptor parameters the API would
+//! refuse is refused at load with `LDF_ERR_FORMAT` naming the field.
 
-use std::ffi::c_void;
+use std::ffi::{c_void, CString};
 use std::ptr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use ldf::codebook::{Codebook, CodebookParams};
+use ldf::container::TensorFile;
 use ldf::ffi::*;
+use ldf::progress::NoProgress;
 use ldf::shapes::icosphere;
+use ldf::{Error, Mesh};
 
 /// Counts its calls and cancels at the last report only.
 unsafe extern "C" fn cancel_at_end(fraction: f64, user_data: *mut c_void) -> i32 {
@@ -205,4 +211,95 @@ fn a_cancel_at_the_last_report_cancels_codebook_training_and_the_lga_bof() {
         ldf_mesh_free(other);
         ldf_mesh_free(mesh);
     }
+}
+
+/// A small codebook's file, to edit.
+fn codebook_file() -> TensorFile {
+    let (p, t) = icosphere(2);
+    let mesh = Mesh::new(&p, &t).unwrap();
+    let mut params = CodebookParams::default();
+    params.clustering.k = 6;
+    params.descriptor.spectrum_k = 20;
+    params.descriptor.agd_samples = 16;
+    Codebook::train(&[&mesh], &params, &NoProgress)
+        .unwrap()
+        .to_file()
+}
+
+#[test]
+fn stored_descriptor_parameters_are_validated_at_load_naming_the_field() {
+    let file = codebook_file();
+    let load = |f: &TensorFile| Codebook::from_bytes(&f.to_bytes().unwrap());
+    assert!(load(&file).is_ok());
+    let cases: [(&str, String, &str); 12] = [
+        (
+            "agd_samples",
+            u64::MAX.to_string(),
+            "agd_samples = 18446744073709551615 is out of range (1 ..= 4000)",
+        ),
+        ("agd_samples", "4001".into(), "agd_samples = 4001"),
+        (
+            "spectrum_k",
+            "100000".into(),
+            "spectrum_k = 100000 is out of range (2 ..= 1000)",
+        ),
+        (
+            "sihks_alpha",
+            "1".into(),
+            "alpha is 1, expected finite and > 1",
+        ),
+        ("sihks_alpha", "NaN".into(), "alpha is NaN"),
+        ("sihks_tau_step", "0".into(), "tau_step is 0"),
+        ("sihks_tau_step", "-0.2".into(), "tau_step is -0.2"),
+        (
+            "sihks_tau_end",
+            "0.5".into(),
+            "tau_end (0.5) must be greater than tau_start (1)",
+        ),
+        (
+            "sihks_tau_start",
+            "inf".into(),
+            "tau range [inf, 20] is not finite",
+        ),
+        ("sihks_tau_step", "0.0002".into(), "more than 65536 samples"),
+        (
+            "sihks_reference_area",
+            "0".into(),
+            "reference_area is 0, expected finite and > 0",
+        ),
+        ("sihks_reference_area", "-5".into(), "reference_area is -5"),
+    ];
+    for (key, value, expected) in cases {
+        let mut f = file.clone();
+        f.set_meta(key, &value);
+        match load(&f) {
+            Err(Error::Format(m)) => assert!(
+                m.starts_with("codebook file: ") && m.contains(expected),
+                "{key} = {value}: {m}"
+            ),
+            Err(e) => panic!("{key} = {value}: expected a format error, got {e:?}"),
+            Ok(_) => panic!("{key} = {value}: loaded"),
+        }
+    }
+}
+
+#[test]
+fn the_c_loader_refuses_a_stored_parameter_with_ldf_err_format() {
+    let mut f = codebook_file();
+    f.set_meta("agd_samples", u64::MAX);
+    let path =
+        std::env::temp_dir().join(format!("ldf-hardening-{}.safetensors", std::process::id()));
+    f.save(&path).unwrap();
+    let c_path = CString::new(path.to_str().unwrap()).unwrap();
+    let mut codebook = ptr::null_mut();
+    // SAFETY: a NUL-terminated path and an out-parameter.
+    let status = unsafe { ldf_codebook_load(c_path.as_ptr(), &mut codebook) };
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(status, LDF_ERR_FORMAT);
+    assert!(codebook.is_null());
+    let mut buf = [0u8; 512];
+    // SAFETY: the buffer holds `len` bytes.
+    let len = unsafe { ldf_last_error(buf.as_mut_ptr().cast(), buf.len()) };
+    let message = String::from_utf8_lossy(&buf[..len.min(buf.len() - 1)]);
+    assert!(message.contains("agd_samples"), "{message}");
 }

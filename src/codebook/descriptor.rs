@@ -8,6 +8,16 @@ use crate::progress::{NoProgress, Progress};
 use crate::spectrum::signatures::SihksParams;
 use crate::Mesh;
 
+/// The most eigenpairs a descriptor may ask for (`spectrum_k`; the paper's is 100). The
+/// eigenvectors take `n x k` doubles, 800 MB for 100,000 vertices at this bound, and the
+/// solve's dense work grows as `k^2`: a stored or passed `k` beyond it is a mistake.
+pub const MAX_SPECTRUM_K: usize = 1000;
+
+/// The most farthest point samples of the AGD estimate (`agd_samples`; default 400).
+/// The sampling keeps one distance field per sample, `samples x n` `f32`: 1.6 GB for
+/// 100,000 vertices at this bound.
+pub const MAX_AGD_SAMPLES: usize = 4000;
+
 /// Which descriptor the codebook's words describe.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DescriptorKind {
@@ -52,13 +62,14 @@ impl DescriptorKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DescriptorParams {
     pub kind: DescriptorKind,
-    /// Eigenpairs of the spectrum (at most the mesh's vertex count). Default 100.
+    /// Eigenpairs of the spectrum (at most the mesh's vertex count), `2 ..=`
+    /// [`MAX_SPECTRUM_K`]. Default 100.
     pub spectrum_k: usize,
     pub sihks: SihksParams,
     /// WKS energies. Default 6, as many as SI-HKS frequencies.
     pub wks_energies: usize,
-    /// Farthest point samples of the AGD estimate, and their seed (the mesh caches that
-    /// sampling, which later stages reuse). Default 400 and 0.
+    /// Farthest point samples of the AGD estimate, `1 ..=` [`MAX_AGD_SAMPLES`], and their
+    /// seed (the mesh caches that sampling, which later stages reuse). Default 400 and 0.
     pub agd_samples: usize,
     pub agd_seed: u64,
 }
@@ -88,22 +99,33 @@ impl DescriptorParams {
         }
     }
 
+    /// Checks what the descriptor's computation takes, before any work; the codebook
+    /// loader applies the same to stored parameters. The SI-HKS parameters are checked
+    /// for the SI-HKS kinds only (the others do not use them).
     pub fn validate(&self) -> Result<()> {
         if self.dim() == 0 {
             return Err(Error::InvalidArgument(
                 "the descriptor has no columns".into(),
             ));
         }
-        if self.spectrum_k < 2 && !matches!(self.kind, DescriptorKind::Custom(_)) {
+        let custom = matches!(self.kind, DescriptorKind::Custom(_));
+        if !custom && !(2..=MAX_SPECTRUM_K).contains(&self.spectrum_k) {
             return Err(Error::InvalidArgument(format!(
-                "spectrum_k = {} is too small (at least 2)",
+                "spectrum_k = {} is out of range (2 ..= {MAX_SPECTRUM_K})",
                 self.spectrum_k
             )));
         }
-        if self.agd_samples == 0 {
-            return Err(Error::InvalidArgument(
-                "agd_samples must be at least 1".into(),
-            ));
+        // Every kind uses the sampling: the LGA-BoF's geodesic diameter comes from it.
+        if !(1..=MAX_AGD_SAMPLES).contains(&self.agd_samples) {
+            return Err(Error::InvalidArgument(format!(
+                "agd_samples = {} is out of range (1 ..= {MAX_AGD_SAMPLES})",
+                self.agd_samples
+            )));
+        }
+        if matches!(self.kind, DescriptorKind::SihksAgd | DescriptorKind::Sihks) {
+            self.sihks.validate().map_err(|e| {
+                Error::InvalidArgument(format!("SI-HKS parameters: {}", e.message()))
+            })?;
         }
         Ok(())
     }

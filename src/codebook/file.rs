@@ -205,8 +205,10 @@ impl Codebook {
         self.to_file().save(path.as_ref())
     }
 
-    /// Reads a codebook file; truncated, corrupted, foreign or inconsistent files give
-    /// `Error::Format`, files of a newer format `Error::Unsupported`.
+    /// Reads a codebook file; truncated, corrupted, foreign or inconsistent files, and
+    /// stored descriptor parameters the API would refuse ([`DescriptorParams::validate`],
+    /// the same bounds), give `Error::Format`, files of a newer format
+    /// `Error::Unsupported`.
     pub fn load(path: impl AsRef<Path>) -> Result<Codebook> {
         Codebook::from_file(&TensorFile::load(
             path.as_ref(),

@@ -60,13 +60,14 @@ pub struct LdfCodebookParams {
     /// `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
     pub descriptor: i32,
     /// The SI-HKS parameters; `sihks.spectrum.k` is the number of eigenpairs (0 = 100,
-    /// or fewer on small meshes); `sihks.spectrum.progress` is not called (use
-    /// `progress` below).
+    /// or fewer on small meshes; at most 1000); `sihks.spectrum.progress` is not called
+    /// (use `progress` below).
     pub sihks: LdfSihksParams,
     /// WKS energies, for the WKS descriptors. Default 6.
     pub wks_energies: usize,
-    /// Farthest point samples of the AGD estimate, and their seed. Default 400 and 0
-    /// (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes from it).
+    /// Farthest point samples of the AGD estimate (1 to 4000), and their seed. Default
+    /// 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
+    /// from it).
     pub agd_samples: usize,
     pub agd_seed: u64,
     /// `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.

@@ -170,6 +170,25 @@ pub struct SihksParams {
     pub reference_area: Option<f64>,
 }
 
+impl SihksParams {
+    /// The checks [`sihks`] makes of its parameters, without eigenpairs: `alpha`, the
+    /// `tau` grid (at most [`MAX_TAU_SAMPLES`]), `frequencies` and `reference_area`.
+    /// For what takes them before any work (training, and the loaders of stored ones).
+    pub fn validate(&self) -> Result<()> {
+        tau_grid(self)?;
+        check_reference_area(self.reference_area)
+    }
+}
+
+fn check_reference_area(reference_area: Option<f64>) -> Result<()> {
+    match reference_area {
+        Some(a) if !(a.is_finite() && a > 0.0) => Err(invalid(format!(
+            "reference_area is {a}, expected finite and > 0"
+        ))),
+        _ => Ok(()),
+    }
+}
+
 impl Default for SihksParams {
     fn default() -> Self {
         SihksParams {
@@ -661,15 +680,8 @@ pub fn sihks(pairs: EigenpairsRef, mesh_area: f64, params: &SihksParams) -> Resu
         )));
     }
     let grid = tau_grid(params)?;
-    let scale = match params.reference_area {
-        Some(a) if a.is_finite() && a > 0.0 => mesh_area / a,
-        Some(a) => {
-            return Err(invalid(format!(
-                "reference_area is {a}, expected finite and > 0"
-            )))
-        }
-        None => 1.0,
-    };
+    check_reference_area(params.reference_area)?;
+    let scale = params.reference_area.map_or(1.0, |a| mesh_area / a);
     let lambda: Vec<f64> = spec.lambda.iter().map(|&l| l * scale).collect();
     let lmax = lambda.iter().fold(0.0f64, |m, &l| m.max(l));
     let samples = grid.t.len();
