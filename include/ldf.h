@@ -136,6 +136,15 @@
 // The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
 
+// The pretrained network alone (the paper's method; the default).
+#define LDF_TRAINING_UNSUPERVISED 0
+
+// Fine-tuned on the caller's correspondences.
+#define LDF_TRAINING_SUPERVISED 1
+
+// Fine-tuned on the library's own confident maps among the training shapes.
+#define LDF_TRAINING_SELF 2
+
 // A trained vocabulary of geometric words: descriptor parameters, scaling, words and
 // their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
 // `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
@@ -572,6 +581,46 @@ typedef struct LdfModelParams {
   // Passed back to `progress` unchanged.
   void *progress_user_data;
 } LdfModelParams;
+
+// How a model's network is fine-tuned after its pretraining. Fill with
+// `ldf_tuning_params_default` and change what you need. Every field is checked
+// whatever the mode (except with `LDF_TRAINING_UNSUPERVISED`, which ignores them).
+typedef struct LdfTuningParams {
+  // `LDF_TRAINING_UNSUPERVISED` (default), `LDF_TRAINING_SUPERVISED` or
+  // `LDF_TRAINING_SELF`.
+  int32_t mode;
+  // Optimizer steps (Adam), one ordered pair of training shapes each; 1 to 10^6.
+  // Default 1500.
+  size_t steps;
+  // Adam's step size, > 0. Default 3e-4.
+  float learning_rate;
+  // Softmax temperature of the soft InfoNCE loss, > 0. Default 0.07.
+  float temperature;
+  // Width of the target around the true point, in geodesic diameters, > 0.
+  // Default 0.02.
+  double sigma;
+  // Source points per step, >= 1. Default 200.
+  size_t points_per_step;
+  // Outputs of the linear layer put on the pretrained stack (0: none, the stack's top
+  // layer is the output); at most 4096. The features are unit vectors either way.
+  // Default 64.
+  size_t head;
+  // Decoupled weight decay, >= 0. Default 0.
+  float weight_decay;
+  // Seeds the head's initial weights and each step's draws. Default 0.
+  uint64_t seed;
+  // Self-supervised: rounds of matching then fine-tuning, 1 to 16. Default 2.
+  size_t rounds;
+  // Self-supervised: share of the round-trip-consistent matches kept (the most
+  // confident), in (0, 1]. Default 0.5.
+  double keep;
+  // Self-supervised: a match is round-trip consistent when the reverse map sends its
+  // target back within this many geodesic diameters, > 0. Default 0.05.
+  double cycle_tolerance;
+  // Self-supervised: each shape is matched to at most this many others of its group,
+  // >= 1. Default 8.
+  size_t partners;
+} LdfTuningParams;
 
 // Success.
 #define LDF_OK 0
@@ -1185,12 +1234,14 @@ LdfStatus ldf_model_from_parts(const struct LdfCodebook *codebook,
                                const struct LdfLgaBofParams *lgabof,
                                struct LdfModel **out);
 
-// Writes the model to `path`: one safetensors file of kind `model` (format version 1)
-// holding the codebook's tensors (`codebook.*`), the network's (`dbn.*`) and the
-// extraction parameters as metadata; atomically (a temporary sibling, then a rename).
+// Writes the model to `path`: one safetensors file of kind `model` (format version 2)
+// holding the codebook's tensors (`codebook.*`), the pretrained network's (`dbn.*`),
+// a fine-tuned model's encoder (`encoder.*`), and the extraction parameters and the
+// training record (mode, shapes, rounds) as metadata; atomically (a temporary sibling, then a rename).
 // Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
 // Thread-safe.
-LdfStatus ldf_model_save(const struct LdfModel *model, const char *path);
+LdfStatus ldf_model_save(const struct LdfModel *model,
+                         const char *path);
 
 // Reads a model file written by `ldf_model_save` into a new `*out`. Errors:
 // `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated, corrupted,
@@ -1203,8 +1254,9 @@ LdfStatus ldf_model_load(const char *path, struct LdfModel **out);
 // Features extracted with the model stay valid (they hold no reference to it).
 void ldf_model_free(struct LdfModel *model);
 
-// Values per local deep feature (`LDF_FEATURE_LDF`): the network's top layer size
-// (0 for NULL or a handle that is not a live model). Thread-safe.
+// Values per local deep feature (`LDF_FEATURE_LDF`): the fine-tuned encoder's outputs
+// for a fine-tuned model, else the network's top layer size (0 for NULL or a handle
+// that is not a live model). Thread-safe.
 size_t ldf_model_feature_dim(const struct LdfModel *model);
 
 // Feature points per shape when `ldf_extract` is given none (farthest point samples;
@@ -1215,7 +1267,9 @@ size_t ldf_model_samples(const struct LdfModel *model);
 // Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
 LdfStatus ldf_model_codebook(const struct LdfModel *model, struct LdfCodebook **out);
 
-// A copy of the model's network as a new `*out` (free it with `ldf_dbn_free`).
+// A copy of the model's pretrained network as a new `*out` (free it with
+// `ldf_dbn_free`); a fine-tuned model's features come from its encoder, not from this
+// network.
 // Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
 LdfStatus ldf_model_dbn(const struct LdfModel *model, struct LdfDbn **out);
 
@@ -1311,6 +1365,67 @@ LdfStatus ldf_set_num_threads(size_t n);
 // the default size if nothing has used it yet); 0 if it cannot be started.
 // Thread-safe.
 size_t ldf_num_threads(void);
+
+// Fills `*out` with the defaults (`LDF_TRAINING_UNSUPERVISED`, 1500 steps, learning
+// rate 3e-4, temperature 0.07, sigma 0.02, 200 points per step, a 64-output head, no
+// weight decay, seed 0; self-supervised: 2 rounds, keep 0.5, tolerance 0.05, 8
+// partners). NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_tuning_params_default(struct LdfTuningParams *out);
+
+// `ldf_model_train` followed by fine-tuning (`tuning` NULL = the defaults, which do
+// none). Supervised: `correspondences[i]` is NULL or points to one `uint32_t` per input
+// vertex of `meshes[i]` (its vertex count as passed to `ldf_mesh_new` or read from the
+// file): the vertex's template index, `UINT32_MAX` where it has none. Shared numbering
+// (poses of one body) is the identity; a template (FAUST's `corr/`) its inverse map.
+// At least two meshes need one. `groups` (NULL: all one group) gives each mesh a
+// template group: meshes of different groups are never paired (e.g. TOSCA's classes,
+// each numbered on its own). Self-supervised: `correspondences` must be NULL; `groups`
+// as above. Progress: `params->progress`, codebook 0-30%, bags 30-45%, network
+// 45-70%, fine-tuning 70-100% (unsupervised: as `ldf_model_train`). Cost: the
+// pretraining's, then `tuning->steps` steps of about `6 (points_per_step + samples)
+// x (the network's weights)` flops each (about 0.1-0.3 s with the default network on
+// two cores); self-supervised adds each round's matching. Deterministic for given
+// seeds, whatever the thread count.
+// Errors: those of `ldf_model_train`; `LDF_ERR_INVALID_ARG` (a tuning field outside
+// its domain or an undefined mode; fewer than two meshes with a correspondence; no
+// two meshes of one group sharing a template index; correspondences with another mode
+// than supervised). A correspondence array's length cannot be checked: it must hold
+// the mesh's input vertex count of values. `*out` is written only on success.
+LdfStatus ldf_model_train_tuned(const struct LdfMesh *const *meshes,
+                                size_t n_meshes,
+                                const struct LdfModelParams *params,
+                                const struct LdfTuningParams *tuning,
+                                const uint32_t *const *correspondences,
+                                const uint32_t *groups,
+                                struct LdfModel **out);
+
+// A new `*out`: `model` with its pretrained network fine-tuned on `meshes` (the
+// codebook and extraction parameters kept; a fine-tuned model is tuned again from its
+// pretrained network). `correspondences` and `groups` as for `ldf_model_train_tuned`;
+// `tuning` NULL = the defaults (unsupervised: a copy of the pretrained model).
+// `progress` (NULL = none) is called with the fraction done from a libldf worker
+// thread; nonzero cancels (`LDF_ERR_CANCELLED`, nothing made). Errors as
+// `ldf_model_train_tuned`'s, and `LDF_ERR_INVALID_ARG` for a model that is not live.
+// `model` is not changed; several threads may fine-tune one model at once.
+LdfStatus ldf_model_fine_tune(const struct LdfModel *model,
+                              const struct LdfMesh *const *meshes,
+                              size_t n_meshes,
+                              const struct LdfTuningParams *tuning,
+                              const uint32_t *const *correspondences,
+                              const uint32_t *groups,
+                              LdfProgressFn progress,
+                              void *user_data,
+                              struct LdfModel **out);
+
+// How the model's network was trained, as its file records it: the mode
+// (`LDF_TRAINING_*`), the training shapes and the rounds of fine-tuning (0 and 0
+// when unsupervised). Any out-pointer may be NULL. A file written before fine-tuning
+// existed reads as unsupervised. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a
+// live model). Thread-safe.
+LdfStatus ldf_model_training(const struct LdfModel *model,
+                             int32_t *mode,
+                             size_t *shapes,
+                             size_t *rounds);
 
 // The library version as `major * 10000 + minor * 100 + patch` (compare with
 // `LDF_VERSION_NUMBER` from the header you compiled against). Thread-safe.

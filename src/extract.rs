@@ -183,36 +183,18 @@ impl Model {
             )));
         }
         let split = if params.geometry { 0.5 } else { 0.0 };
-        let (distances, diameter, positions, normals) = if params.geometry {
+        let geometry = if params.geometry {
             let span = Span::new(&tracker, 0.0, split);
-            let (d, diameter) =
-                point_distances(mesh, &vertices, points.is_none(), samples, self.seed, &span)?;
-            // Outward normals whichever way the file ordered its corners, so two
-            // meshes' orientation tests compare like with like. Only a closed surface
-            // has an inside: an open one keeps its corner order (the sign of the
-            // volume closed by cones flips as an open sheet bends).
-            let outward = if mesh.report().boundary_edges == 0 && mesh.signed_volume() < 0.0 {
-                -1.0
-            } else {
-                1.0
-            };
-            let normals: Vec<[f64; 3]> = mesh
-                .vertex_normals()
-                .into_iter()
-                .map(|n| n.map(|x| outward * x))
-                .collect();
-            (
-                d,
-                diameter,
-                vertices
-                    .iter()
-                    .map(|&v| mesh.positions()[v as usize])
-                    .collect(),
-                vertices.iter().map(|&v| normals[v as usize]).collect(),
-            )
+            point_geometry(mesh, &vertices, points.is_none(), samples, self.seed, &span)?
         } else {
-            (Vec::new(), 0.0, Vec::new(), Vec::new())
+            PointGeometry::default()
         };
+        let PointGeometry {
+            distances,
+            diameter,
+            positions,
+            normals,
+        } = geometry;
         tracker.check("feature extraction")?;
         let rest = Span::new(&tracker, split, 1.0 - split);
         let (dim, data) = match params.kind {
@@ -224,8 +206,8 @@ impl Model {
                     tracker.check("feature extraction")?;
                     let cols = bof_len(self.codebook.size());
                     (
-                        self.dbn.output_dim(),
-                        self.dbn.forward(&bags, vertices.len(), cols)?,
+                        self.feature_dim(),
+                        self.network_features(&bags, vertices.len(), cols)?,
                     )
                 }
             }
@@ -264,6 +246,52 @@ impl Model {
             basis,
         })
     }
+}
+
+/// What matching needs of a set of points besides their features.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PointGeometry {
+    pub distances: Vec<f64>,
+    pub diameter: f64,
+    pub positions: Vec<[f64; 3]>,
+    pub normals: Vec<[f64; 3]>,
+}
+
+/// The points' symmetrized distances, the mesh's diameter, and the points' positions
+/// and outward normals ([`Features`]' geometry).
+pub(crate) fn point_geometry(
+    mesh: &Mesh,
+    vertices: &[u32],
+    own_sampling: bool,
+    samples: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<PointGeometry> {
+    let (distances, diameter) =
+        point_distances(mesh, vertices, own_sampling, samples, seed, progress)?;
+    // Outward normals whichever way the file ordered its corners, so two
+    // meshes' orientation tests compare like with like. Only a closed surface
+    // has an inside: an open one keeps its corner order (the sign of the
+    // volume closed by cones flips as an open sheet bends).
+    let outward = if mesh.report().boundary_edges == 0 && mesh.signed_volume() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let normals: Vec<[f64; 3]> = mesh
+        .vertex_normals()
+        .into_iter()
+        .map(|n| n.map(|x| outward * x))
+        .collect();
+    Ok(PointGeometry {
+        distances,
+        diameter,
+        positions: vertices
+            .iter()
+            .map(|&v| mesh.positions()[v as usize])
+            .collect(),
+        normals: vertices.iter().map(|&v| normals[v as usize]).collect(),
+    })
 }
 
 /// The symmetrized `n x n` distances between `points` and the mesh's diameter: from the

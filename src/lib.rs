@@ -25,6 +25,8 @@ pub mod error;
 pub mod extract;
 pub mod ffi;
 #[deny(unsafe_code)]
+pub mod finetune;
+#[deny(unsafe_code)]
 pub mod geodesic;
 #[deny(unsafe_code)]
 pub mod lgabof;

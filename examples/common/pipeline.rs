@@ -96,7 +96,7 @@ pub struct TestShape {
     fps: Arc<Fps>,
     area: f64,
     /// SI-HKS, LGA-BoF, LDF (as [`FEATURES`]).
-    features: [Features; 3],
+    pub features: [Features; 3],
     /// FAUST: the template point each sample stands for.
     template_of_sample: Option<Vec<u32>>,
     times: StageTimes,
@@ -333,10 +333,9 @@ pub fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, Strin
     times.lgabof = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let ldf = Features {
-        dim: model.dbn.output_dim(),
+        dim: model.feature_dim(),
         data: model
-            .dbn
-            .forward(&bof.data, bof.len(), bof.dim)
+            .network_features(&bof.data, bof.len(), bof.dim)
             .map_err(named)?,
         ..bof.clone()
     };
@@ -418,7 +417,7 @@ fn truth(ds: &Dataset, a: &TestShape, b: &TestShape, i: usize) -> (Option<u32>, 
     }
 }
 
-fn params(method: &str, zoomout_flips: usize) -> MatchParams {
+pub fn params(method: &str, zoomout_flips: usize) -> MatchParams {
     MatchParams {
         method: if method.starts_with("raw") {
             MatchMethod::Raw
@@ -459,13 +458,30 @@ pub fn pair_errors_with(
     f: usize,
     matcher: impl Fn(&ldf::matching::PointSet, &ldf::matching::PointSet) -> ldf::Result<Vec<Match>>,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
+    pair_errors_of(
+        ds,
+        a,
+        b,
+        (&a.features[f].point_set(), &b.features[f].point_set()),
+        matcher,
+    )
+}
+
+/// [`pair_errors_with`] on the given point sets of `a` and `b` (features at their
+/// samples, e.g. another model's).
+pub fn pair_errors_of(
+    ds: &Dataset,
+    a: &TestShape,
+    b: &TestShape,
+    (pa, pb): (&ldf::matching::PointSet, &ldf::matching::PointSet),
+    matcher: impl Fn(&ldf::matching::PointSet, &ldf::matching::PointSet) -> ldf::Result<Vec<Match>>,
+) -> Result<(Vec<f64>, Vec<f64>, bool), String> {
     let fields = b.fps.fields.as_ref().expect("sampling with fields");
     let diameter = b.fps.diameter;
     let truths: Vec<_> = (0..a.fps.samples.len())
         .map(|i| truth(ds, a, b, i))
         .collect();
-    let (pa, pb) = (a.features[f].point_set(), b.features[f].point_set());
-    let matches: Vec<Match> = matcher(&pa, &pb).map_err(|e| {
+    let matches: Vec<Match> = matcher(pa, pb).map_err(|e| {
         format!(
             "{} -> {}: {}",
             ds.shapes[a.index].name,

@@ -26,8 +26,10 @@
 //! paper's 5050-1000-800-400 net (58 MB at 8,000 rows). The forward pass needs
 //! `512 x (widest two layers)` values per worker thread besides its output.
 
+pub mod encoder;
 pub mod file;
 pub(crate) mod kernels;
+pub mod metric;
 pub mod rbm;
 pub mod rng;
 
@@ -514,7 +516,7 @@ impl Dbn {
         Ok(())
     }
 
-    fn check_input(&self, data: &[f32], n_rows: usize, n_cols: usize) -> Result<()> {
+    pub(crate) fn check_input(&self, data: &[f32], n_rows: usize, n_cols: usize) -> Result<()> {
         if n_cols != self.input_dim() && n_cols != 0 {
             return Err(invalid(format!(
                 "the data has {n_cols} columns but the network takes {}",

@@ -18,6 +18,9 @@ pub(crate) const INIT: u64 = 1;
 pub(crate) const SHUFFLE: u64 = 2;
 pub(crate) const SAMPLE: u64 = 3;
 pub(crate) const HOLDOUT: u64 = 4;
+/// Fine-tuning: the head's initial weights, each step's pair and points.
+pub(crate) const HEAD: u64 = 5;
+pub(crate) const TUNE: u64 = 6;
 
 /// One stream of draws, addressed by position.
 #[derive(Clone, Copy, Debug)]

@@ -26,6 +26,7 @@ pub mod signatures;
 pub mod spectrum;
 pub mod status;
 pub mod threads;
+pub mod tuning;
 pub mod version;
 
 pub use codebook::*;
@@ -41,4 +42,5 @@ pub use signatures::*;
 pub use spectrum::*;
 pub use status::*;
 pub use threads::{ldf_num_threads, ldf_set_num_threads};
+pub use tuning::*;
 pub use version::*;

@@ -62,7 +62,7 @@ pub struct LdfModelParams {
     pub progress_user_data: *mut c_void,
 }
 
-fn default_params() -> LdfModelParams {
+pub(crate) fn default_params() -> LdfModelParams {
     let d = ModelParams::default();
     LdfModelParams {
         codebook: default_codebook_params(),
@@ -75,13 +75,14 @@ fn default_params() -> LdfModelParams {
     }
 }
 
-fn model_params(p: &LdfModelParams) -> Result<ModelParams> {
+pub(crate) fn model_params(p: &LdfModelParams) -> Result<ModelParams> {
     Ok(ModelParams {
         codebook: codebook_params(&p.codebook, None)?,
         dbn: rust_params(&p.dbn)?,
         samples: p.samples,
         seed: p.seed,
         lgabof: lgabof_params(&p.lgabof)?,
+        tuning: crate::finetune::TuningParams::default(),
     })
 }
 
@@ -100,7 +101,7 @@ pub(crate) fn model_ref<'a>(model: *const LdfModel, name: &str) -> Result<&'a Mo
     Ok(&handle.model)
 }
 
-fn hand_out(model: Model, out: *mut *mut LdfModel) {
+pub(crate) fn hand_out(model: Model, out: *mut *mut LdfModel) {
     let boxed = Box::new(LdfModel { magic: LIVE, model });
     // SAFETY: `out` was checked non-NULL and aligned before any work.
     unsafe { *out = Box::into_raw(boxed) };
@@ -201,9 +202,10 @@ pub unsafe extern "C" fn ldf_model_from_parts(
     })
 }
 
-/// Writes the model to `path`: one safetensors file of kind `model` (format version 1)
-/// holding the codebook's tensors (`codebook.*`), the network's (`dbn.*`) and the
-/// extraction parameters as metadata; atomically (a temporary sibling, then a rename).
+/// Writes the model to `path`: one safetensors file of kind `model` (format version 2)
+/// holding the codebook's tensors (`codebook.*`), the pretrained network's (`dbn.*`),
+/// a fine-tuned model's encoder (`encoder.*`), and the extraction parameters and the
+/// training record (mode, shapes, rounds) as metadata; atomically (a temporary sibling, then a rename).
 /// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
 /// Thread-safe.
 #[no_mangle]
@@ -252,12 +254,13 @@ pub unsafe extern "C" fn ldf_model_free(model: *mut LdfModel) {
     })
 }
 
-/// Values per local deep feature (`LDF_FEATURE_LDF`): the network's top layer size
-/// (0 for NULL or a handle that is not a live model). Thread-safe.
+/// Values per local deep feature (`LDF_FEATURE_LDF`): the fine-tuned encoder's outputs
+/// for a fine-tuned model, else the network's top layer size (0 for NULL or a handle
+/// that is not a live model). Thread-safe.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_model_feature_dim(model: *const LdfModel) -> usize {
     guard_or_here(0, || {
-        model_ref(model, "model").map_or(0, |m| m.dbn.output_dim())
+        model_ref(model, "model").map_or(0, |m| m.feature_dim())
     })
 }
 
@@ -283,7 +286,9 @@ pub unsafe extern "C" fn ldf_model_codebook(
     })
 }
 
-/// A copy of the model's network as a new `*out` (free it with `ldf_dbn_free`).
+/// A copy of the model's pretrained network as a new `*out` (free it with
+/// `ldf_dbn_free`); a fine-tuned model's features come from its encoder, not from this
+/// network.
 /// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_model_dbn(model: *const LdfModel, out: *mut *mut LdfDbn) -> LdfStatus {
