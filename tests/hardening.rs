@@ -300,6 +300,59 @@ fn the_c_loader_refuses_a_stored_parameter_with_ldf_err_format() {
     let mut buf = [0u8; 512];
     // SAFETY: the buffer holds `len` bytes.
     let len = unsafe { ldf_last_error(buf.as_mut_ptr().cast(), buf.len()) };
-    let message = String::from_utf8_lossy(&buf[..len.min(buf.len() - 1)]);
+    let message = String::from_utf8_lossy(&buf[..(len - 1).min(buf.len() - 1)]);
     assert!(message.contains("agd_samples"), "{message}");
+}
+
+/// Issue 25, class 2: every eigenpair of a 10k-vertex mesh takes the dense path (4 GB),
+/// which failed inside faer and came back as `LDF_ERR_PANIC` (or aborted); under a 2 GiB
+/// address-space limit (a child process) it is now `LDF_ERR_TOO_LARGE` with the figure,
+/// before any work.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_spectrum_too_large_for_memory_is_too_large_not_a_panic() {
+    const NAME: &str = "a_spectrum_too_large_for_memory_is_too_large_not_a_panic";
+    if std::env::var_os("LDF_HARDENING_CHILD").is_none() {
+        let out = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 2097152 && exec \"$0\" --exact {NAME} --nocapture"
+            ))
+            .arg(std::env::current_exe().unwrap())
+            .env("LDF_HARDENING_CHILD", "1")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        return;
+    }
+    let (p, t) = icosphere(5);
+    let n = p.len() / 3;
+    let mut mesh = ptr::null_mut();
+    // SAFETY: the arrays hold what the counts say.
+    let status = unsafe { ldf_mesh_new(p.as_ptr(), n, t.as_ptr(), t.len() / 3, &mut mesh) };
+    assert_eq!(status, LDF_OK);
+    let calls = AtomicUsize::new(0);
+    let mut sp = sihks_params(spectrum_params(count_only, &calls));
+    sp.spectrum.k = n;
+    let mut out = vec![0.0; n * sp.frequencies];
+    // SAFETY: the output holds n x frequencies doubles.
+    let status = unsafe { ldf_mesh_sihks(mesh, &sp, out.as_mut_ptr()) };
+    let mut buf = [0u8; 512];
+    // SAFETY: the buffer holds its length.
+    let len = unsafe { ldf_last_error(buf.as_mut_ptr().cast(), buf.len()) };
+    let message = String::from_utf8_lossy(&buf[..(len - 1).min(buf.len() - 1)]).into_owned();
+    println!("{message}");
+    assert_eq!(status, LDF_ERR_TOO_LARGE, "{message}");
+    assert!(
+        message.contains("k = 10242 eigenpairs of a 10242-vertex mesh need about 4.2 GB"),
+        "{message}"
+    );
+    assert_eq!(calls.load(Ordering::Relaxed), 0, "work started");
+    // SAFETY: a live handle, freed once.
+    unsafe { ldf_mesh_free(mesh) };
 }

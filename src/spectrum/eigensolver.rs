@@ -1308,7 +1308,9 @@ fn solve(
     let wanted = (k + options.margin.max(k / 5)).min(n);
     // Block Lanczos needs a basis of max(2 wanted, wanted + 4 blocks) vectors plus two
     // blocks, smaller than n; on a mesh that small a dense solve is exact and cheap.
-    if n <= (2 * wanted).max(wanted + 4 * BLOCK) + 3 * BLOCK {
+    let dense = n <= (2 * wanted).max(wanted + 4 * BLOCK) + 3 * BLOCK;
+    check_memory(n, k, wanted, dense)?;
+    if dense {
         return dense_eigenpairs(l, mass, k, options);
     }
     let area: f64 = mass.iter().sum();
@@ -1739,6 +1741,41 @@ fn ritz_errors(theta: &[f64], residuals: &[f64], scale: f64) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// Refuses, before any work, a solve whose largest buffers cannot be had: `k` close to
+/// `n` on a large mesh (every pair of a 28k-vertex mesh takes the dense path's `n x n`
+/// matrices, 19 GB) must give [`Error::TooLarge`] with the figure, not an allocation
+/// failure inside faer. The estimate counts the dense path's matrix, eigenvectors and
+/// workspace (`3 n^2` doubles) or the Lanczos basis (`max(2 wanted, wanted + 32) + 16`
+/// columns of `n`), and the result (`2 n k`, column- and row-major); the factor, a
+/// fraction of that on a mesh, is left out. The probe reserves that much address space
+/// and frees it at once, touching no page: it fails where the allocations would (an
+/// address-space limit, memory and swap too small to overcommit).
+fn check_memory(n: usize, k: usize, wanted: usize, dense: bool) -> Result<()> {
+    let columns = if dense {
+        3 * n
+    } else {
+        (2 * wanted).max(wanted + 4 * BLOCK) + 2 * BLOCK
+    };
+    let doubles = (n as u128) * (columns as u128 + 2 * k as u128);
+    let bytes = 8 * doubles;
+    let fits = usize::try_from(bytes)
+        .ok()
+        .is_some_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
+    if fits {
+        return Ok(());
+    }
+    let path = if dense {
+        "a dense eigendecomposition"
+    } else {
+        "a Lanczos basis"
+    };
+    Err(Error::TooLarge(format!(
+        "k = {k} eigenpairs of a {n}-vertex mesh need about {:.1} GB ({path} and the \
+         result), which cannot be allocated; ask for fewer pairs",
+        bytes as f64 / 1e9
+    )))
 }
 
 /// Small meshes: the dense symmetric eigenproblem of `M^-1/2 L M^-1/2`.
