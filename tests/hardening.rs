@@ -356,3 +356,28 @@ fn a_spectrum_too_large_for_memory_is_too_large_not_a_panic() {
     // SAFETY: a live handle, freed once.
     unsafe { ldf_mesh_free(mesh) };
 }
+
+/// Issue 25, class 1: `/dev/zero` under a mesh's name (one endless line, a PLY header
+/// without end) and as a codebook path gives a status, not an abort.
+#[cfg(unix)]
+#[test]
+fn dev_zero_as_a_path_gives_a_status() {
+    let dir = std::env::temp_dir().join(format!("ldf-hardening-zero-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for ext in ["obj", "off", "ply"] {
+        let path = dir.join(format!("zero.{ext}"));
+        std::os::unix::fs::symlink("/dev/zero", &path).unwrap();
+        let c_path = CString::new(path.to_str().unwrap()).unwrap();
+        let mut mesh = ptr::null_mut();
+        // SAFETY: a NUL-terminated path and an out-parameter.
+        let status = unsafe { ldf_mesh_read(c_path.as_ptr(), &mut mesh) };
+        assert_eq!(status, LDF_ERR_FORMAT, "{ext}");
+        assert!(mesh.is_null());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let mut codebook = ptr::null_mut();
+    // SAFETY: as above.
+    let status = unsafe { ldf_codebook_load(c"/dev/zero".as_ptr(), &mut codebook) };
+    assert_eq!(status, LDF_ERR_IO);
+    assert!(codebook.is_null());
+}
