@@ -779,7 +779,8 @@ LdfStatus ldf_cycle_params_default(struct LdfCycleParams *out);
 // (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
 // nothing written). Thread-safe; the same result whatever the thread count.
 // Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
-// a pair from a shape to itself or listed twice, features of different dimensions or
+// a pair from a shape to itself or listed twice, features of different models or kinds
+// (all must be of one model and kind), features of different dimensions or
 // without geometry, without the basis where ZoomOut is asked for, any parameter outside
 // its domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
 LdfStatus ldf_match_collection(const struct LdfFeatures *const *features,
@@ -884,6 +885,12 @@ size_t ldf_features_dim(const struct LdfFeatures *features);
 // The kind the features were extracted as, an `LDF_FEATURE_*` value (-1 for NULL or a
 // dead handle). Thread-safe.
 int32_t ldf_features_kind(const struct LdfFeatures *features);
+
+// The identity of the model that extracted the features: a 64-bit content hash of
+// the model (codebook, network, fine-tuned encoder, parameters), the same for a saved
+// and reloaded model, never 0; 0 for NULL or a dead handle. `ldf_match` refuses
+// features whose ids differ. Thread-safe.
+uint64_t ldf_features_model_id(const struct LdfFeatures *features);
 
 // 1 if the features were extracted with geometry (distances, diameter, positions,
 // normals), 0 if not or for NULL or a dead handle. Thread-safe.
@@ -1020,15 +1027,18 @@ LdfStatus ldf_match_params_default(struct LdfMatchParams *out);
 // Matches the feature points of `a` (first shape, the sources) to those of `b`
 // (second shape, the targets) by `params->method` (`params` NULL = the defaults),
 // refined by the orientation test when `params->orient` is 1, into a new `*out`.
-// Matches come sorted by source point. Both features must have the same dimension
-// (same model and kind). Cost: raw and mutual `n_a x n_b` feature distances; spectral
-// also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and 4
-// candidates), and its power iteration. Thread-safe.
+// Matches come sorted by source point. Both features must come from the same model
+// (the same content, `ldf_features_model_id`: a saved and reloaded model is the same
+// model) and be of the same kind; features of two models, even of the same width, or
+// of two kinds are refused. Cost: raw and mutual `n_a x n_b` feature distances;
+// spectral also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and
+// 4 candidates), and its power iteration. Thread-safe.
 // Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
-// `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
-// their domains (every field is checked, whichever method runs), spectral matching or
-// the orientation test on features extracted without geometry); `LDF_ERR_TOO_LARGE`
-// (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
+// "features of different models", "features of different kinds", `method`, `orient`
+// or `fill_unmatched` not one of their values, parameters outside their domains (every
+// field is checked, whichever method runs), spectral matching or the orientation test
+// on features extracted without geometry); `LDF_ERR_TOO_LARGE` (more than
+// `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
 // `*out` is written only on success.
 LdfStatus ldf_match(const struct LdfFeatures *a,
                     const struct LdfFeatures *b,

@@ -270,6 +270,37 @@ impl TensorFile {
         })
     }
 
+    /// A 64-bit content hash (FNV-1a, never 0) of the kind, the format version, the
+    /// metadata and every tensor's name, type, shape and values: the same content, the
+    /// same hash, in any process (what [`crate::model::Model::id`] is).
+    pub fn content_hash(&self) -> u64 {
+        let mut h = crate::identity::Fnv64::new();
+        h.update(self.kind.as_bytes());
+        h.update(&[0]);
+        h.update(&self.version.to_le_bytes());
+        for (k, v) in &self.meta {
+            h.update(k.as_bytes());
+            h.update(&[0]);
+            h.update(v.as_bytes());
+            h.update(&[0]);
+        }
+        for (name, t) in &self.tensors {
+            h.update(name.as_bytes());
+            h.update(&[0]);
+            h.update(format!("{:?}", t.data.dtype()).as_bytes());
+            h.update(&(t.shape.len() as u64).to_le_bytes());
+            for &d in &t.shape {
+                h.update(&(d as u64).to_le_bytes());
+            }
+            match &t.data {
+                TensorData::F32(v) => v.iter().for_each(|x| h.update(&x.to_le_bytes())),
+                TensorData::F64(v) => v.iter().for_each(|x| h.update(&x.to_le_bytes())),
+                TensorData::U32(v) => v.iter().for_each(|x| h.update(&x.to_le_bytes())),
+            }
+        }
+        h.finish()
+    }
+
     fn checksum(&self) -> u32 {
         let mut h = crc32fast::Hasher::new();
         for (k, v) in &self.meta {

@@ -84,6 +84,12 @@ pub struct Features {
     /// The mesh's spectrum and lumped vertex areas (working ids), when extraction was
     /// asked for them ([`ExtractParams::basis`]).
     pub basis: Option<SpectralBasis>,
+    /// The [`Model::id`] of the model that made them; 0 when unknown. Matching refuses
+    /// features of two different models ([`crate::matching::check_same_source`]).
+    pub model_id: u64,
+    /// The kind they were extracted as; `None` when unknown. Matching refuses features
+    /// of two different kinds.
+    pub kind: Option<FeatureKind>,
 }
 
 /// A mesh's spectral basis as features carry it: the cached eigenpairs (shared with the
@@ -244,6 +250,8 @@ impl Model {
             positions,
             normals,
             basis,
+            model_id: self.id(),
+            kind: Some(params.kind),
         })
     }
 }

@@ -29,6 +29,8 @@ pub mod finetune;
 #[deny(unsafe_code)]
 pub mod geodesic;
 #[deny(unsafe_code)]
+mod identity;
+#[deny(unsafe_code)]
 pub mod lgabof;
 #[deny(unsafe_code)]
 pub mod linalg;

@@ -94,9 +94,29 @@ pub struct Model {
     pub samples: usize,
     pub seed: u64,
     pub lgabof: LgaBofParams,
+    /// The content hash ([`Model::id`]), set by every constructor (`with_id`).
+    id: crate::identity::Identity,
 }
 
 impl Model {
+    /// The model's identity: a 64-bit content hash (FNV-1a, never 0) of what
+    /// [`Model::to_file`] holds (codebook, network, fine-tuned encoder, training record,
+    /// parameters), computed when the model is trained, fine-tuned, loaded or made from
+    /// parts; a saved and reloaded model has the same id. Carried by its features
+    /// ([`crate::extract::Features::model_id`]) so matching refuses features of two
+    /// different models. (The fields are public: a model edited in place keeps the id
+    /// of what it was made as; rebuild it with `Model::from_file(&m.to_file())` for a
+    /// fresh one.)
+    pub fn id(&self) -> u64 {
+        self.id.0
+    }
+
+    /// The model with its id computed from its content.
+    fn with_id(mut self) -> Model {
+        self.id = crate::identity::Identity(self.to_file().content_hash());
+        self
+    }
+
     /// Words from the meshes' vertices, `samples` FPS points per mesh, their LGA-BoFs,
     /// the DBN on those, then the fine-tuning `params.tuning` asks for (the
     /// self-supervised mode needs no ground truth; the supervised one needs
@@ -195,7 +215,7 @@ impl Model {
         }
         tracker.report(1.0);
         tracker.check("model training")?;
-        Ok(model)
+        Ok(model.with_id())
     }
 
     /// The features per point the model's network makes: the fine-tuned encoder's
@@ -245,7 +265,7 @@ impl Model {
             ..self.clone()
         };
         if tuning.mode == TrainingMode::Unsupervised {
-            return Ok(model);
+            return Ok(model.with_id());
         }
         if meshes.is_empty() {
             return Err(Error::InvalidArgument("no meshes to fine-tune on".into()));
@@ -282,7 +302,7 @@ impl Model {
         };
         tracker.report(1.0);
         tracker.check("fine-tuning")?;
-        Ok(model)
+        Ok(model.with_id())
     }
 
     /// A model from a codebook and a network trained apart; the network must take the
@@ -323,7 +343,9 @@ impl Model {
             samples,
             seed,
             lgabof,
-        })
+            id: crate::identity::Identity::default(),
+        }
+        .with_id())
     }
 
     pub fn to_file(&self) -> TensorFile {
@@ -502,7 +524,7 @@ impl Model {
         .map_err(|e| Error::Format(format!("model file: {}", e.message())))?;
         model.training = training;
         model.encoder = encoder;
-        Ok(model)
+        Ok(model.with_id())
     }
 
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {

@@ -73,7 +73,8 @@ pub unsafe extern "C" fn ldf_cycle_params_default(out: *mut LdfCycleParams) -> L
 /// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
 /// nothing written). Thread-safe; the same result whatever the thread count.
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
-/// a pair from a shape to itself or listed twice, features of different dimensions or
+/// a pair from a shape to itself or listed twice, features of different models or kinds
+/// (all must be of one model and kind), features of different dimensions or
 /// without geometry, without the basis where ZoomOut is asked for, any parameter outside
 /// its domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
 #[no_mangle]
@@ -112,6 +113,8 @@ pub unsafe extern "C" fn ldf_match_collection(
                 Ok(f)
             })
             .collect::<Result<Vec<_>>>()?;
+        let all: Vec<&crate::extract::Features> = shapes.iter().map(|f| &f.features).collect();
+        crate::matching::cycle::check_collection(&all)?;
         let list: Vec<(usize, usize)> = flat.chunks_exact(2).map(|p| (p[0], p[1])).collect();
         // SAFETY: the caller promises a params struct or NULL.
         let p = unsafe { read_params(params, default_params())? };

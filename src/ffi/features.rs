@@ -251,6 +251,17 @@ pub unsafe extern "C" fn ldf_features_kind(features: *const LdfFeatures) -> i32 
     })
 }
 
+/// The identity of the model that extracted the features: a 64-bit content hash of
+/// the model (codebook, network, fine-tuned encoder, parameters), the same for a saved
+/// and reloaded model, never 0; 0 for NULL or a dead handle. `ldf_match` refuses
+/// features whose ids differ. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_features_model_id(features: *const LdfFeatures) -> u64 {
+    guard_or_here(0, || {
+        features_ref(features, "features").map_or(0, |f| f.features.model_id)
+    })
+}
+
 /// 1 if the features were extracted with geometry (distances, diameter, positions,
 /// normals), 0 if not or for NULL or a dead handle. Thread-safe.
 #[no_mangle]

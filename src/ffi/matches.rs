@@ -304,15 +304,18 @@ pub unsafe extern "C" fn ldf_match_params_default(out: *mut LdfMatchParams) -> L
 /// Matches the feature points of `a` (first shape, the sources) to those of `b`
 /// (second shape, the targets) by `params->method` (`params` NULL = the defaults),
 /// refined by the orientation test when `params->orient` is 1, into a new `*out`.
-/// Matches come sorted by source point. Both features must have the same dimension
-/// (same model and kind). Cost: raw and mutual `n_a x n_b` feature distances; spectral
-/// also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and 4
-/// candidates), and its power iteration. Thread-safe.
+/// Matches come sorted by source point. Both features must come from the same model
+/// (the same content, `ldf_features_model_id`: a saved and reloaded model is the same
+/// model) and be of the same kind; features of two models, even of the same width, or
+/// of two kinds are refused. Cost: raw and mutual `n_a x n_b` feature distances;
+/// spectral also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and
+/// 4 candidates), and its power iteration. Thread-safe.
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
-/// `method`, `orient` or `fill_unmatched` not one of their values, parameters outside
-/// their domains (every field is checked, whichever method runs), spectral matching or
-/// the orientation test on features extracted without geometry); `LDF_ERR_TOO_LARGE`
-/// (more than `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
+/// "features of different models", "features of different kinds", `method`, `orient`
+/// or `fill_unmatched` not one of their values, parameters outside their domains (every
+/// field is checked, whichever method runs), spectral matching or the orientation test
+/// on features extracted without geometry); `LDF_ERR_TOO_LARGE` (more than
+/// `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
 /// `*out` is written only on success.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_match(
@@ -324,6 +327,7 @@ pub unsafe extern "C" fn ldf_match(
     guard(|| {
         super::args::out_ptr(out, "out")?;
         let (fa, fb) = (features_ref(a, "a")?, features_ref(b, "b")?);
+        crate::matching::check_same_source(&fa.features, &fb.features)?;
         // SAFETY: the caller promises a params struct or NULL.
         let p = unsafe { read_params(params, default_params())? };
         let mp = match_params(&p)?;

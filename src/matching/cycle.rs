@@ -168,6 +168,33 @@ pub struct CollectionMaps {
     pub picks: Picks,
 }
 
+/// [`match_collection`] on the shapes' extracted features, after refusing any two of
+/// different models or kinds ([`crate::matching::check_same_source`]: every shape
+/// against the first, so the whole collection is of one model and kind).
+pub fn match_collection_features(
+    shapes: &[&crate::extract::Features],
+    pairs: &[(usize, usize)],
+    params: &MatchParams,
+    cycle: &CycleParams,
+    progress: &dyn Progress,
+) -> Result<CollectionMaps> {
+    check_collection(shapes)?;
+    let sets: Vec<PointSet> = shapes.iter().map(|f| f.point_set()).collect();
+    match_collection(&sets, pairs, params, cycle, progress)
+}
+
+/// Every shape's features of the first's model and kind.
+pub(crate) fn check_collection(shapes: &[&crate::extract::Features]) -> Result<()> {
+    if let Some((first, rest)) = shapes.split_first() {
+        for (i, s) in rest.iter().enumerate() {
+            crate::matching::check_same_source(first, s).map_err(|e| {
+                Error::InvalidArgument(format!("shapes 0 and {}: {}", i + 1, e.message()))
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Matches every ordered pair of `pairs` (indices into `shapes`) by `params`, then,
 /// with ZoomOut from several starts (`params.zoomout` with `flips >= 1`), keeps all of
 /// its candidates and picks each pair's map by [`consistent_picks`]; otherwise each

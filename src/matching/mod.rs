@@ -21,6 +21,7 @@ pub mod symmetry;
 pub mod zoomout;
 
 use crate::error::{Error, Result};
+use crate::extract::Features;
 pub use orient::OrientParams;
 pub use spectral::SpectralParams;
 pub use zoomout::ZoomOutParams;
@@ -266,6 +267,41 @@ pub fn match_points(a: &PointSet, b: &PointSet, params: &MatchParams) -> Result<
         Some(z) => zoomout::refine(a, b, &matches, z),
         None => Ok(matches),
     }
+}
+
+/// `Ok` when features `a` and `b` may be matched: of the same width ("the shapes'
+/// features have .. columns" otherwise), made by the same model (equal
+/// [`Features::model_id`], or either unknown, 0) and of the same kind (equal
+/// [`Features::kind`], or either unknown); else `Error::InvalidArgument` ("features of
+/// different models" / "of different kinds"). Features of two models of the same width
+/// otherwise match without complaint and mean nothing. A [`PointSet`] carries no
+/// identity, so [`match_points`] cannot check it: callers holding features use
+/// [`match_features`] (or this check first).
+pub fn check_same_source(a: &Features, b: &Features) -> Result<()> {
+    // The widths first: they were checked before identities existed, and a width
+    // mismatch is the plainer message.
+    same_dim(&a.point_set(), &b.point_set())?;
+    if a.model_id != 0 && b.model_id != 0 && a.model_id != b.model_id {
+        return Err(Error::InvalidArgument(format!(
+            "features of different models (model ids {:016x} and {:016x}): features are \
+             comparable only when one model made them",
+            a.model_id, b.model_id
+        )));
+    }
+    if let (Some(x), Some(y)) = (a.kind, b.kind) {
+        if x != y {
+            return Err(Error::InvalidArgument(format!(
+                "features of different kinds ({x:?} and {y:?})"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// [`match_points`] on two shapes' features, after [`check_same_source`].
+pub fn match_features(a: &Features, b: &Features, params: &MatchParams) -> Result<Vec<Match>> {
+    check_same_source(a, b)?;
+    match_points(&a.point_set(), &b.point_set(), params)
 }
 
 /// Every match's source a point of `a` and its target a point of `b`.
