@@ -628,7 +628,23 @@ typedef struct LdfTuningParams {
 // A required pointer argument was NULL.
 #define LDF_ERR_NULL 1
 
-// An argument is outside its documented domain (also: a handle that is not live).
+// An argument is outside its documented domain; also a handle that is not live, as far
+// as a tag check can tell. What is detected, exactly: every handle (`LdfMesh`,
+// `LdfCodebook`, `LdfDbn`, `LdfModel`, `LdfFeatures`, `LdfMatches`) carries a tag of its
+// type that creation sets and `*_free` overwrites before releasing the memory, and every
+// call reads the tag before anything else. So `LDF_ERR_INVALID_ARG` (and a no-op from
+// `*_free`) comes for: a zeroed or other fake struct, a handle of another type, and a
+// handle already freed by its `*_free` (a second free, a use after free) while its
+// memory still holds the overwritten tag or the allocator's bookkeeping, which with the
+// common allocators is until a new handle of the same type takes that memory. That last
+// case reads freed memory: it works in practice, is undefined behaviour by the letter,
+// and memory checkers (AddressSanitizer, Valgrind) report it. Not detected, undefined
+// behaviour as with any C library: a pointer to unmapped or unreadable memory (the
+// process crashes, on the calling thread or a libldf worker thread), a misaligned
+// pointer, memory that happens to hold the tag, a freed handle whose memory now holds a
+// new handle of the same type (the call uses that handle; a second free frees it), and a
+// `*_free` racing another call on the same handle. libldf keeps no registry of live
+// handles: a pointer is trusted to be one it handed out.
 #define LDF_ERR_INVALID_ARG 2
 
 // The mesh cannot be used: no vertices or triangles, a non-finite coordinate, an index
@@ -701,7 +717,8 @@ LdfStatus ldf_codebook_save(const struct LdfCodebook *codebook, const char *path
 // `LDF_ERR_IO`.
 LdfStatus ldf_codebook_load(const char *path, struct LdfCodebook **out);
 
-// Frees a codebook. NULL is a no-op; a second free is caught in the common case.
+// Frees a codebook. NULL is a no-op; a second free is caught in the common case (what is
+// and is not detected: `LDF_ERR_INVALID_ARG`).
 void ldf_codebook_free(struct LdfCodebook *codebook);
 
 // The number of words K (0 for NULL or a dead handle).
@@ -849,7 +866,8 @@ LdfStatus ldf_dbn_save(const struct LdfDbn *dbn, const char *path);
 // (written by a newer libldf). `*out` is written only on success.
 LdfStatus ldf_dbn_load(const char *path, struct LdfDbn **out);
 
-// Releases a network; NULL is a no-op.
+// Releases a network; NULL is a no-op; a second free is caught in the common case (what
+// is and is not detected: `LDF_ERR_INVALID_ARG`).
 void ldf_dbn_free(struct LdfDbn *dbn);
 
 // Fills `*out` with the defaults: `LDF_FEATURE_LDF` at the model's own samples
@@ -863,16 +881,18 @@ LdfStatus ldf_extract_params_default(struct LdfExtractParams *out);
 // fields are computed once and cached on the mesh, so a second extraction (another
 // kind, other points) costs only the bags and the network. Thread-safe: several
 // threads may extract with one model and one mesh at once.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, `kind` or
-// `geometry` not one of their values, a vertex out of range or left out by cleaning,
-// more than `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve failed);
-// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, as far as
+// that code's comment says it is detected; `kind` or `geometry` not one of their
+// values, a vertex out of range or left out by cleaning, more than
+// `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve
+// failed); `LDF_ERR_CANCELLED`. `*out` is written only on success.
 LdfStatus ldf_extract(const struct LdfModel *model,
                       const struct LdfMesh *mesh,
                       const struct LdfExtractParams *params,
                       struct LdfFeatures **out);
 
-// Releases features. NULL is a no-op; a second free is caught in the common case.
+// Releases features. NULL is a no-op; a second free is caught in the common case (what
+// is and is not detected: `LDF_ERR_INVALID_ARG`).
 // Matches made from them stay valid (they hold copies of what they need).
 void ldf_features_free(struct LdfFeatures *features);
 
@@ -1057,7 +1077,8 @@ LdfStatus ldf_symmetry(const struct LdfFeatures *features,
                        double exclusion,
                        struct LdfMatches **out);
 
-// Releases matches. NULL is a no-op; a second free is caught in the common case.
+// Releases matches. NULL is a no-op; a second free is caught in the common case (what
+// is and is not detected: `LDF_ERR_INVALID_ARG`).
 void ldf_matches_free(struct LdfMatches *matches);
 
 // The number of matches (0 for NULL or a dead handle). Thread-safe.
@@ -1128,7 +1149,8 @@ LdfStatus ldf_mesh_new_f32(const float *xyz,
 LdfStatus ldf_mesh_read(const char *path, struct LdfMesh **out);
 
 // Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
-// caller error (often, not always, caught as `LDF_ERR_INVALID_ARG`).
+// caller error, caught in the common case as `LDF_ERR_INVALID_ARG` (which says exactly
+// what is and is not detected).
 void ldf_mesh_free(struct LdfMesh *mesh);
 
 // Vertices the caller passed when building the mesh: the length (rows) of every

@@ -369,7 +369,8 @@ pub unsafe extern "C" fn ldf_codebook_load(
     })
 }
 
-/// Frees a codebook. NULL is a no-op; a second free is caught in the common case.
+/// Frees a codebook. NULL is a no-op; a second free is caught in the common case (what is
+/// and is not detected: `LDF_ERR_INVALID_ARG`).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_codebook_free(codebook: *mut LdfCodebook) {
     guard_or_here((), || {

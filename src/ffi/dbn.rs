@@ -370,7 +370,8 @@ pub unsafe extern "C" fn ldf_dbn_load(path: *const c_char, out: *mut *mut LdfDbn
     })
 }
 
-/// Releases a network; NULL is a no-op.
+/// Releases a network; NULL is a no-op; a second free is caught in the common case (what
+/// is and is not detected: `LDF_ERR_INVALID_ARG`).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_dbn_free(dbn: *mut LdfDbn) {
     guard_or_here((), || {

@@ -157,10 +157,11 @@ pub unsafe extern "C" fn ldf_extract_params_default(out: *mut LdfExtractParams) 
 /// fields are computed once and cached on the mesh, so a second extraction (another
 /// kind, other points) costs only the bags and the network. Thread-safe: several
 /// threads may extract with one model and one mesh at once.
-/// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, `kind` or
-/// `geometry` not one of their values, a vertex out of range or left out by cleaning,
-/// more than `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve failed);
-/// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+/// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, as far as
+/// that code's comment says it is detected; `kind` or `geometry` not one of their
+/// values, a vertex out of range or left out by cleaning, more than
+/// `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve
+/// failed); `LDF_ERR_CANCELLED`. `*out` is written only on success.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_extract(
     model: *const LdfModel,
@@ -206,7 +207,8 @@ pub unsafe extern "C" fn ldf_extract(
     })
 }
 
-/// Releases features. NULL is a no-op; a second free is caught in the common case.
+/// Releases features. NULL is a no-op; a second free is caught in the common case (what
+/// is and is not detected: `LDF_ERR_INVALID_ARG`).
 /// Matches made from them stay valid (they hold copies of what they need).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_features_free(features: *mut LdfFeatures) {

@@ -369,7 +369,8 @@ pub unsafe extern "C" fn ldf_symmetry(
     })
 }
 
-/// Releases matches. NULL is a no-op; a second free is caught in the common case.
+/// Releases matches. NULL is a no-op; a second free is caught in the common case (what
+/// is and is not detected: `LDF_ERR_INVALID_ARG`).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_matches_free(matches: *mut LdfMatches) {
     guard_or_here((), || {

@@ -229,7 +229,8 @@ pub unsafe extern "C" fn ldf_mesh_read(path: *const c_char, out: *mut *mut LdfMe
 }
 
 /// Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
-/// caller error (often, not always, caught as `LDF_ERR_INVALID_ARG`).
+/// caller error, caught in the common case as `LDF_ERR_INVALID_ARG` (which says exactly
+/// what is and is not detected).
 #[no_mangle]
 pub unsafe extern "C" fn ldf_mesh_free(mesh: *mut LdfMesh) {
     guard_or_here((), || {

@@ -17,7 +17,23 @@ pub type LdfStatus = i32;
 pub const LDF_OK: LdfStatus = 0;
 /// A required pointer argument was NULL.
 pub const LDF_ERR_NULL: LdfStatus = 1;
-/// An argument is outside its documented domain (also: a handle that is not live).
+/// An argument is outside its documented domain; also a handle that is not live, as far
+/// as a tag check can tell. What is detected, exactly: every handle (`LdfMesh`,
+/// `LdfCodebook`, `LdfDbn`, `LdfModel`, `LdfFeatures`, `LdfMatches`) carries a tag of its
+/// type that creation sets and `*_free` overwrites before releasing the memory, and every
+/// call reads the tag before anything else. So `LDF_ERR_INVALID_ARG` (and a no-op from
+/// `*_free`) comes for: a zeroed or other fake struct, a handle of another type, and a
+/// handle already freed by its `*_free` (a second free, a use after free) while its
+/// memory still holds the overwritten tag or the allocator's bookkeeping, which with the
+/// common allocators is until a new handle of the same type takes that memory. That last
+/// case reads freed memory: it works in practice, is undefined behaviour by the letter,
+/// and memory checkers (AddressSanitizer, Valgrind) report it. Not detected, undefined
+/// behaviour as with any C library: a pointer to unmapped or unreadable memory (the
+/// process crashes, on the calling thread or a libldf worker thread), a misaligned
+/// pointer, memory that happens to hold the tag, a freed handle whose memory now holds a
+/// new handle of the same type (the call uses that handle; a second free frees it), and a
+/// `*_free` racing another call on the same handle. libldf keeps no registry of live
+/// handles: a pointer is trusted to be one it handed out.
 pub const LDF_ERR_INVALID_ARG: LdfStatus = 2;
 /// The mesh cannot be used: no vertices or triangles, a non-finite coordinate, an index
 /// out of range, or no usable triangle after cleaning.
