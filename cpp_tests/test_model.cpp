@@ -276,6 +276,37 @@ int main(int, char** argv) {
         "spectral + orientation far above chance: " + num(acc_orient) + " vs " + num(chance));
   CHECK(acc_orient > acc_spectral, "the orientation test improves on spectral matching alone");
   CHECK(acc_raw >= 4 * chance, "raw matching above chance: " + num(acc_raw) + " vs " + num(chance));
+  {
+    // Fine-tuned on the three training poses' shared numbering (the identity): raw
+    // matching on the unseen, moved pose gains over the pretrained network.
+    std::vector<uint32_t> ids(NV);
+    std::iota(ids.begin(), ids.end(), 0u);
+    const uint32_t* corr[3] = {ids.data(), ids.data(), ids.data()};
+    LdfTuningParams tp;
+    CHECK_OK(ldf_tuning_params_default(&tp));
+    tp.mode = LDF_TRAINING_SUPERVISED;
+    tp.steps = 400;
+    tp.head = 16;
+    tp.points_per_step = 60;
+    tp.learning_rate = 1e-3f;
+    LdfModel* raw_tuned = nullptr;
+    auto t_tune = std::chrono::steady_clock::now();
+    CHECK_OK(ldf_model_fine_tune(model.get(), meshes, 3, &tp, corr, nullptr, nullptr, nullptr,
+                                 &raw_tuned));
+    ModelPtr tuned(raw_tuned);
+    if (!tuned) return summary(argv[0]);
+    std::printf("    fine-tuned in %.2f s\n", seconds_since(t_tune));
+    int32_t mode = -1;
+    CHECK_OK(ldf_model_training(tuned.get(), &mode, nullptr, nullptr));
+    CHECK(mode == LDF_TRAINING_SUPERVISED && ldf_model_feature_dim(tuned.get()) == 16,
+          "the fine-tuned model says how it was trained; 16 values per feature");
+    FeaturesPtr ta = extract(tuned.get(), train_meshes[0].get());
+    FeaturesPtr tb = extract(tuned.get(), moved.get());
+    if (!ta || !tb) return summary(argv[0]);
+    const double acc_tuned = accuracy(&mp, "raw, fine-tuned (supervised)", ta.get(), tb.get());
+    CHECK(acc_tuned > acc_raw + 0.1, "fine-tuning beats the pretrained network on an unseen pose: " +
+                                         num(acc_tuned) + " vs " + num(acc_raw));
+  }
   // ZoomOut after raw + orientation, on features that carry the spectral basis.
   FeaturesPtr za = extract(model.get(), train_meshes[0].get(), true);
   FeaturesPtr zb = extract(model.get(), moved.get(), true);

@@ -78,6 +78,7 @@ fn main() {
     let mut seeds = 3u64;
     let mut max_pairs = 100usize;
     let mut save_tuned = false;
+    let mut pretrain_only = false;
     let mut tuning = TuningParams::default();
     let mut pre = ModelParams::default();
     while let Some(a) = args.next() {
@@ -97,10 +98,15 @@ fn main() {
             "--lr" => tuning.tune.learning_rate = num(value()) as f32,
             "--temperature" => tuning.tune.temperature = num(value()) as f32,
             "--head" => tuning.tune.head = num(value()) as usize,
+            "--layers" => tuning.tune.layers = num(value()) as usize,
             "--points" => tuning.tune.points_per_step = num(value()) as usize,
+            "--targets" => tuning.tune.targets_per_step = num(value()) as usize,
+            "--sigma" => tuning.tune.sigma = num(value()),
+            "--decay" => tuning.tune.weight_decay = num(value()) as f32,
             "--rounds" => tuning.self_supervised.rounds = num(value()) as usize,
             "--epochs" => pre.dbn.epochs = num(value()) as usize,
             "--save-tuned" => save_tuned = true,
+            "--pretrain-only" => pretrain_only = true,
             "--modes" => {
                 modes = value()
                     .split(',')
@@ -146,6 +152,10 @@ fn main() {
         }
     };
     let pretrain_s = t.elapsed().as_secs_f64();
+    if pretrain_only {
+        println!("pretrained in {pretrain_s:.0} s");
+        return;
+    }
     let corrs: Vec<Vec<u32>> = train
         .iter()
         .zip(&meshes)
@@ -208,12 +218,52 @@ fn main() {
             })
             .collect()
     };
+    // The unsupervised network's other readings (method.md §8's open questions): a
+    // lower layer's output, and the top layer's output scaled to unit rows.
+    let stack = ldf::dbn::encoder::Encoder::from_dbn(&model.dbn, 0, 0, false, 0)
+        .unwrap_or_else(|e| die(e.message().into()));
+    let n_layers = stack.layers.len();
+    for (name, layers, normalize) in [
+        ("LDF unsupervised, layer 1".to_string(), 1, false),
+        ("LDF unsupervised, unit rows".to_string(), n_layers, true),
+    ] {
+        if layers == n_layers && !normalize {
+            continue;
+        }
+        let e = ldf::dbn::encoder::Encoder::new(stack.layers[..layers].to_vec(), normalize)
+            .unwrap_or_else(|e| die(e.message().into()));
+        variants.push(Variant {
+            name,
+            seed: None,
+            features: shapes
+                .iter()
+                .map(|s| {
+                    let bof = &s.features[1];
+                    let mut data = vec![0.0; bof.len() * e.output_dim()];
+                    e.forward_into(&bof.data, &mut data);
+                    Features {
+                        dim: e.output_dim(),
+                        data,
+                        ..bof.clone()
+                    }
+                })
+                .collect(),
+        });
+    }
     if let Some(p) = &cross {
+        // Another model has its own codebook: extract with it from the meshes.
         let m = Model::load(p).unwrap_or_else(|e| die(e.message().into()));
+        eprintln!("extracting the test shapes with {}", p.display());
         variants.push(Variant {
             name: "LDF cross".into(),
             seed: None,
-            features: with_model(&m),
+            features: test
+                .iter()
+                .map(|&i| {
+                    let [_, _, ldf] = extract(&ds, i, &m).unwrap_or_else(|e| die(e)).features;
+                    ldf
+                })
+                .collect(),
         });
     }
     let mut tune_seconds: BTreeMap<String, Vec<f64>> = BTreeMap::new();

@@ -592,24 +592,30 @@ typedef struct LdfTuningParams {
   // Optimizer steps (Adam), one ordered pair of training shapes each; 1 to 10^6.
   // Default 1500.
   size_t steps;
-  // Adam's step size, > 0. Default 3e-4.
+  // Adam's step size, > 0. Default 1e-3.
   float learning_rate;
   // Softmax temperature of the soft InfoNCE loss, > 0. Default 0.07.
   float temperature;
   // Width of the target around the true point, in geodesic diameters, > 0.
   // Default 0.02.
   double sigma;
-  // Source points per step, >= 1. Default 200.
+  // Source points per step, >= 1. Default 128.
   size_t points_per_step;
+  // Target points per step (the sources' true points and a seeded draw of the
+  // others; 0: every point of the target shape). Default 256.
+  size_t targets_per_step;
   // Outputs of the linear layer put on the pretrained stack (0: none, the stack's top
   // layer is the output); at most 4096. The features are unit vectors either way.
   // Default 64.
   size_t head;
+  // Pretrained layers kept in the encoder, bottom up (0: all, the default).
+  size_t layers;
   // Decoupled weight decay, >= 0. Default 0.
   float weight_decay;
   // Seeds the head's initial weights and each step's draws. Default 0.
   uint64_t seed;
-  // Self-supervised: rounds of matching then fine-tuning, 1 to 16. Default 2.
+  // Self-supervised: rounds of matching then fine-tuning (`steps` shared among them), 1
+  // to 16. Default 2.
   size_t rounds;
   // Self-supervised: share of the round-trip-consistent matches kept (the most
   // confident), in (0, 1]. Default 0.5.
@@ -1399,7 +1405,7 @@ LdfStatus ldf_set_num_threads(size_t n);
 size_t ldf_num_threads(void);
 
 // Fills `*out` with the defaults (`LDF_TRAINING_UNSUPERVISED`, 1500 steps, learning
-// rate 3e-4, temperature 0.07, sigma 0.02, 200 points per step, a 64-output head, no
+// rate 1e-3, temperature 0.07, sigma 0.02, 128 source and 256 target points per step, a 64-output head, no
 // weight decay, seed 0; self-supervised: 2 rounds, keep 0.5, tolerance 0.05, 8
 // partners). NULL `out`: `LDF_ERR_NULL`.
 LdfStatus ldf_tuning_params_default(struct LdfTuningParams *out);

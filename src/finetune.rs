@@ -470,8 +470,12 @@ pub(crate) fn fine_tune(
                     .collect();
                 tracker.report(base + 0.1 * share);
                 let span = Span::new(&tracker, base + 0.1 * share, 0.9 * share);
+                // The steps are a budget for all rounds together.
+                let steps =
+                    params.tune.steps / rounds + usize::from(round < params.tune.steps % rounds);
                 let tuned = TuneParams {
                     seed: params.tune.seed.wrapping_add(round as u64),
+                    steps: steps.max(1),
                     ..params.tune.clone()
                 };
                 used = usable(&pairs);

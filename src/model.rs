@@ -138,9 +138,7 @@ impl Model {
         params: &ModelParams,
         progress: &dyn Progress,
     ) -> Result<Model> {
-        if params.samples == 0 {
-            return Err(Error::InvalidArgument("samples must be at least 1".into()));
-        }
+        check_samples(params.samples)?;
         params.lgabof.validate()?;
         params.dbn.validate()?;
         params.tuning.validate()?;
@@ -201,7 +199,7 @@ impl Model {
         )?;
         if tuned {
             let t = &params.tuning.tune;
-            let start = Encoder::from_dbn(&model.dbn, t.head, true, t.seed)?;
+            let start = Encoder::from_dbn(&model.dbn, t.layers, t.head, true, t.seed)?;
             let span = Span::new(&tracker, cb + bg + nw, 1.0 - (cb + bg + nw));
             let tuned = fine_tune(start, &shapes, &groups, &params.tuning, &span)?;
             model.encoder = Some(tuned.encoder);
@@ -284,7 +282,7 @@ impl Model {
             tracker.report(0.2 * (i + 1) as f64 / meshes.len() as f64);
         }
         let t = &tuning.tune;
-        let start = Encoder::from_dbn(&self.dbn, t.head, true, t.seed)?;
+        let start = Encoder::from_dbn(&self.dbn, t.layers, t.head, true, t.seed)?;
         let tuned = fine_tune(
             start,
             &shapes,
@@ -331,9 +329,7 @@ impl Model {
                 dbn.input_dim()
             )));
         }
-        if samples == 0 {
-            return Err(Error::InvalidArgument("samples must be at least 1".into()));
-        }
+        check_samples(samples)?;
         lgabof.validate()?;
         Ok(Model {
             codebook,
@@ -548,6 +544,18 @@ impl Model {
     }
 }
 
+/// Feature points per shape: at least 1, at most what extraction builds geometry for
+/// ([`crate::extract::MAX_GEOMETRY_POINTS`]), so a model file cannot ask for more.
+fn check_samples(samples: usize) -> Result<()> {
+    let max = crate::extract::MAX_GEOMETRY_POINTS;
+    if !(1..=max).contains(&samples) {
+        return Err(Error::InvalidArgument(format!(
+            "samples is {samples}: use 1 to {max}"
+        )));
+    }
+    Ok(())
+}
+
 /// A training mesh's feature points as fine-tuning needs them: their bags, geometry
 /// (from the cached sampling), and template indices.
 fn shape_points(
@@ -633,7 +641,7 @@ mod tests {
     #[test]
     fn a_file_claiming_an_unknown_mode_or_a_broken_encoder_is_refused() {
         let mut m = small_model();
-        m.encoder = Some(Encoder::from_dbn(&m.dbn, 3, true, 0).unwrap());
+        m.encoder = Some(Encoder::from_dbn(&m.dbn, 0, 3, true, 0).unwrap());
         m.training.mode = TrainingMode::Supervised;
         let good = m.to_file();
         assert_eq!(Model::from_file(&good).unwrap(), m);
@@ -652,6 +660,13 @@ mod tests {
         f.set_meta("encoder_layers", 9);
         let e = Model::from_file(&f).unwrap_err();
         assert!(e.message().contains("encoder_layers"), "{e}");
+        let mut f = good.clone();
+        f.set_meta("samples", u64::MAX);
+        let e = Model::from_file(&f).unwrap_err();
+        assert!(
+            matches!(e, Error::Format(_)) && e.message().contains("samples"),
+            "{e}"
+        );
         let mut f = good;
         f.put("encoder.2.weight", &[5, 3], TensorData::F32(vec![0.0; 15]));
         let e = Model::from_file(&f).unwrap_err();

@@ -118,12 +118,23 @@ fn normalize_rows(z: &mut [f32], dim: usize, norms: &mut [f32]) {
 }
 
 impl Encoder {
-    /// The stack of `dbn` as sigmoid layers (its weights and hidden biases), then a
-    /// linear layer of `head` outputs when `head > 0`, its weights Gaussian of standard
-    /// deviation `1 / sqrt(inputs)` from `seed`.
-    pub fn from_dbn(dbn: &Dbn, head: usize, normalize: bool, seed: u64) -> Result<Encoder> {
-        let mut layers: Vec<Dense> = dbn
-            .layers()
+    /// The first `layers` RBMs of `dbn` (0 or more than it has: all) as sigmoid layers
+    /// (their weights and hidden biases), then a linear layer of `head` outputs when
+    /// `head > 0`, its weights Gaussian of standard deviation `1 / sqrt(inputs)` from
+    /// `seed`.
+    pub fn from_dbn(
+        dbn: &Dbn,
+        layers: usize,
+        head: usize,
+        normalize: bool,
+        seed: u64,
+    ) -> Result<Encoder> {
+        let kept = if layers == 0 {
+            dbn.layers().len()
+        } else {
+            layers.min(dbn.layers().len())
+        };
+        let mut layers: Vec<Dense> = dbn.layers()[..kept]
             .iter()
             .map(|r| Dense {
                 n_in: r.n_visible(),
@@ -134,7 +145,7 @@ impl Encoder {
             })
             .collect();
         if head > 0 {
-            let n_in = dbn.output_dim();
+            let n_in = layers[layers.len() - 1].n_out;
             let scale = 1.0 / (n_in as f64).sqrt();
             let s = super::rng::Stream::new(seed, &[super::rng::HEAD]);
             let mut weights = try_zeroed(n_in * head, "the head's weights")?;

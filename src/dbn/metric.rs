@@ -29,19 +29,25 @@ use crate::progress::{Progress, Tracker};
 pub struct TuneParams {
     /// Optimizer steps, one ordered pair each, >= 1. Default 1500.
     pub steps: usize,
-    /// Adam's step size, > 0. Default 3e-4.
+    /// Adam's step size, > 0. Default 1e-3.
     pub learning_rate: f32,
     /// Softmax temperature `T`, > 0. Default 0.07.
     pub temperature: f32,
     /// Width of the target around the true point, in units of the target shape's
     /// geodesic diameter, > 0. Default 0.02.
     pub sigma: f64,
-    /// Source points per step (a seeded draw among those with a counterpart), >= 1;
-    /// every point of the target shape takes part. Default 200.
+    /// Source points per step (a seeded draw among those with a counterpart), >= 1.
+    /// Default 128.
     pub points_per_step: usize,
+    /// Target points per step, the softmax's candidates: the chosen sources' true
+    /// points and a seeded draw of the others, up to this many (fewer when the shape
+    /// has fewer); 0 takes every point of the target shape. Default 256.
+    pub targets_per_step: usize,
     /// Outputs of the linear layer put on top of the pretrained stack; 0 keeps the
     /// stack's top layer as the output. Default 64.
     pub head: usize,
+    /// Pretrained layers kept in the encoder, bottom up (0: all). Default 0.
+    pub layers: usize,
     /// Decoupled weight decay (AdamW) on the weights, >= 0. Default 0.
     pub weight_decay: f32,
     /// Seeds the head's initial weights and every step's draws.
@@ -52,11 +58,13 @@ impl Default for TuneParams {
     fn default() -> TuneParams {
         TuneParams {
             steps: 1500,
-            learning_rate: 3e-4,
+            learning_rate: 1e-3,
             temperature: 0.07,
             sigma: 0.02,
-            points_per_step: 200,
+            points_per_step: 128,
+            targets_per_step: 256,
             head: 64,
+            layers: 0,
             weight_decay: 0.0,
             seed: 0,
         }
@@ -279,7 +287,7 @@ pub(crate) fn soft_infonce(
 
 /// Fine-tunes `encoder` on `pairs` of `shapes`: `params.steps` Adam steps, each on one
 /// ordered pair drawn by the seed, `params.points_per_step` of its source points with
-/// a counterpart and every point of its target. Progress from 0 to 1; a cancel gives
+/// a counterpart and `params.targets_per_step` points of its target. Progress from 0 to 1; a cancel gives
 /// `Cancelled` and leaves the encoder as it was.
 pub fn tune(
     encoder: &Encoder,
@@ -356,7 +364,10 @@ pub fn tune(
     let mut buf = LossBuffers::new(max_m, max_n);
     let mut chosen = vec![0u32; sources.iter().map(Vec::len).max().unwrap_or(0)];
     let mut target = vec![0u32; max_m];
-    let all: Vec<u32> = (0..max_n as u32).collect();
+    // The target subset of a step, and each target point's place in it.
+    let mut subset: Vec<u32> = Vec::with_capacity(max_n);
+    let mut others: Vec<u32> = Vec::with_capacity(max_n);
+    let mut place = vec![u32::MAX; max_n];
     let dim = enc.output_dim();
     let tracker = Tracker::new(progress);
     let mut trace = TuneTrace::default();
@@ -376,12 +387,39 @@ pub fn tune(
             pool.swap(i, j);
         }
         pool[..m].sort_unstable();
-        for (t, &p) in target.iter_mut().zip(&pool[..m]) {
-            *t = pair.target[p as usize];
+        let nb = b.len(cols);
+        // The sources' true points, then a seeded draw of the others.
+        subset.clear();
+        for &p in &pool[..m] {
+            let t = pair.target[p as usize];
+            if place[t as usize] == u32::MAX {
+                place[t as usize] = 0;
+                subset.push(t);
+            }
         }
-        let n = b.len(cols);
+        let want = if params.targets_per_step == 0 {
+            nb
+        } else {
+            params.targets_per_step.clamp(subset.len(), nb)
+        };
+        others.clear();
+        others.extend((0..nb as u32).filter(|&j| place[j as usize] == u32::MAX));
+        let extra = want - subset.len();
+        for i in 0..extra {
+            let j = i + s.below(1_000_000 + i as u64, others.len() - i);
+            others.swap(i, j);
+        }
+        subset.extend_from_slice(&others[..extra]);
+        subset.sort_unstable();
+        for (k, &j) in subset.iter().enumerate() {
+            place[j as usize] = k as u32;
+        }
+        for (t, &p) in target.iter_mut().zip(&pool[..m]) {
+            *t = place[pair.target[p as usize] as usize];
+        }
+        let n = subset.len();
         ws.gather_at(0, a.rows, cols, &pool[..m]);
-        ws.gather_at(m, b.rows, cols, &all[..n]);
+        ws.gather_at(m, b.rows, cols, &subset);
         enc.forward_train(&mut ws, m + n);
         let diam = b.diameter;
         let loss = soft_infonce(
@@ -390,10 +428,13 @@ pub fn tune(
             m,
             n,
             &target[..m],
-            |j, t| b.distances[j * n + t] / diam,
+            |j, t| b.distances[subset[j] as usize * nb + subset[t] as usize] / diam,
             params,
             &mut buf,
         );
+        for &j in &subset {
+            place[j as usize] = u32::MAX;
+        }
         if !loss.is_finite() {
             return Err(Error::Numerical(format!(
                 "fine-tuning diverged at step {} (loss {loss}): lower the learning rate",

@@ -35,24 +35,30 @@ pub struct LdfTuningParams {
     /// Optimizer steps (Adam), one ordered pair of training shapes each; 1 to 10^6.
     /// Default 1500.
     pub steps: usize,
-    /// Adam's step size, > 0. Default 3e-4.
+    /// Adam's step size, > 0. Default 1e-3.
     pub learning_rate: f32,
     /// Softmax temperature of the soft InfoNCE loss, > 0. Default 0.07.
     pub temperature: f32,
     /// Width of the target around the true point, in geodesic diameters, > 0.
     /// Default 0.02.
     pub sigma: f64,
-    /// Source points per step, >= 1. Default 200.
+    /// Source points per step, >= 1. Default 128.
     pub points_per_step: usize,
+    /// Target points per step (the sources' true points and a seeded draw of the
+    /// others; 0: every point of the target shape). Default 256.
+    pub targets_per_step: usize,
     /// Outputs of the linear layer put on the pretrained stack (0: none, the stack's top
     /// layer is the output); at most 4096. The features are unit vectors either way.
     /// Default 64.
     pub head: usize,
+    /// Pretrained layers kept in the encoder, bottom up (0: all, the default).
+    pub layers: usize,
     /// Decoupled weight decay, >= 0. Default 0.
     pub weight_decay: f32,
     /// Seeds the head's initial weights and each step's draws. Default 0.
     pub seed: u64,
-    /// Self-supervised: rounds of matching then fine-tuning, 1 to 16. Default 2.
+    /// Self-supervised: rounds of matching then fine-tuning (`steps` shared among them), 1
+    /// to 16. Default 2.
     pub rounds: usize,
     /// Self-supervised: share of the round-trip-consistent matches kept (the most
     /// confident), in (0, 1]. Default 0.5.
@@ -94,7 +100,9 @@ fn default_tuning() -> LdfTuningParams {
         temperature: d.tune.temperature,
         sigma: d.tune.sigma,
         points_per_step: d.tune.points_per_step,
+        targets_per_step: d.tune.targets_per_step,
         head: d.tune.head,
+        layers: d.tune.layers,
         weight_decay: d.tune.weight_decay,
         seed: d.tune.seed,
         rounds: d.self_supervised.rounds,
@@ -114,7 +122,9 @@ fn tuning_params(p: &LdfTuningParams) -> Result<TuningParams> {
     t.tune.temperature = p.temperature;
     t.tune.sigma = p.sigma;
     t.tune.points_per_step = p.points_per_step;
+    t.tune.targets_per_step = p.targets_per_step;
     t.tune.head = p.head;
+    t.tune.layers = p.layers;
     t.tune.weight_decay = p.weight_decay;
     t.tune.seed = p.seed;
     t.self_supervised.rounds = p.rounds;
@@ -126,7 +136,7 @@ fn tuning_params(p: &LdfTuningParams) -> Result<TuningParams> {
 }
 
 /// Fills `*out` with the defaults (`LDF_TRAINING_UNSUPERVISED`, 1500 steps, learning
-/// rate 3e-4, temperature 0.07, sigma 0.02, 200 points per step, a 64-output head, no
+/// rate 1e-3, temperature 0.07, sigma 0.02, 128 source and 256 target points per step, a 64-output head, no
 /// weight decay, seed 0; self-supervised: 2 rounds, keep 0.5, tolerance 0.05, 8
 /// partners). NULL `out`: `LDF_ERR_NULL`.
 #[no_mangle]

@@ -31,6 +31,7 @@ void expect_err(LdfStatus got, LdfStatus want, const char *word, const char *fil
 /* In other files of the smoke test. */
 void test_dbn(const char *dir);
 void test_model(const char *dir);
+void test_tuning(const char *dir);
 
 /* A regular octahedron with unit-distance vertices: area 4 * sqrt(3). */
 static const double OCTA_XYZ[] = {1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1};
@@ -803,6 +804,7 @@ int main(int argc, char **argv) {
     test_codebook(dir);
     test_dbn(dir);
     test_model(dir);
+    test_tuning(dir);
     printf("libldf %s C smoke test: %d checks, %d failed\n", ldf_version_string(), checks, failures);
     return failures == 0 ? 0 : 1;
 }

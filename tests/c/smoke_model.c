@@ -11,6 +11,7 @@
 #include <string.h>
 
 void test_model(const char *dir);
+void test_tuning(const char *dir);
 
 enum { NX = 14, PAD = 2, NV = PAD + NX * NX, WORDS = 6, BOF = WORDS * (WORDS + 1) / 2, DIM = 8, SAMPLES = 30 };
 
@@ -741,6 +742,115 @@ void test_model(const char *dir) {
     ldf_dbn_free(net);
     ldf_model_free(model);
     ldf_model_free(NULL);
+    ldf_mesh_free(mb);
+    ldf_mesh_free(ma);
+}
+
+/* Fine-tuning from C: the defaults, a supervised model trained in one call on the two
+ * grids (shared numbering: the identity, padding vertices without a template index),
+ * its training record through a file, an existing model fine-tuned, and the refusals
+ * (nothing written). */
+void test_tuning(const char *dir) {
+    static uint64_t fake[16];
+    static uint32_t ids[NV], none[NV];
+    LdfMesh *ma = bumpy_grid(0.0), *mb = bumpy_grid(0.4);
+    const LdfMesh *meshes[2];
+    const uint32_t *corr[2] = {ids, ids}, *one[2] = {ids, NULL}, *empty[2] = {ids, none};
+    uint32_t groups[2] = {0, 0}, split[2] = {0, 1};
+    LdfModelParams p;
+    LdfTuningParams t, u;
+    LdfModel *tuned = NULL, *base = NULL, *again = NULL, *loaded = NULL;
+    LdfModel *const SENTINEL = (LdfModel *)fake;
+    LdfModel *untouched = SENTINEL;
+    int32_t mode = -1;
+    size_t shapes = 0, rounds = 0, i;
+    char path[1024];
+    CHECK(ma != NULL && mb != NULL);
+    if (!ma || !mb) return;
+    meshes[0] = ma;
+    meshes[1] = mb;
+    for (i = 0; i < NV; ++i) {
+        ids[i] = i < PAD ? UINT32_MAX : (uint32_t)i;
+        none[i] = UINT32_MAX;
+    }
+
+    CHECK(ldf_tuning_params_default(&t) == LDF_OK);
+    CHECK(t.mode == LDF_TRAINING_UNSUPERVISED && t.steps == 1500 && t.head == 64);
+    CHECK(t.points_per_step == 128 && t.targets_per_step == 256 && t.rounds == 2 && t.partners == 8 && t.seed == 0);
+    CHECK(fabs(t.learning_rate - 1e-3f) < 1e-9 && fabs(t.sigma - 0.02) < 1e-12);
+    EXPECT_ERR(ldf_tuning_params_default(NULL), LDF_ERR_NULL, "out");
+
+    small_params(&p);
+    t.mode = LDF_TRAINING_SUPERVISED;
+    t.steps = 30;
+    t.head = 5;
+    t.points_per_step = 20;
+    CHECK(ldf_model_train_tuned(meshes, 2, &p, &t, corr, groups, &tuned) == LDF_OK && tuned);
+    CHECK(ldf_model_feature_dim(tuned) == 5);
+    CHECK(ldf_model_training(tuned, &mode, &shapes, &rounds) == LDF_OK);
+    CHECK(mode == LDF_TRAINING_SUPERVISED && shapes == 2 && rounds == 1);
+    CHECK(ldf_model_training(tuned, NULL, NULL, NULL) == LDF_OK);
+    snprintf(path, sizeof path, "%s/tuned.ldf", dir);
+    CHECK(ldf_model_save(tuned, path) == LDF_OK);
+    CHECK(ldf_model_load(path, &loaded) == LDF_OK && loaded);
+    mode = -1;
+    CHECK(ldf_model_training(loaded, &mode, NULL, NULL) == LDF_OK && mode == LDF_TRAINING_SUPERVISED);
+    CHECK(ldf_model_feature_dim(loaded) == 5);
+
+    /* The same fine-tuning on a model trained before: the same encoder. */
+    CHECK(ldf_model_train(meshes, 2, &p, &base) == LDF_OK && base);
+    mode = -1;
+    CHECK(ldf_model_training(base, &mode, &shapes, &rounds) == LDF_OK);
+    CHECK(mode == LDF_TRAINING_UNSUPERVISED && shapes == 0 && rounds == 0);
+    CHECK(ldf_model_fine_tune(base, meshes, 2, &t, corr, NULL, NULL, NULL, &again) == LDF_OK);
+    {
+        LdfFeatures *fa = NULL, *fb = NULL;
+        float xa[SAMPLES * 5], xb[SAMPLES * 5];
+        CHECK(ldf_extract(tuned, ma, NULL, &fa) == LDF_OK && ldf_extract(again, ma, NULL, &fb) == LDF_OK);
+        CHECK(ldf_features_data(fa, xa, SAMPLES * 5) == LDF_OK && ldf_features_data(fb, xb, SAMPLES * 5) == LDF_OK);
+        CHECK(memcmp(xa, xb, sizeof xa) == 0);
+        ldf_features_free(fa);
+        ldf_features_free(fb);
+    }
+    /* Self-supervised: no correspondences. */
+    u = t;
+    u.mode = LDF_TRAINING_SELF;
+    u.rounds = 1;
+    ldf_model_free(again);
+    again = NULL;
+    CHECK(ldf_model_fine_tune(base, meshes, 2, &u, NULL, groups, NULL, NULL, &again) == LDF_OK);
+    mode = -1;
+    CHECK(ldf_model_training(again, &mode, NULL, &rounds) == LDF_OK && mode == LDF_TRAINING_SELF && rounds == 1);
+
+    /* Refused, nothing written. */
+    EXPECT_ERR(ldf_model_train_tuned(meshes, 2, &p, &t, one, NULL, &untouched), LDF_ERR_INVALID_ARG, "at least two meshes");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &t, empty, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "at least two meshes");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &t, NULL, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "entry per mesh");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &t, corr, split, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "template group");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &u, corr, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "supervised");
+    u = t;
+    u.mode = 7;
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &u, corr, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "LDF_TRAINING_SELF");
+    u = t;
+    u.temperature = 0.0f;
+    EXPECT_ERR(ldf_model_train_tuned(meshes, 2, &p, &u, corr, NULL, &untouched), LDF_ERR_INVALID_ARG, "temperature");
+    u = t;
+    u.steps = 0;
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &u, corr, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "steps");
+    EXPECT_ERR(ldf_model_fine_tune(NULL, meshes, 2, &t, corr, NULL, NULL, NULL, &untouched), LDF_ERR_NULL, "model");
+    EXPECT_ERR(ldf_model_fine_tune((const LdfModel *)fake, meshes, 2, &t, corr, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "live LdfModel");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &t, corr, NULL, NULL, NULL, NULL), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_model_fine_tune(base, NULL, 2, &t, corr, NULL, NULL, NULL, &untouched), LDF_ERR_NULL, "meshes");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 0, &t, corr, NULL, NULL, NULL, &untouched), LDF_ERR_INVALID_ARG, "no meshes");
+    EXPECT_ERR(ldf_model_fine_tune(base, meshes, 2, &t, corr, NULL, stop_at_end, NULL, &untouched), LDF_ERR_CANCELLED, "cancel");
+    EXPECT_ERR(ldf_model_training(NULL, &mode, NULL, NULL), LDF_ERR_NULL, "model");
+    EXPECT_ERR(ldf_model_training((const LdfModel *)fake, &mode, NULL, NULL), LDF_ERR_INVALID_ARG, "live LdfModel");
+    CHECK(untouched == SENTINEL);
+
+    ldf_model_free(again);
+    ldf_model_free(base);
+    ldf_model_free(loaded);
+    ldf_model_free(tuned);
     ldf_mesh_free(mb);
     ldf_mesh_free(ma);
 }
