@@ -94,6 +94,19 @@ pub fn read_mesh(path: &Path) -> Result<MeshArrays> {
     result.map_err(|e| in_file(path, e))
 }
 
+/// Reads a mesh held in memory in the format `extension` names (`off`, `ply` or `obj`,
+/// in any case, without the dot): what [`read_mesh`] does with a file of these bytes
+/// (a PLY header's declared counts are checked against `bytes.len()`), without a path
+/// in the messages.
+pub fn read_mesh_bytes(bytes: &[u8], extension: &str) -> Result<MeshArrays> {
+    let format = FileFormat::of(Path::new(&format!("mesh.{extension}")))?;
+    match format {
+        FileFormat::Off => read_off(bytes),
+        FileFormat::Ply => ply::read_ply_sized(bytes, Some(bytes.len() as u64)),
+        FileFormat::Obj => read_obj(bytes),
+    }
+}
+
 /// Writes a mesh, choosing the format by the extension: `.off`, `.ply` (binary, no colours)
 /// or `.obj`, in any case.
 pub fn write_mesh(path: &Path, positions: &[f64], triangles: &[u32]) -> Result<()> {
