@@ -284,3 +284,37 @@ fn the_c_abi_refuses_features_of_two_models_and_two_kinds() {
     std::fs::remove_file(&pa).unwrap();
     std::fs::remove_file(&pb).unwrap();
 }
+
+#[test]
+fn the_fine_tuned_encoder_is_part_of_the_identity() {
+    use ldf::dbn::encoder::Encoder;
+    use ldf::finetune::{Supervision, TrainingMode, TuningParams};
+    let a = model(1);
+    // A model with an encoder (as fine-tuning leaves it), made through the file.
+    let mut tuned = a.clone();
+    tuned.encoder = Some(Encoder::from_dbn(&a.dbn, 0, 0, true, 5).unwrap());
+    tuned.training.mode = TrainingMode::Supervised;
+    let tuned = Model::from_file(&tuned.to_file()).unwrap();
+    assert_ne!(tuned.id(), a.id());
+    assert_eq!(tuned.feature_dim(), a.feature_dim());
+    let m = mesh();
+    let ft = tuned.extract(&m, None, &NoProgress).unwrap();
+    let fa = a.extract(&m, None, &NoProgress).unwrap();
+    assert_eq!(ft.model_id, tuned.id());
+    refused(
+        match_features(&fa, &ft, &raw()),
+        "features of different models",
+    );
+    // Fine-tuning "unsupervised" drops the encoder: the id is recomputed, back to the
+    // pretrained model's.
+    let back = tuned
+        .fine_tune(
+            &[],
+            &Supervision::default(),
+            &TuningParams::default(),
+            &NoProgress,
+        )
+        .unwrap();
+    assert!(back.encoder.is_none());
+    assert_eq!(back.id(), a.id());
+}
