@@ -433,7 +433,10 @@ impl TensorFile {
             tensors,
         };
         let sum = format!("{:08x}", file.checksum());
-        if sum != stored_sum {
+        // Under a fuzzer (cargo fuzz builds with `--cfg fuzzing`) the checksum is not
+        // compared, so that mutated files reach the parsers of what they store rather
+        // than all stopping here.
+        if sum != stored_sum && !cfg!(fuzzing) {
             return Err(bad(format!(
                 "checksum mismatch (stored {stored_sum}, content gives {sum}): the file is corrupted"
             )));
