@@ -304,7 +304,9 @@ int main(int, char** argv) {
     FeaturesPtr tb = extract(tuned.get(), moved.get());
     if (!ta || !tb) return summary(argv[0]);
     const double acc_tuned = accuracy(&mp, "raw, fine-tuned (supervised)", ta.get(), tb.get());
-    CHECK(acc_tuned > acc_raw + 0.1, "fine-tuning beats the pretrained network on an unseen pose: " +
+    // Measured when this test was written: 28% -> 35% with the whole 128-32 stack
+    // fine-tuned, 54% with the first layer (the default).
+    CHECK(acc_tuned > acc_raw + 0.15, "fine-tuning beats the pretrained network on an unseen pose: " +
                                          num(acc_tuned) + " vs " + num(acc_raw));
   }
   // ZoomOut after raw + orientation, on features that carry the spectral basis.

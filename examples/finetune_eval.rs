@@ -79,6 +79,9 @@ fn main() {
     let mut max_pairs = 100usize;
     let mut save_tuned = false;
     let mut pretrain_only = false;
+    let mut tune_only = false;
+    let mut first_seed = 0u64;
+    let mut tuned_files: Vec<PathBuf> = Vec::new();
     let mut tuning = TuningParams::default();
     let mut pre = ModelParams::default();
     while let Some(a) = args.next() {
@@ -107,6 +110,12 @@ fn main() {
             "--epochs" => pre.dbn.epochs = num(value()) as usize,
             "--save-tuned" => save_tuned = true,
             "--pretrain-only" => pretrain_only = true,
+            "--tune-only" => {
+                tune_only = true;
+                save_tuned = true
+            }
+            "--seed-from" => first_seed = num(value()) as u64,
+            "--tuned" => tuned_files.extend(value().split(',').map(PathBuf::from)),
             "--modes" => {
                 modes = value()
                     .split(',')
@@ -181,6 +190,61 @@ fn main() {
         })
         .collect();
 
+    let mut tuned_models: Vec<(String, u64, Model)> = Vec::new();
+    let mut tune_seconds: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for &mode in &modes {
+        for seed in first_seed..first_seed + seeds {
+            let t = Instant::now();
+            let mut tp = tuning.clone();
+            tp.mode = mode;
+            tp.tune.seed = seed;
+            let sup = Supervision {
+                correspondences: if mode == TrainingMode::Supervised {
+                    corrs.iter().map(|c| Some(c.as_slice())).collect()
+                } else {
+                    Vec::new()
+                },
+                groups: groups.clone(),
+            };
+            eprintln!("fine-tuning: {} seed {seed}", mode.name());
+            let tuned = model
+                .fine_tune(&refs, &sup, &tp, &ldf::progress::NoProgress)
+                .unwrap_or_else(|e| die(e.message().into()));
+            let secs = t.elapsed().as_secs_f64();
+            let l = &tuned.training.losses;
+            eprintln!(
+                "  {:.1} s, {} pairs, loss {:.3} -> {:.3}",
+                secs,
+                tuned.training.pairs,
+                l.first().unwrap_or(&f64::NAN),
+                l.last().unwrap_or(&f64::NAN)
+            );
+            if save_tuned {
+                let p = out.join(format!("model-{}-{seed}.ldf", mode.name()));
+                tuned.save(&p).unwrap_or_else(|e| die(e.message().into()));
+            }
+            tune_seconds
+                .entry(mode.name().into())
+                .or_default()
+                .push(secs);
+            tuned_models.push((format!("LDF {}", mode.name()), seed, tuned));
+        }
+    }
+
+    if tune_only {
+        println!("fine-tuned and saved: {tune_seconds:?} s");
+        return;
+    }
+    for f in &tuned_files {
+        let m = Model::load(f).unwrap_or_else(|e| die(format!("{}: {}", f.display(), e.message())));
+        let seed = f
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .and_then(|s| s.rsplit('-').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        tuned_models.push((format!("LDF {}", m.training.mode.name()), seed, m));
+    }
     eprintln!("extracting {} test shapes", test.len());
     let shapes: Vec<TestShape> = test
         .iter()
@@ -266,50 +330,14 @@ fn main() {
                 .collect(),
         });
     }
-    let mut tune_seconds: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for &mode in &modes {
-        for seed in 0..seeds {
-            let t = Instant::now();
-            let mut tp = tuning.clone();
-            tp.mode = mode;
-            tp.tune.seed = seed;
-            let sup = Supervision {
-                correspondences: if mode == TrainingMode::Supervised {
-                    corrs.iter().map(|c| Some(c.as_slice())).collect()
-                } else {
-                    Vec::new()
-                },
-                groups: groups.clone(),
-            };
-            eprintln!("fine-tuning: {} seed {seed}", mode.name());
-            let tuned = model
-                .fine_tune(&refs, &sup, &tp, &ldf::progress::NoProgress)
-                .unwrap_or_else(|e| die(e.message().into()));
-            let secs = t.elapsed().as_secs_f64();
-            let l = &tuned.training.losses;
-            eprintln!(
-                "  {:.1} s, {} pairs, loss {:.3} -> {:.3}",
-                secs,
-                tuned.training.pairs,
-                l.first().unwrap_or(&f64::NAN),
-                l.last().unwrap_or(&f64::NAN)
-            );
-            if save_tuned {
-                let p = out.join(format!("model-{}-{seed}.ldf", mode.name()));
-                tuned.save(&p).unwrap_or_else(|e| die(e.message().into()));
-            }
-            tune_seconds
-                .entry(mode.name().into())
-                .or_default()
-                .push(secs);
-            variants.push(Variant {
-                name: format!("LDF {}", mode.name()),
-                seed: Some(seed),
-                features: with_model(&tuned),
-            });
-        }
+    tuned_models.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+    for (name, seed, m) in &tuned_models {
+        variants.push(Variant {
+            name: name.clone(),
+            seed: Some(*seed),
+            features: with_model(m),
+        });
     }
-
     let position: BTreeMap<usize, usize> = test.iter().enumerate().map(|(p, &i)| (i, p)).collect();
     let mut jobs = Vec::new();
     for (class, mut pairs) in ds.pairs(&test) {

@@ -608,7 +608,8 @@ typedef struct LdfTuningParams {
   // layer is the output); at most 4096. The features are unit vectors either way.
   // Default 64.
   size_t head;
-  // Pretrained layers kept in the encoder, bottom up (0: all, the default).
+  // Pretrained layers kept in the encoder, bottom up (0: all). Default 1 (measured:
+  // as good as the whole stack on SCAPE, better on small training sets).
   size_t layers;
   // Decoupled weight decay, >= 0. Default 0.
   float weight_decay;

@@ -46,7 +46,10 @@ pub struct TuneParams {
     /// Outputs of the linear layer put on top of the pretrained stack; 0 keeps the
     /// stack's top layer as the output. Default 64.
     pub head: usize,
-    /// Pretrained layers kept in the encoder, bottom up (0: all). Default 0.
+    /// Pretrained layers kept in the encoder, bottom up (0: all). Default 1: on SCAPE
+    /// the first layer alone, fine-tuned, matches as well as the whole 1000-800-400
+    /// stack (raw 62.4% either way, raw+orient 96.6% / 96.5%), costs less, and on small
+    /// training sets generalizes where the deeper stack memorizes (tests/finetune.rs).
     pub layers: usize,
     /// Decoupled weight decay (AdamW) on the weights, >= 0. Default 0.
     pub weight_decay: f32,
@@ -64,7 +67,7 @@ impl Default for TuneParams {
             points_per_step: 128,
             targets_per_step: 256,
             head: 64,
-            layers: 0,
+            layers: 1,
             weight_decay: 0.0,
             seed: 0,
         }

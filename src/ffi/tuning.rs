@@ -51,7 +51,8 @@ pub struct LdfTuningParams {
     /// layer is the output); at most 4096. The features are unit vectors either way.
     /// Default 64.
     pub head: usize,
-    /// Pretrained layers kept in the encoder, bottom up (0: all, the default).
+    /// Pretrained layers kept in the encoder, bottom up (0: all). Default 1 (measured:
+    /// as good as the whole stack on SCAPE, better on small training sets).
     pub layers: usize,
     /// Decoupled weight decay, >= 0. Default 0.
     pub weight_decay: f32,
