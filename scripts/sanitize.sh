@@ -122,11 +122,13 @@ for step in "${steps[@]}"; do
         say "miri: the container's and the mesh readers' unit tests"
         # Isolation off: the container tests write and read files. Skipped: the
         # 8-thread save test (thousands of saves) and the tests that read a megabyte
-        # line or /dev/zero, and the research-data readers (hours under the interpreter).
+        # line, a 256 KiB PLY header or /dev/zero, and the research-data readers (hours
+        # under the interpreter).
         if MIRIFLAGS="-Zmiri-disable-isolation" CARGO_TARGET_DIR=$root/target/sanitize/miri \
             cargo +nightly miri test --lib -- container:: mesh::io:: identity:: \
             --skip concurrent_saves --skip without_end --skip endless \
-            --skip not_a_regular_file --skip research_data >"$out/miri.log" 2>&1; then
+            --skip not_a_regular_file --skip research_data --skip header_read_is_bounded \
+            >"$out/miri.log" 2>&1; then
             result miri clean "$(grep -E '^test result' "$out/miri.log" | tail -n1)"
         else
             ub=$(grep -E "Undefined Behavior|error: unsupported operation" "$out/miri.log" | head -n2 | tr '\n' ' ')
