@@ -430,8 +430,9 @@ fn main() {
         md,
         "# {}: fine-tuned LDF against its inputs\n\n{} train / {} test shapes, {} test \
          pairs; share of matches within {h} D (class-averaged), strict / mirror-tolerant; \
-         fine-tuned rows: mean ± standard deviation over {seeds} fine-tuning seeds of one \
-         pretrained model. Fine-tuning: {:?}.\n",
+         fine-tuned rows: mean ± standard deviation over the fine-tuning seeds of one \
+         pretrained model (one row per seed in finetune.csv; a single seed shows no \
+         spread). Fine-tuning: {:?}.\n",
         ds.name,
         train.len(),
         test.len(),

@@ -118,15 +118,12 @@ fn round(s: Shared) -> Round {
     }
 }
 
-// Ignored: it can deadlock (found 2026-12-24 at a8bff62, 1 of 3 runs, 2 cores). A
-// rayon worker running one caller's ldf_extract holds the mesh's sampling cache mutex
-// (Mesh::sampling) across HeatSolver::distances_from_each_into, a parallel loop; while
-// it waits in that loop's join it steals another caller's ldf_extract job (run_on_pool)
-// which locks the same mutex (Mesh::farthest_points): the worker waits on itself and
-// every other caller waits on it. Un-ignore once src/geodesic/cache.rs no longer holds
-// a lock across rayon work. Run it by name with --ignored.
+// This test found a deadlock (1 of 3 runs, 2 cores): a rayon worker running one
+// caller's ldf_extract held the mesh's sampling cache mutex across a parallel loop,
+// stole another caller's ldf_extract job there, and that job locked the same mutex.
+// The caches now compute without their lock held (src/geodesic/cache.rs,
+// src/spectrum/mod.rs).
 #[test]
-#[ignore]
 fn eight_threads_sharing_handles_agree_with_one_bit_for_bit() {
     let dir = temp_dir();
     let model_path = dir.join("model.ldfm");

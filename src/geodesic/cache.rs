@@ -50,13 +50,17 @@ pub(crate) struct GeodesicCache {
 impl Mesh {
     /// The heat-method solver with the default time step, factored on first use.
     pub fn heat_solver(&self) -> Result<Arc<HeatSolver>> {
-        let mut slot = lock(&self.geodesic_cache().heat);
-        if let Some(s) = slot.as_ref() {
+        // No cache lock is held while computing (here and below): the computation runs
+        // on the rayon pool, whose worker may meanwhile steal another call's job that
+        // asks this cache, and a lock held further down its own stack would deadlock
+        // it. Two threads that miss at once both compute (the same bits); the first
+        // stored is kept.
+        if let Some(s) = lock(&self.geodesic_cache().heat).as_ref() {
             return Ok(s.clone());
         }
         let solver = Arc::new(HeatSolver::new(self, &HeatParams::default())?);
-        *slot = Some(solver.clone());
-        Ok(solver)
+        let mut slot = lock(&self.geodesic_cache().heat);
+        Ok(slot.get_or_insert(solver).clone())
     }
 
     /// The fast-marching structure (stencils, unfolded obtuse corners), built on first use.
@@ -100,17 +104,13 @@ impl Mesh {
     /// distance in any field (a lower bound up to the heat method's error).
     pub fn sampling(&self, samples: usize, seed: u64, progress: &dyn Progress) -> Result<Arc<Fps>> {
         let key = (samples, seed);
-        let mut slot = lock(&self.geodesic_cache().sampling);
-        if let Some((k, fps)) = slot.as_ref() {
-            if *k == key {
-                return Ok(fps.clone());
-            }
+        if let Some(hit) = cached(&self.geodesic_cache().sampling, key) {
+            return Ok(hit);
         }
         let tracker = Tracker::new(progress);
         let fps = Arc::new(self.sample_with_fields(samples, seed, &tracker)?);
         tracker.finish("the farthest point sampling")?;
-        *slot = Some((key, fps.clone()));
-        Ok(fps)
+        Ok(store(&self.geodesic_cache().sampling, key, fps))
     }
 
     fn sample_with_fields(&self, samples: usize, seed: u64, tracker: &Tracker) -> Result<Fps> {
@@ -161,16 +161,12 @@ impl Mesh {
     /// samples of `seed`; see [`super::agd`]. Cached for the latest `(samples, seed)`.
     pub fn agd(&self, samples: usize, seed: u64, progress: &dyn Progress) -> Result<Arc<Agd>> {
         let key = (samples, seed);
-        let mut slot = lock(&self.geodesic_cache().agd);
-        if let Some((k, agd)) = slot.as_ref() {
-            if *k == key {
-                return Ok(agd.clone());
-            }
+        if let Some(hit) = cached(&self.geodesic_cache().agd, key) {
+            return Ok(hit);
         }
         let fps = self.sampling(samples, seed, progress)?;
         let agd = Arc::new(modified_agd(self, &fps)?);
-        *slot = Some((key, agd.clone()));
-        Ok(agd)
+        Ok(store(&self.geodesic_cache().agd, key, agd))
     }
 }
 
@@ -185,14 +181,36 @@ impl Mesh {
         radius: f64,
     ) -> Result<Arc<AnchorMarches>> {
         let key = (anchors, radius.to_bits());
-        let mut slot = lock(&self.geodesic_cache().anchors);
-        let marches = match slot.as_ref() {
-            Some((k, cached)) if *k == key => cached.extended(self, centres, radius)?,
-            _ => Arc::new(AnchorMarches::new(self, anchors, centres, radius)?),
+        // Computed without the lock held (see `heat_solver`).
+        let previous = cached(&self.geodesic_cache().anchors, key);
+        let marches = match previous {
+            Some(cached) => cached.extended(self, centres, radius)?,
+            None => Arc::new(AnchorMarches::new(self, anchors, centres, radius)?),
         };
-        *slot = Some((key, marches.clone()));
+        *lock(&self.geodesic_cache().anchors) = Some((key, marches.clone()));
         Ok(marches)
     }
+}
+
+/// The cached value of `key`, if that is what the slot holds (the lock held only to look).
+fn cached<K: PartialEq, T>(slot: &Mutex<Option<(K, Arc<T>)>>, key: K) -> Option<Arc<T>> {
+    match lock(slot).as_ref() {
+        Some((k, v)) if *k == key => Some(v.clone()),
+        _ => None,
+    }
+}
+
+/// Stores `value` for `key` unless another thread stored that key meanwhile (then its
+/// value, the same bits, is returned).
+fn store<K: PartialEq, T>(slot: &Mutex<Option<(K, Arc<T>)>>, key: K, value: Arc<T>) -> Arc<T> {
+    let mut slot = lock(slot);
+    if let Some((k, v)) = slot.as_ref() {
+        if *k == key {
+            return v.clone();
+        }
+    }
+    *slot = Some((key, value.clone()));
+    value
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {

@@ -37,20 +37,30 @@ impl Mesh {
         k: usize,
         progress: &dyn Progress,
     ) -> Result<Arc<Eigenpairs>> {
-        let mut slot = self
-            .spectrum_cache()
-            .0
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
-        if let Some(cached) = slot.as_ref() {
-            if cached.eigenvalues.len() >= k && k > 0 {
-                return Ok(if cached.eigenvalues.len() == k {
-                    cached.clone()
-                } else {
-                    Arc::new(truncate(cached, k))
-                });
-            }
+        let slot = || {
+            self.spectrum_cache()
+                .0
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+        };
+        let hit = |cached: &Option<Arc<Eigenpairs>>| {
+            cached.as_ref().and_then(|c| {
+                (c.eigenvalues.len() >= k && k > 0).then(|| {
+                    if c.eigenvalues.len() == k {
+                        c.clone()
+                    } else {
+                        Arc::new(truncate(c, k))
+                    }
+                })
+            })
+        };
+        if let Some(h) = hit(&slot()) {
+            return Ok(h);
         }
+        // Solved without the lock held: the solve runs on the rayon pool, whose worker
+        // may steal another call's job that asks this cache, and a lock held further
+        // down its own stack would deadlock it. Two threads that miss at once both
+        // solve; the first stored is kept.
         let ops = self.operators();
         let fresh = Arc::new(smallest_eigenpairs_with_progress(
             &ops.stiffness,
@@ -59,7 +69,11 @@ impl Mesh {
             &EigenOptions::default(),
             progress,
         )?);
-        *slot = Some(fresh.clone());
+        let mut cache = slot();
+        if let Some(h) = hit(&cache) {
+            return Ok(h);
+        }
+        *cache = Some(fresh.clone());
         Ok(fresh)
     }
 }
