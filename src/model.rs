@@ -15,7 +15,7 @@ use crate::dbn::encoder::{Activation, Dense, Encoder};
 use crate::dbn::{Dbn, DbnObserver, DbnParams};
 use crate::error::{Error, Result};
 use crate::finetune::{
-    check_supervision, fine_tune, templates_of, ShapePoints, Supervision, TrainingMode,
+    check_supervision, fine_tune, templates_of, ShapePoints, Supervision, TrainingMode, Tuned,
     TuningParams,
 };
 use crate::lgabof::{bof_len, BofWeighting, LgaBofParams};
@@ -39,6 +39,20 @@ pub struct TrainingRecord {
     pub pairs: usize,
     /// The last round's mean loss per block of [`crate::dbn::metric::LOSS_BLOCK`] steps.
     pub losses: Vec<f64>,
+}
+
+impl TrainingRecord {
+    /// The encoder fine-tuning made and the record of how, for `shapes` meshes.
+    fn of(mode: TrainingMode, shapes: usize, tuned: Tuned) -> (Option<Encoder>, TrainingRecord) {
+        let record = TrainingRecord {
+            mode,
+            shapes,
+            rounds: tuned.rounds,
+            pairs: tuned.pairs,
+            losses: tuned.trace.losses,
+        };
+        (Some(tuned.encoder), record)
+    }
 }
 
 impl Default for TrainingRecord {
@@ -202,14 +216,7 @@ impl Model {
             let start = Encoder::from_dbn(&model.dbn, t.layers, t.head, true, t.seed)?;
             let span = Span::new(&tracker, cb + bg + nw, 1.0 - (cb + bg + nw));
             let tuned = fine_tune(start, &shapes, &groups, &params.tuning, &span)?;
-            model.encoder = Some(tuned.encoder);
-            model.training = TrainingRecord {
-                mode,
-                shapes: meshes.len(),
-                rounds: tuned.rounds,
-                pairs: tuned.pairs,
-                losses: tuned.trace.losses,
-            };
+            (model.encoder, model.training) = TrainingRecord::of(mode, meshes.len(), tuned);
         }
         tracker.report(1.0);
         tracker.check("model training")?;
@@ -290,14 +297,7 @@ impl Model {
             tuning,
             &Span::new(&tracker, 0.2, 0.8),
         )?;
-        model.encoder = Some(tuned.encoder);
-        model.training = TrainingRecord {
-            mode: tuning.mode,
-            shapes: meshes.len(),
-            rounds: tuned.rounds,
-            pairs: tuned.pairs,
-            losses: tuned.trace.losses,
-        };
+        (model.encoder, model.training) = TrainingRecord::of(tuning.mode, meshes.len(), tuned);
         tracker.report(1.0);
         tracker.check("fine-tuning")?;
         Ok(model.with_id())
