@@ -1,4 +1,4 @@
-//! Fine-tuned local deep features against their inputs (issue 23): split a data set as
+//! Fine-tuned local deep features against their inputs: split a data set as
 //! `evaluate` does, pretrain a model on the training half (or load one), fine-tune its
 //! network `supervised` (the data set's ground truth) and `self` (the library's own
 //! confident maps among the training shapes) with several seeds, and score every test
@@ -282,7 +282,7 @@ fn main() {
             })
             .collect()
     };
-    // The unsupervised network's other readings (method.md §8's open questions): a
+    // The unsupervised network's other readings (what pretraining alone leaves open): a
     // lower layer's output, and the top layer's output scaled to unit rows.
     let stack = ldf::dbn::encoder::Encoder::from_dbn(&model.dbn, 0, 0, false, 0)
         .unwrap_or_else(|e| die(e.message().into()));

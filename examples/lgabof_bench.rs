@@ -1,5 +1,5 @@
 //! Times the LGA-BoF of a mesh's 400 farthest point samples once the mesh's geodesic
-//! products are cached (the benchmark), and, with `--study`, how the anchor
+//! products are cached, and, with `--study`, how the anchor
 //! density (`nodes_per_ball`) trades time for accuracy against the exact all-pairs sum
 //! (on the first 40 points). Words: the mesh's own scaled SI-HKS + AGD at 100 farthest
 //! points, a stand-in vocabulary of K = 100 (neither the time nor the estimate's error

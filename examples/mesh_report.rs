@@ -1,4 +1,4 @@
-//! The main job of this release: read (or make) a mesh, clean it, build its
+//! One mesh, every stage below the network: read (or make) a mesh, clean it, build its
 //! Laplace–Beltrami operators, its spectrum, SI-HKS, farthest point samples, geodesic
 //! diameter and AGD, say what happened, and write the AGD as a coloured PLY
 //! (`mesh_report_agd.ply`, blue = central, red = extremal) to look at in MeshLab.

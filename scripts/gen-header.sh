@@ -10,8 +10,9 @@ cd "$(dirname "$0")/.."
 CBINDGEN_VERSION=0.29.4   # point releases change the output: keep pinned
 
 if ! command -v cbindgen >/dev/null || [ "$(cbindgen --version)" != "cbindgen $CBINDGEN_VERSION" ]; then
-    echo "installing cbindgen $CBINDGEN_VERSION (cargo install --locked)..." >&2
-    cargo install --quiet --locked cbindgen --version "$CBINDGEN_VERSION" >&2
+    echo "installing the pinned cbindgen $CBINDGEN_VERSION (cargo install --locked; once," >&2
+    echo "about 3 minutes on 2 cores)..." >&2
+    cargo install --locked cbindgen --version "$CBINDGEN_VERSION" >&2
 fi
 
 version=$(sed -n 's/^version *= *"\([0-9.]*\)".*/\1/p' Cargo.toml | head -n1)

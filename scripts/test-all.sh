@@ -145,11 +145,14 @@ step_memcheck() {
   fi
   # The two run side by side (each takes a few minutes under valgrind: the smoke test
   # computes spectra, signatures and geodesics), each with its own scratch folder.
+  # Only definitely lost blocks are reported: the "possibly lost" blocks of a passing
+  # run are the worker pool's thread stacks, alive until the process exits.
   local exe pids=() failed=0
   for exe in smoke-shared smoke-static; do
     echo "--- valgrind $exe"
     mkdir -p "$BUILD/memcheck/$exe"
     valgrind --quiet --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite \
+      --show-leak-kinds=definite \
       "$CARGO_TARGET_DIR/tmp/$exe.exe" "$BUILD/memcheck/$exe" &
     pids+=($!)
   done
@@ -218,6 +221,31 @@ step_examples() {
     echo "--- mesh_info_openmesh cpp_tests/data/$f"
     "$BUILD/examples-openmesh/mesh_info_openmesh" "cpp_tests/data/$f"
   done
+  step_readme_program
+}
+
+# The README's C++ program ("Using it from C++"), exactly as printed there: its cmake and
+# cpp blocks are written out, built against the installed package and run on two of the
+# demo's tubes with the demo's model (written by the cargo step).
+step_readme_program() {
+  local dir="$BUILD/readme-cpp"
+  mkdir -p "$dir"
+  awk '/^## Using it from C\+\+/{on=1} on && /^```cmake$/{grab=1; next} grab && /^```$/{exit} grab' \
+    README.md >"$dir/CMakeLists.txt"
+  awk '/^## Using it from C\+\+/{on=1} on && /^```cpp$/{grab=1; next} grab && /^```$/{exit} grab' \
+    README.md >"$dir/match_two.cpp"
+  [ -s "$dir/CMakeLists.txt" ] && [ -s "$dir/match_two.cpp" ] ||
+    { echo "error: the README's C++ program was not found" >&2; exit 1; }
+  cmake -S "$dir" -B "$dir/build" -DCMAKE_PREFIX_PATH="$PREFIX"
+  cmake --build "$dir/build"
+  local model="$BUILD/demo/model.ldf" tubes="$BUILD/demo/tubes/meshes"
+  if [ -f "$model" ]; then
+    echo "--- the README's match_two on the demo's tubes"
+    "$dir/build/match_two" "$model" "$tubes/tube4.ply" "$tubes/tube7.ply" "$dir/map.txt"
+    [ -s "$dir/map.txt" ] || { echo "error: match_two wrote no map" >&2; exit 1; }
+  else
+    echo "(no demo model: the cargo step was skipped; match_two built, not run)"
+  fi
 }
 
 # ---- 7. pkg-config -----------------------------------------------------------------------

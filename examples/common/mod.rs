@@ -5,4 +5,5 @@ pub mod dataset;
 pub mod pipeline;
 pub mod plot;
 pub mod ply;
+pub mod render;
 pub mod score;

@@ -24,6 +24,7 @@ use ldf::progress::NoProgress;
 use ldf::Mesh;
 
 use super::dataset::{shuffle, Dataset, Split};
+use super::render;
 use super::score::{thresholds, Key, Tally, X_MAX};
 use super::{plot, ply};
 
@@ -771,6 +772,31 @@ fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<
         mb.triangles(),
         &truth,
     )?;
+    render::render(
+        &out.join("pair.png"),
+        &[
+            render::Panel {
+                positions: ma.positions(),
+                triangles: ma.triangles(),
+                colours: &ca,
+                caption: format!("{na}: coloured by position"),
+            },
+            render::Panel {
+                positions: mb.positions(),
+                triangles: mb.triangles(),
+                colours: &matched,
+                caption: format!("{nb}: through the computed map"),
+            },
+            render::Panel {
+                positions: mb.positions(),
+                triangles: mb.triangles(),
+                colours: &truth,
+                caption: format!("{nb}: through the true map"),
+            },
+        ],
+        render::View::default(),
+        480,
+    )?;
     Ok(())
 }
 
@@ -814,12 +840,7 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
 
     let h = ds.headline;
     let mut md = String::new();
-    writeln!(
-        md,
-        "# {}: local deep features, scored as method.md §6\n",
-        ds.name
-    )
-    .unwrap();
+    writeln!(md, "# {}: correspondence at feature points\n", ds.name).unwrap();
     writeln!(
         md,
         "{} train / {} test shapes, {} test pairs; {} feature points per shape. Fraction of \
@@ -828,12 +849,23 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
         r.train_shapes, r.test_shapes, r.pairs, r.samples
     )
     .unwrap();
-    writeln!(
-        md,
-        "| feature | method | strict | mirror-tolerant | mean error (D) | paper |"
-    )
-    .unwrap();
-    writeln!(md, "|---|---|---|---|---|---|").unwrap();
+    // The paper reports SCAPE and TOSCA only: no empty column for other sets.
+    let with_paper = ds.name.starts_with("tosca") || ds.name.starts_with("scape");
+    if with_paper {
+        writeln!(
+            md,
+            "| feature | method | strict | mirror-tolerant | mean error (D) | paper |"
+        )
+        .unwrap();
+        writeln!(md, "|---|---|---|---|---|---|").unwrap();
+    } else {
+        writeln!(
+            md,
+            "| feature | method | strict | mirror-tolerant | mean error (D) |"
+        )
+        .unwrap();
+        writeln!(md, "|---|---|---|---|---|").unwrap();
+    }
     for feature in FEATURES {
         for method in METHODS.into_iter().chain(COLLECTION_METHODS) {
             let key = |m| Key {
@@ -850,12 +882,16 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
             } else {
                 "-".into()
             };
+            let paper = if with_paper {
+                format!(" {} |", paper(&ds.name, feature, method))
+            } else {
+                String::new()
+            };
             writeln!(
                 md,
-                "| {feature} | {method} | {:.1}% | {tol} | {:.4} | {} |",
+                "| {feature} | {method} | {:.1}% | {tol} | {:.4} |{paper}",
                 100.0 * r.tally.at(&key(false), h),
                 r.tally.mean_error(&key(false)),
-                paper(&ds.name, feature, method)
             )
             .unwrap();
         }
@@ -864,7 +900,12 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
         writeln!(
             md,
             "\nSymmetry (mutual second-best, raw; a pair is correct within {h} D of the mirror): \
-             correct pairs / ground-truth pairs (paper, SCAPE: LDF 33.5%, SI-HKS 27.5%).\n"
+             correct pairs / ground-truth pairs{}.\n",
+            if ds.name.starts_with("scape") {
+                " (paper, SCAPE: LDF 33.5%, SI-HKS 27.5%)"
+            } else {
+                ""
+            }
         )
         .unwrap();
         writeln!(
@@ -923,23 +964,20 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     print!("{md}");
 
     for (tolerant, suffix) in [(false, "strict"), (true, "mirror")] {
-        let mut series = Vec::new();
-        // A hue per feature; the refined curves dark, the unrefined light; spectral wider.
+        // One panel per feature: the methods of that feature, the refined ones dark and
+        // wide, the unrefined light, so the best row of each feature stands out.
         let hues = [
             (214.0, 39.0, 40.0),
             (31.0, 119.0, 180.0),
             (44.0, 160.0, 44.0),
+            (148.0, 103.0, 189.0),
+            (140.0, 86.0, 75.0),
+            (0.0, 0.0, 0.0),
         ];
-        for (hue, feature) in hues.iter().zip(FEATURES) {
-            for method in METHODS.into_iter().chain(COLLECTION_METHODS) {
-                let light = if method.contains("zoomout") {
-                    0.0
-                } else if method.ends_with("orient") {
-                    0.25
-                } else {
-                    0.5
-                };
-                let mix = |c: f64| (c + (255.0 - c) * light) as u8;
+        let mut panels = Vec::new();
+        for feature in FEATURES {
+            let mut series = Vec::new();
+            for (m, method) in METHODS.into_iter().chain(COLLECTION_METHODS).enumerate() {
                 let key = Key {
                     feature,
                     method,
@@ -949,20 +987,25 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
                 if !r.tally.errors.contains_key(&key) {
                     continue;
                 }
+                let hue = hues[m % hues.len()];
+                let light = if method.contains("orient") { 0.0 } else { 0.45 };
+                let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let (_, all) = r.tally.curves(&key);
                 series.push(plot::Series {
-                    label: format!("{feature} {method}"),
+                    label: format!("{method}: {:.1}% at {h} D", 100.0 * r.tally.at(&key, h)),
                     points: thresholds().zip(all).collect(),
                     colour: (mix(hue.0), mix(hue.1), mix(hue.2)),
-                    width: match method {
-                        VOTE_METHOD => 5,
-                        m if m.starts_with("spectral") => 3,
-                        _ => 1,
-                    },
+                    width: if method.contains("orient") { 3 } else { 1 },
+                });
+            }
+            if !series.is_empty() {
+                panels.push(plot::CurvePanel {
+                    title: feature.to_string(),
+                    series,
                 });
             }
         }
-        if series.is_empty() {
+        if panels.is_empty() {
             continue;
         }
         let title = format!(
@@ -980,7 +1023,8 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
             &title,
             "geodesic error / diameter",
             X_MAX,
-            &series,
+            h,
+            &panels,
         )?;
     }
     println!(

@@ -44,62 +44,113 @@ fn font() -> bool {
     })
 }
 
-/// Writes the curves to `path` (PNG, 900 x 600), x = error threshold, y = % of matches.
+/// True when a font was found, so text can be drawn.
+pub fn has_font() -> bool {
+    font()
+}
+
+/// One panel of [`curves`]: a title and its curves.
+pub struct CurvePanel {
+    pub title: String,
+    pub series: Vec<Series>,
+}
+
+/// Writes cumulative-error curves to `path` (PNG): one chart per panel, side by side,
+/// x = error threshold, y = % of matches, the headline `threshold` marked by a vertical
+/// line, and each panel's legend below its chart (never over the curves).
 pub fn curves(
     path: &Path,
     title: &str,
     x_label: &str,
     x_max: f64,
-    series: &[Series],
+    threshold: f64,
+    panels: &[CurvePanel],
 ) -> Result<(), String> {
     let labelled = font();
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    let rows = panels.iter().map(|p| p.series.len()).max().unwrap_or(0) as u32;
+    let (w, chart_h, line_h) = (520u32, 420u32, 22u32);
+    let legend_h = if labelled { 16 + line_h * rows } else { 0 };
+    let caption_h = if labelled { 40 } else { 0 };
+    let size = (
+        w * panels.len().max(1) as u32,
+        caption_h + chart_h + legend_h,
+    );
+    let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut builder = ChartBuilder::on(&root);
-    builder
-        .margin(20)
-        .x_label_area_size(45)
-        .y_label_area_size(55);
-    if labelled {
-        builder.caption(title, ("sans-serif", 22));
-    }
-    let mut chart = builder
-        .build_cartesian_2d(0.0..x_max, 0.0..100.0)
-        .map_err(|e| err(&e))?;
-    let mut mesh = chart.configure_mesh();
-    mesh.light_line_style(RGBColor(235, 235, 235));
-    if labelled {
-        mesh.x_desc(x_label).y_desc("% of matches within the error");
+    let root = if labelled {
+        root.titled(title, ("sans-serif", 24))
+            .map_err(|e| err(&e))?
     } else {
-        mesh.disable_x_axis().disable_y_axis();
-    }
-    mesh.draw().map_err(|e| err(&e))?;
-    for (i, s) in series.iter().enumerate() {
-        let _ = i;
-        let style =
-            ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2)).stroke_width(s.width);
-        let drawn = chart
-            .draw_series(LineSeries::new(
-                s.points.iter().map(|&(x, y)| (x, 100.0 * y)),
-                style,
+        root
+    };
+    let columns = root.split_evenly((1, panels.len().max(1)));
+    for (area, panel) in columns.iter().zip(panels) {
+        let (chart_area, legend_area) = area.split_vertically(chart_h);
+        let mut builder = ChartBuilder::on(&chart_area);
+        builder
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(50);
+        if labelled {
+            builder.caption(&panel.title, ("sans-serif", 18));
+        }
+        let mut chart = builder
+            .build_cartesian_2d(0.0..x_max, 0.0..100.0)
+            .map_err(|e| err(&e))?;
+        let mut mesh = chart.configure_mesh();
+        mesh.light_line_style(RGBColor(235, 235, 235));
+        if labelled {
+            mesh.x_desc(x_label).y_desc("% of matches within the error");
+        } else {
+            mesh.disable_x_axis().disable_y_axis();
+        }
+        mesh.draw().map_err(|e| err(&e))?;
+        let grey = RGBColor(120, 120, 120);
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(threshold, 0.0), (threshold, 100.0)],
+                6,
+                4,
+                grey.stroke_width(1),
             ))
             .map_err(|e| err(&e))?;
         if labelled {
-            drawn
-                .label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!(" {threshold} D"),
+                    (threshold, 6.0),
+                    ("sans-serif", 14).into_font().color(&grey),
+                )))
+                .map_err(|e| err(&e))?;
         }
-    }
-    if labelled {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(|e| err(&e))?;
+        for s in &panel.series {
+            let style = ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2))
+                .stroke_width(s.width);
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().map(|&(x, y)| (x, 100.0 * y)),
+                    style,
+                ))
+                .map_err(|e| err(&e))?;
+        }
+        if labelled {
+            for (i, s) in panel.series.iter().enumerate() {
+                let y = 8 + line_h as i32 * i as i32 + line_h as i32 / 2;
+                let style = ShapeStyle::from(&RGBColor(s.colour.0, s.colour.1, s.colour.2))
+                    .stroke_width(s.width.max(2));
+                legend_area
+                    .draw(&PathElement::new(vec![(60, y), (90, y)], style))
+                    .map_err(|e| err(&e))?;
+                legend_area
+                    .draw(&Text::new(
+                        s.label.clone(),
+                        (98, y - 8),
+                        ("sans-serif", 15).into_font(),
+                    ))
+                    .map_err(|e| err(&e))?;
+            }
+        }
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())

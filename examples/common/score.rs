@@ -1,5 +1,5 @@
-//! Scoring as method.md §6: per match the geodesic error on the target between the
-//! predicted and the true vertex, over the target's diameter (or sqrt of its area);
+//! Scoring as the paper does (docs/results.md, "How the harness scores"): per match
+//! the geodesic error on the target between the predicted and the true vertex, over the target's diameter (or sqrt of its area);
 //! the cumulative curve of those errors, averaged over a class's pairs, then over
 //! classes. Mirror-tolerant: the better of the true vertex and its mirror image.
 

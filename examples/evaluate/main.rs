@@ -1,4 +1,4 @@
-//! The evaluation harness (issue 7, method.md §6): split a data set 50/50 by seed (FAUST:
+//! The evaluation harness (docs/results.md): split a data set 50/50 by seed (FAUST:
 //! 000-079 / 080-099), train a model on the training half, extract the test shapes'
 //! LDF, LGA-BoF and SI-HKS at 400 FPS points, match every test pair within a class by
 //! raw and spectral matching, each with and without the orientation refinement, and
