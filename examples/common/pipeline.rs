@@ -52,6 +52,16 @@ pub struct Options {
     /// Hub shapes per class of the cycle-consistency row ([`CYCLE_METHOD`], LDF only);
     /// 0: no such row.
     pub cycle_hubs: usize,
+    /// The row printed first, before the full table: the call a newcomer should make
+    /// (feature, method, and a sentence naming the calls).
+    pub headline: Option<Headline>,
+}
+
+/// The recommended call of [`Options::headline`].
+pub struct Headline {
+    pub feature: &'static str,
+    pub method: &'static str,
+    pub calls: &'static str,
 }
 
 /// The collection-level row: spectral + orientation matches, ZoomOut from
@@ -296,7 +306,7 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         match_seconds,
         total_seconds: start.elapsed().as_secs_f64(),
     };
-    write_outputs(ds, &report, &opts.out)?;
+    write_outputs(ds, &report, &opts.out, opts.headline.as_ref())?;
     Ok(report)
 }
 
@@ -816,7 +826,41 @@ fn paper(ds: &str, feature: &str, method: &str) -> &'static str {
     }
 }
 
-fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
+/// The headline row in words: its strict and mirror-tolerant share and mean error.
+fn headline_text(ds: &Dataset, r: &Report, line: &Headline) -> String {
+    let key = |m| Key {
+        feature: line.feature,
+        method: line.method,
+        unit: "D",
+        mirror_tolerant: m,
+    };
+    let h = ds.headline;
+    let tolerant = if r.tally.errors.contains_key(&key(true)) {
+        format!(
+            " ({:.1}% mirror-tolerant)",
+            100.0 * r.tally.at(&key(true), h)
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "## The recommended call\n\n{}\n\n**{:.1}%** of the matches lie within {h} D of the true \
+         point{tolerant}, mean error {:.3} D, over {} test pairs ({} feature points per \
+         shape). The comparison with the baselines and the other methods follows.\n",
+        line.calls,
+        100.0 * r.tally.at(&key(false), h),
+        r.tally.mean_error(&key(false)),
+        r.pairs,
+        r.samples,
+    )
+}
+
+fn write_outputs(
+    ds: &Dataset,
+    r: &Report,
+    out: &Path,
+    headline: Option<&Headline>,
+) -> Result<(), String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
     let mut csv =
         String::from("dataset,feature,method,unit,mirror_tolerant,class,threshold,fraction\n");
@@ -841,6 +885,10 @@ fn write_outputs(ds: &Dataset, r: &Report, out: &Path) -> Result<(), String> {
     let h = ds.headline;
     let mut md = String::new();
     writeln!(md, "# {}: correspondence at feature points\n", ds.name).unwrap();
+    if let Some(line) = headline {
+        writeln!(md, "{}", headline_text(ds, r, line)).unwrap();
+        writeln!(md, "## Every feature and method\n").unwrap();
+    }
     writeln!(
         md,
         "{} train / {} test shapes, {} test pairs; {} feature points per shape. Fraction of \

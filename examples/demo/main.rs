@@ -18,7 +18,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::dataset::{Dataset, Split};
-use common::pipeline::{run, Options};
+use common::pipeline::{run, Headline, Options};
 use ldf::model::ModelParams;
 use ldf::shapes::{articulated_tube_mirror, articulated_tube_with, SYMMETRIC_BUMPS};
 
@@ -134,6 +134,15 @@ fn main() {
         // Off by default: on the four test tubes (two shapes between each pair) the
         // collection rows gain nothing (README, "Collection rows").
         cycle_hubs: cycle.unwrap_or(0),
+        headline: Some(Headline {
+            feature: "LDF",
+            method: "raw+orient",
+            calls: "A model trained on the training shapes (`ldf_model_train`, Rust \
+                    `Model::train`), local deep features extracted at 400 feature points of \
+                    each test shape (`ldf_extract`), and each test pair matched with the \
+                    defaults (`ldf_match`: nearest features, then the orientation test that \
+                    tells left from right).",
+        }),
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");

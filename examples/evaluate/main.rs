@@ -86,6 +86,7 @@ fn main() {
         model_path,
         zoomout_flips,
         cycle_hubs,
+        headline: None,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");
