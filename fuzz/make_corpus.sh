@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export LDF_FUZZ_CORPUS="$PWD/fuzz/corpus"
-cargo test --release --quiet --test mutation -- --ignored write_fuzz_corpus >&2
+cargo test --release --quiet --test suite -- --ignored mutation::write_fuzz_corpus >&2
 for d in fuzz/corpus/*/; do
     echo "$(basename "$d"): $(ls "$d" | wc -l) seeds" >&2
 done

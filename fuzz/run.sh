@@ -9,7 +9,7 @@
 #
 # Needs a nightly toolchain (`rustup toolchain list`); installs cargo-fuzz when missing.
 # Without nightly, cargo fuzz cannot run: the script says so and exits 2 (the stable
-# in-process mutation test, `cargo test --release --test mutation`, still covers the
+# in-process mutation test, `cargo test --release --test suite mutation::`, still covers the
 # same targets). Memory: -rss_limit_mb=2048 (a target past 2 GB is a finding);
 # -max_len=65536 (the model seeds are a few KB).
 set -euo pipefail
@@ -22,7 +22,7 @@ if [ ${#targets[@]} -eq 0 ]; then
 fi
 if ! rustup toolchain list 2>/dev/null | grep -q '^nightly'; then
     echo "no nightly Rust toolchain: cargo fuzz (libFuzzer, -Zsanitizer) cannot run here." >&2
-    echo "Run the stable mutation test instead: cargo test --release --test mutation" >&2
+    echo "Run the stable mutation test instead: cargo test --release --test suite mutation::" >&2
     exit 2
 fi
 if ! cargo fuzz --version >/dev/null 2>&1; then

@@ -143,7 +143,7 @@ for step in "${steps[@]}"; do
         say "tsan: -Zsanitizer=thread -Zbuild-std, tests/handles.rs and the concurrent saves"
         if RUSTFLAGS="-Zsanitizer=thread" RUSTDOCFLAGS="-Zsanitizer=thread" \
             CARGO_TARGET_DIR=$root/target/sanitize/tsan TSAN_OPTIONS=halt_on_error=1 \
-            cargo +nightly test -Zbuild-std --target "$host" --release --test handles \
+            cargo +nightly test -Zbuild-std --target "$host" --release --test suite handles:: \
             >"$out/tsan.log" 2>&1 &&
             RUSTFLAGS="-Zsanitizer=thread" CARGO_TARGET_DIR=$root/target/sanitize/tsan \
                 TSAN_OPTIONS=halt_on_error=1 cargo +nightly test -Zbuild-std --target "$host" \

@@ -1,6 +1,6 @@
 //! Known answers for fast marching, geodesic balls, farthest point sampling, the
 //! geodesic diameter and the modified AGD. Measured errors are printed
-//! (`cargo test --release --test geodesic_local -- --nocapture`).
+//! (`cargo test --release --test suite geodesic_local:: -- --nocapture`).
 
 use ldf::geodesic::agd::{modified_agd, modified_agd_exact};
 use ldf::geodesic::local::LocalGeodesics;
