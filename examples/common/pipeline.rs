@@ -162,11 +162,13 @@ impl Bar {
             let len = self.bar.length().unwrap_or(1).max(1);
             let tenth = 10 * pos.min(len) / len;
             if self.tenths.fetch_max(tenth, Ordering::Relaxed) < tenth {
+                let elapsed = self.bar.elapsed().as_secs_f64();
+                // What is left at the rate so far, so a log reader knows how long to wait.
+                let left = elapsed * (len - pos.min(len)) as f64 / pos.max(1) as f64;
                 eprintln!(
-                    "{}: {}% ({:.0} s)",
+                    "{}: {}% ({elapsed:.0} s, about {left:.0} s left)",
                     self.what,
                     10 * tenth,
-                    self.bar.elapsed().as_secs_f64()
                 );
             }
         }
@@ -199,6 +201,18 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         ds.shapes.len(),
         train.len(),
         test.len()
+    );
+    // Rough rates on 2 cores at SCAPE's 12.5k vertices (docs/results.md): about 8 s of
+    // training per training shape, 1 s of extraction per test shape.
+    let estimate = if opts.model_path.is_some() {
+        0
+    } else {
+        8 * train.len()
+    } + test.len();
+    println!(
+        "expect roughly {} min for training and extraction on 2 cores at 12.5k vertices \
+         (more for larger meshes); progress below",
+        estimate.div_ceil(60)
     );
     let t = Instant::now();
     let model = match &opts.model_path {
@@ -259,6 +273,11 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
                 .map(|(a, b)| (class.clone(), (position[&a], position[&b]))),
         );
     }
+    println!(
+        "matching {} test pairs with every feature and method: roughly {} min on 2 cores",
+        jobs.len(),
+        (2 * jobs.len()).div_ceil(60)
+    );
     let b = Bar::new(jobs.len() as u64, "matching test pairs");
     let results: Vec<(String, PairScores)> = jobs
         .par_iter()
