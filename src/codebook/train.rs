@@ -12,7 +12,6 @@ use super::quantize::{sigma_min, soft_assign, DEFAULT_K_BOF};
 use super::scaling::Scaling;
 use crate::error::{Error, Result};
 use crate::geodesic::sampling::splitmix64;
-use crate::lgabof::{lgabof, LgaBofParams};
 use crate::progress::{NoProgress, Progress, Span, Tracker};
 use crate::Mesh;
 
@@ -170,49 +169,6 @@ impl Codebook {
             self.k_bof * self.sigma_min * self.sigma_min,
             &rows,
         ))
-    }
-
-    /// The LGA-BoFs (`points.len() x K(K+1)/2`, `f32`) of `points` (working vertex ids)
-    /// of `mesh`, from the descriptor this codebook was trained on (computed and cached
-    /// on the mesh) and the mesh's geodesic diameter (from the descriptor's AGD
-    /// sampling: `agd_samples`, `agd_seed`).
-    pub fn lgabof(
-        &self,
-        mesh: &Mesh,
-        points: &[u32],
-        params: &LgaBofParams,
-        progress: &dyn Progress,
-    ) -> Result<Vec<f32>> {
-        let descriptors = self.descriptor.compute(mesh, progress)?;
-        self.lgabof_of_descriptors(mesh, &descriptors, points, params)
-    }
-
-    /// [`Codebook::lgabof`] from the caller's descriptor rows (`n x dim`, working
-    /// numbering): the path of custom descriptors.
-    pub fn lgabof_of_descriptors(
-        &self,
-        mesh: &Mesh,
-        descriptors: &[f64],
-        points: &[u32],
-        params: &LgaBofParams,
-    ) -> Result<Vec<f32>> {
-        let n = mesh.vertex_count();
-        if descriptors.len() != n * self.dim() {
-            return Err(Error::InvalidArgument(format!(
-                "{} descriptor values for {n} vertices of {} columns",
-                descriptors.len(),
-                self.dim()
-            )));
-        }
-        params.validate()?;
-        let theta = self.assign(descriptors)?;
-        // The diameter from the sampling the AGD uses, so the mesh computes (and caches)
-        // one sampling, not two that evict each other.
-        let d = &self.descriptor;
-        let diameter = mesh
-            .sampling(d.agd_samples.min(n), d.agd_seed, &NoProgress)?
-            .diameter;
-        lgabof(mesh, &theta, self.size(), diameter, points, params)
     }
 }
 
