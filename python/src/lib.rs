@@ -241,7 +241,12 @@ fn run<R: Send>(
     };
     let raised = error.into_inner().unwrap_or_else(|p| p.into_inner());
     match outcome {
-        Ok(Ok(r)) => Ok(r),
+        // A KeyboardInterrupt (or a callback's exception) that came too late to stop
+        // the work is still raised: it must not be lost.
+        Ok(Ok(r)) => match raised {
+            Some(pe) => Err(pe),
+            None => Ok(r),
+        },
         Ok(Err(e)) => Err(match (raised, &e) {
             (Some(pe), Error::Cancelled(_)) => pe,
             _ => to_py(py, e),
