@@ -15,8 +15,8 @@ use std::time::Duration;
 
 use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{
-    Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods,
-    PyUntypedArray, PyUntypedArrayMethods,
+    Element, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -171,7 +171,10 @@ impl Progress for Sink<'_> {
                 !stop
             }
             Err(e) => {
-                self.error.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+                self.error
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .get_or_insert(e);
                 self.cancel.store(true, Ordering::Relaxed);
                 false
             }
@@ -181,7 +184,10 @@ impl Progress for Sink<'_> {
 
 /// A progress object: a callable taking the fraction done, or a tqdm-like bar (an
 /// object with `update` and `total`), made callable here.
-fn progress_callable(py: Python<'_>, progress: Option<Bound<'_, PyAny>>) -> PyResult<Option<Py<PyAny>>> {
+fn progress_callable(
+    py: Python<'_>,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<Option<Py<PyAny>>> {
     let Some(p) = progress else { return Ok(None) };
     if p.is_none() {
         return Ok(None);
@@ -190,7 +196,10 @@ fn progress_callable(py: Python<'_>, progress: Option<Bound<'_, PyAny>>) -> PyRe
         return Ok(Some(p.unbind()));
     }
     if p.hasattr("update")? && p.hasattr("total")? {
-        let f = py.import("ldf._progress")?.getattr("bar_callback")?.call1((p,))?;
+        let f = py
+            .import("ldf._progress")?
+            .getattr("bar_callback")?
+            .call1((p,))?;
         return Ok(Some(f.unbind()));
     }
     Err(PyTypeError::new_err(
@@ -228,7 +237,10 @@ fn run<R: Send>(
                     match rx.recv_timeout(Duration::from_millis(50)) {
                         Err(mpsc::RecvTimeoutError::Timeout) => {
                             if let Err(e) = Python::with_gil(|py| py.check_signals()) {
-                                error.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+                                error
+                                    .lock()
+                                    .unwrap_or_else(|p| p.into_inner())
+                                    .get_or_insert(e);
                                 cancel.store(true, Ordering::Relaxed);
                             }
                         }
@@ -258,7 +270,10 @@ fn run<R: Send>(
 // ---------------------------------------------------------------------------------------
 // numpy in and out.
 
-fn as_ndarray<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyUntypedArray>> {
+fn as_ndarray<'py>(
+    py: Python<'py>,
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyUntypedArray>> {
     if let Ok(a) = obj.downcast::<PyUntypedArray>() {
         return Ok(a.clone());
     }
@@ -267,11 +282,18 @@ fn as_ndarray<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<Bound<'
 }
 
 fn dtype_name(a: &Bound<'_, PyUntypedArray>) -> String {
-    a.dtype().str().map(|s| s.to_string()).unwrap_or_else(|_| "?".into())
+    a.dtype()
+        .str()
+        .map(|s| s.to_string())
+        .unwrap_or_else(|_| "?".into())
 }
 
 /// The values of a 2-d array of `T` in row-major order, whatever its strides.
-fn rows<T: Element + Copy>(a: &Bound<'_, PyUntypedArray>, cols: usize, what: &str) -> PyResult<Vec<T>> {
+fn rows<T: Element + Copy>(
+    a: &Bound<'_, PyUntypedArray>,
+    cols: usize,
+    what: &str,
+) -> PyResult<Vec<T>> {
     let a = a.downcast::<PyArrayDyn<T>>()?.readonly();
     let v = a.as_array();
     if v.ndim() != 2 || v.shape()[1] != cols {
@@ -313,7 +335,12 @@ fn read_positions(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Positions>
 }
 
 /// Indices of any integer dtype, checked to fit `u32`.
-fn read_indices(py: Python<'_>, obj: &Bound<'_, PyAny>, cols: Option<usize>, what: &str) -> PyResult<Vec<u32>> {
+fn read_indices(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    cols: Option<usize>,
+    what: &str,
+) -> PyResult<Vec<u32>> {
     let a = as_ndarray(py, obj)?;
     match cols {
         Some(c) if a.ndim() != 2 || a.shape()[1] != c => {
@@ -379,7 +406,10 @@ fn view2<'py, T: Element>(
     Ok(a)
 }
 
-fn view1<'py, T: Element>(owner: &Bound<'py, PyAny>, data: &[T]) -> PyResult<Bound<'py, PyArray1<T>>> {
+fn view1<'py, T: Element>(
+    owner: &Bound<'py, PyAny>,
+    data: &[T],
+) -> PyResult<Bound<'py, PyArray1<T>>> {
     let v = ArrayView1::from(data);
     // SAFETY: as in `view2`.
     let a = unsafe { PyArray1::borrow_from_array(&v, owner.clone()) };
@@ -387,7 +417,11 @@ fn view1<'py, T: Element>(owner: &Bound<'py, PyAny>, data: &[T]) -> PyResult<Bou
     Ok(a)
 }
 
-fn owned2<'py, T: Element>(py: Python<'py>, data: Vec<T>, cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
+fn owned2<'py, T: Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    cols: usize,
+) -> PyResult<Bound<'py, PyArray2<T>>> {
     let rows = data.len() / cols.max(1);
     PyArray1::from_vec(py, data).reshape([rows, cols])
 }
@@ -434,7 +468,12 @@ impl Mesh {
             .collect()
     }
 
-    fn per_vertex<'py>(&self, py: Python<'py>, working: &[f64], cols: usize) -> PyResult<Bound<'py, PyAny>> {
+    fn per_vertex<'py>(
+        &self,
+        py: Python<'py>,
+        working: &[f64],
+        cols: usize,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let out = self.mesh.scatter_to_input(working, cols);
         if cols == 1 {
             Ok(PyArray1::from_vec(py, out).into_any())
@@ -447,7 +486,11 @@ impl Mesh {
 #[pymethods]
 impl Mesh {
     #[new]
-    fn new(py: Python<'_>, vertices: &Bound<'_, PyAny>, faces: &Bound<'_, PyAny>) -> PyResult<Mesh> {
+    fn new(
+        py: Python<'_>,
+        vertices: &Bound<'_, PyAny>,
+        faces: &Bound<'_, PyAny>,
+    ) -> PyResult<Mesh> {
         let positions = read_positions(py, vertices)?;
         let triangles = read_indices(py, faces, Some(3), "faces")?;
         let mesh = run(py, None, move |_| match &positions {
@@ -505,7 +548,10 @@ impl Mesh {
         d.set_item("boundary_loops", r.boundary_loops)?;
         d.set_item("nonmanifold_edges", r.nonmanifold_edges)?;
         d.set_item("nonmanifold_vertices", r.nonmanifold_vertices)?;
-        d.set_item("inconsistently_oriented_edges", r.inconsistently_oriented_edges)?;
+        d.set_item(
+            "inconsistently_oriented_edges",
+            r.inconsistently_oriented_edges,
+        )?;
         d.set_item("euler_characteristic", r.euler_characteristic)?;
         d.set_item("untouched", r.is_untouched())?;
         d.set_item("closed_manifold", r.is_closed_manifold())?;
@@ -515,7 +561,12 @@ impl Mesh {
     /// Per input vertex: 0 kept, 1 unreferenced, 2 on a dropped component (uint8).
     #[getter]
     fn vertex_status<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
-        let v: Vec<u8> = self.mesh.vertex_status().iter().map(|&s| s.into()).collect();
+        let v: Vec<u8> = self
+            .mesh
+            .vertex_status()
+            .iter()
+            .map(|&s| s.into())
+            .collect();
         PyArray1::from_vec(py, v)
     }
 
@@ -523,7 +574,12 @@ impl Mesh {
     /// 4 dropped component (uint8).
     #[getter]
     fn triangle_status<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
-        let v: Vec<u8> = self.mesh.triangle_status().iter().map(|&s| s.into()).collect();
+        let v: Vec<u8> = self
+            .mesh
+            .triangle_status()
+            .iter()
+            .map(|&s| s.into())
+            .collect();
         PyArray1::from_vec(py, v)
     }
 
@@ -553,7 +609,11 @@ impl Mesh {
 
     /// Geodesic distance (heat method) from every vertex to the nearest of ``sources``
     /// (caller's ids), per input vertex (NaN where left out).
-    fn geodesic<'py>(&self, py: Python<'py>, sources: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn geodesic<'py>(
+        &self,
+        py: Python<'py>,
+        sources: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let ids = read_indices(py, sources, None, "sources")?;
         let ids = self.working(py, &ids, "source")?;
         let mesh = &self.mesh;
@@ -564,22 +624,37 @@ impl Mesh {
     /// The scale-invariant heat kernel signature (the default SI-HKS parameters, on
     /// ``k`` eigenpairs), ``(input_vertex_count, 6)``.
     #[pyo3(signature = (k = 100, progress = None))]
-    fn sihks<'py>(&self, py: Python<'py>, k: usize, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+    fn sihks<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        progress: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let cb = progress_callable(py, progress)?;
         let mesh = &self.mesh;
         let params = ldf::spectrum::signatures::SihksParams::default();
         let cols = params.frequencies;
-        let d = run(py, cb.as_ref(), move |p| mesh.sihks(k.min(mesh.vertex_count()), &params, p))?;
+        let d = run(py, cb.as_ref(), move |p| {
+            mesh.sihks(k.min(mesh.vertex_count()), &params, p)
+        })?;
         self.per_vertex(py, &d, cols)
     }
 
     /// The average geodesic distance (area-weighted mean 1) from ``samples`` farthest
     /// point samples, per input vertex.
     #[pyo3(signature = (samples = 400, seed = 0, progress = None))]
-    fn agd<'py>(&self, py: Python<'py>, samples: usize, seed: u64, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+    fn agd<'py>(
+        &self,
+        py: Python<'py>,
+        samples: usize,
+        seed: u64,
+        progress: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let cb = progress_callable(py, progress)?;
         let mesh = &self.mesh;
-        let a = run(py, cb.as_ref(), move |p| mesh.agd(samples.min(mesh.vertex_count()), seed, p))?;
+        let a = run(py, cb.as_ref(), move |p| {
+            mesh.agd(samples.min(mesh.vertex_count()), seed, p)
+        })?;
         self.per_vertex(py, &a.values, 1)
     }
 
@@ -698,7 +773,9 @@ impl Features {
         let positions = frames(positions, "positions")?;
         let normals = frames(normals, "normals")?;
         if distances.len() != 0 && distances.len() != n * n {
-            return Err(PyValueError::new_err(format!("distances must be ({n}, {n})")));
+            return Err(PyValueError::new_err(format!(
+                "distances must be ({n}, {n})"
+            )));
         }
         Ok(Features {
             features: RsFeatures {
@@ -776,7 +853,12 @@ impl Features {
     #[getter]
     fn positions<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = &slf.get().features;
-        view2(slf.as_any(), f.positions.as_flattened(), f.positions.len(), 3)
+        view2(
+            slf.as_any(),
+            f.positions.as_flattened(),
+            f.positions.len(),
+            3,
+        )
     }
     /// ``(n, 3)`` float64 unit outward normals at the points.
     #[getter]
@@ -885,7 +967,10 @@ impl Model {
     ) -> PyResult<Features> {
         let cb = progress_callable(py, progress)?;
         let kind = parse_kind(py, kind)?.ok_or_else(|| {
-            to_py(py, Error::InvalidArgument("kind \"unknown\" cannot be extracted".into()))
+            to_py(
+                py,
+                Error::InvalidArgument("kind \"unknown\" cannot be extracted".into()),
+            )
         })?;
         let points = match points {
             Some(p) if !p.is_none() => {
@@ -904,7 +989,11 @@ impl Model {
             m.extract_with(rs_mesh, points.as_deref(), &params, p)
         })?;
         let to_input = rs_mesh.to_input();
-        let input_vertices = features.vertices.iter().map(|&v| to_input[v as usize]).collect();
+        let input_vertices = features
+            .vertices
+            .iter()
+            .map(|&v| to_input[v as usize])
+            .collect();
         Ok(Features {
             features,
             input_vertices,
@@ -1000,7 +1089,12 @@ impl Matches {
     }
 }
 
-fn match_params(py: Python<'_>, method: &str, orient: bool, zoomout: bool) -> PyResult<MatchParams> {
+fn match_params(
+    py: Python<'_>,
+    method: &str,
+    orient: bool,
+    zoomout: bool,
+) -> PyResult<MatchParams> {
     let method = match method {
         "raw" => MatchMethod::Raw,
         "mutual" => MatchMethod::Mutual,
@@ -1044,7 +1138,14 @@ fn need_geometry(py: Python<'_>, f: &RsFeatures, name: &str, what: &str) -> PyRe
 /// kinds.
 #[pyfunction(name = "match")]
 #[pyo3(signature = (a, b, *, method = "raw", orient = true, zoomout = false))]
-fn match_(py: Python<'_>, a: &Features, b: &Features, method: &str, orient: bool, zoomout: bool) -> PyResult<Matches> {
+fn match_(
+    py: Python<'_>,
+    a: &Features,
+    b: &Features,
+    method: &str,
+    orient: bool,
+    zoomout: bool,
+) -> PyResult<Matches> {
     let mp = match_params(py, method, orient, zoomout)?;
     let (fa, fb) = (&a.features, &b.features);
     check_same_source(fa, fb).map_err(|e| to_py(py, e))?;
@@ -1056,7 +1157,9 @@ fn match_(py: Python<'_>, a: &Features, b: &Features, method: &str, orient: bool
         need_geometry(py, fa, "a", "the orientation test (orient=True)")?;
         need_geometry(py, fb, "b", "the orientation test (orient=True)")?;
     }
-    let m = run(py, None, move |_| match_points(&fa.point_set(), &fb.point_set(), &mp))?;
+    let m = run(py, None, move |_| {
+        match_points(&fa.point_set(), &fb.point_set(), &mp)
+    })?;
     Ok(Matches::of(&m, &a.input_vertices, &b.input_vertices))
 }
 
@@ -1068,8 +1171,14 @@ fn match_(py: Python<'_>, a: &Features, b: &Features, method: &str, orient: bool
 fn symmetry(py: Python<'_>, features: &Features, exclusion: f64) -> PyResult<Matches> {
     let f = &features.features;
     need_geometry(py, f, "features", "symmetry")?;
-    let m = run(py, None, move |_| symmetric_pairs(&f.point_set(), exclusion))?;
-    Ok(Matches::of(&m, &features.input_vertices, &features.input_vertices))
+    let m = run(py, None, move |_| {
+        symmetric_pairs(&f.point_set(), exclusion)
+    })?;
+    Ok(Matches::of(
+        &m,
+        &features.input_vertices,
+        &features.input_vertices,
+    ))
 }
 
 /// Cycle-consistent matching of a collection (as ``ldf_match_collection``): every pair
@@ -1095,7 +1204,12 @@ fn match_collection<'py>(
     let mp = match_params(py, method, orient, zoomout)?;
     let shapes: Vec<&Features> = features.iter().map(|f| f.get()).collect();
     for (i, f) in shapes.iter().enumerate() {
-        need_geometry(py, &f.features, &format!("features[{i}]"), "cycle-consistent matching")?;
+        need_geometry(
+            py,
+            &f.features,
+            &format!("features[{i}]"),
+            "cycle-consistent matching",
+        )?;
     }
     let n = shapes.len();
     let pairs = pairs.unwrap_or_else(|| {
@@ -1115,7 +1229,11 @@ fn match_collection<'py>(
     })?;
     let out = PyList::empty(py);
     for (m, &(x, y)) in found.maps.iter().zip(&pairs) {
-        out.append(Matches::of(m, &shapes[x].input_vertices, &shapes[y].input_vertices))?;
+        out.append(Matches::of(
+            m,
+            &shapes[x].input_vertices,
+            &shapes[y].input_vertices,
+        ))?;
     }
     Ok(out)
 }
