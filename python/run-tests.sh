@@ -3,13 +3,10 @@
 # maturin (release) and installs it there, then runs pytest. Extra arguments go to
 # pytest (e.g. -k batch).
 #
-# The extension is built in target/python (not target/): with pyo3 and numpy in the
-# build, some shared dependencies get other features (syn's extra-traits, num-traits'
-# and once_cell's defaults), so the ldf crate is compiled with another fingerprint,
-# and since its outputs (cdylib, staticlib, rlib) are not hashed, a shared directory
-# would rebuild ldf every time one switches between `cargo build` and this script.
-# That build also makes target/python/release/libldf.so, which the tests call through
-# ctypes to check Python against the C ABI bit for bit.
+# The extension is built in the repository's target/ (or CARGO_TARGET_DIR), beside the
+# library: Cargo.toml names the features pyo3 and numpy turn on in shared dependencies,
+# so the ldf crate is compiled once for both. The tests call that build's libldf.so
+# through ctypes to check Python against the C ABI bit for bit.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
@@ -20,7 +17,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install -q --disable-pip-version-check \
     "maturin>=1.7,<2" "numpy>=1.21" "pytest>=7" psutil "safetensors>=0.4" tqdm "dask[distributed]>=2023.1"
-export CARGO_TARGET_DIR="${LDF_PYTHON_TARGET_DIR:-$root/target/python}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
 (cd "$here" && "$venv/bin/maturin" develop --release -q)
 cd "$here"
 exec "$venv/bin/python" -m pytest -q -p no:cacheprovider tests "$@"

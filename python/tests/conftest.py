@@ -79,9 +79,10 @@ def libldf():
     """The C ABI (target/release/libldf.so) through ctypes, for bit-for-bit checks."""
     import ctypes
 
-    # run-tests.sh's build makes it beside the extension (target/python); a plain
-    # `cargo build --release` makes it in target/release.
-    found = [ROOT / "target" / d / "release" / "libldf.so" for d in ("python", ".")]
+    # run-tests.sh's build makes it beside the extension (CARGO_TARGET_DIR, default
+    # target/), as a plain `cargo build --release` does.
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    found = [target / "release" / "libldf.so"]
     found = [p for p in found if p.exists()]
     if not found:
         pytest.skip("libldf.so not built (python/run-tests.sh or cargo build --release --lib)")
