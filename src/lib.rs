@@ -8,11 +8,14 @@
 //! the map back to the caller's numbering), mesh file reading ([`mesh::io`]), and the
 //! Laplace–Beltrami operators ([`operators`]).
 //!
-//! Numerics here are safe Rust; `unsafe` and `extern "C"` live only in `ffi`.
+//! Numerics here are safe Rust; `unsafe` and `extern "C"` live in `ffi`, apart from one
+//! system call (`madvise`, huge-page advice for the eigensolver's large buffers) in the
+//! small `linalg::pages` module beside the numerics that use it.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
-// The compiler holds every module but `ffi` to safe code.
+// The compiler holds every module but `ffi` to safe code (`linalg` allows it in its one
+// `pages` module: see there).
 #[deny(unsafe_code)]
 pub mod codebook;
 #[deny(unsafe_code)]

@@ -1,7 +1,7 @@
 //! The C ABI: the only place with `extern "C"` and `unsafe`. One file per handle, plus
-//! `status` (codes, last error, the guard), `args` (pointer checks) and `version`; and
-//! `pages`, the one system call the numerics make (huge-page advice for their large
-//! buffers), here because it needs `unsafe`.
+//! `status` (codes, last error, the guard), `args` (pointer checks) and `version`. (The
+//! one other `unsafe` block of the crate, the numerics' huge-page advice, is
+//! `linalg::pages`, beside the numerics that use it.)
 //!
 //! Every export runs inside one of the guards of `status` (`guard` for fallible calls,
 //! which also moves the work onto libldf's own thread pool, see `threads`), so no panic
@@ -20,7 +20,6 @@ pub mod geodesic;
 pub mod matches;
 pub mod mesh;
 pub mod model;
-mod pages;
 pub mod progress;
 pub mod signatures;
 pub mod spectrum;
@@ -36,7 +35,6 @@ pub use geodesic::*;
 pub use matches::*;
 pub use mesh::*;
 pub use model::*;
-pub(crate) use pages::zeroed_huge;
 pub use progress::LdfProgressFn;
 pub use signatures::*;
 pub use spectrum::*;

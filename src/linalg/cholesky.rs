@@ -161,7 +161,7 @@ impl Analysis {
     /// input's storage order), on this thread. The error is faer's, as text.
     pub fn factor(&self, values: &[f64]) -> std::result::Result<Factor, String> {
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
-        let mut out = crate::ffi::zeroed_huge(self.symbolic.len_val());
+        let mut out = crate::linalg::pages::zeroed_huge(self.symbolic.len_val());
         let mut mem = MemBuffer::new(
             self.symbolic
                 .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -217,7 +217,7 @@ impl Analysis {
     /// refuses.
     fn ldlt(&self, values: &[f64]) -> Option<Vec<f64>> {
         let a = SparseColMatRef::new(self.pattern.as_ref(), values);
-        let mut out = crate::ffi::zeroed_huge(self.symbolic.len_val());
+        let mut out = crate::linalg::pages::zeroed_huge(self.symbolic.len_val());
         let mut mem = MemBuffer::new(
             self.symbolic
                 .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),

@@ -1,7 +1,12 @@
 //! Shared linear algebra kernels: the sparse Cholesky, the sequential dense product, and
-//! the thin products of the eigensolver's Gram–Schmidt ([`thin`]).
+//! the thin products of the eigensolver's Gram–Schmidt ([`thin`]), and the zeroed,
+//! huge-page-advised allocation of their large buffers (`pages`).
 
 pub mod cholesky;
+// The one `unsafe` block of the numerics: huge-page advice (`madvise`) for their large
+// buffers (why here and not in `ffi/`: the module's docs).
+#[allow(unsafe_code)]
+pub(crate) mod pages;
 pub(crate) mod thin;
 
 use faer::linalg::matmul::matmul;

@@ -933,7 +933,7 @@ struct Columns {
 impl Columns {
     fn zeroed(nrows: usize, ncols: usize) -> Columns {
         Columns {
-            data: crate::ffi::zeroed_huge(nrows * ncols),
+            data: crate::linalg::pages::zeroed_huge(nrows * ncols),
             nrows,
             ncols,
         }
@@ -1037,7 +1037,7 @@ impl Premapped {
         *done = end;
         let mut pencil = self.pencil.lock().unwrap_or_else(|e| e.into_inner());
         let (buffer, done) = &mut *pencil;
-        let buffer = buffer.get_or_insert_with(|| crate::ffi::zeroed_huge(n * k));
+        let buffer = buffer.get_or_insert_with(|| crate::linalg::pages::zeroed_huge(n * k));
         let end = done.saturating_add(budget).min(buffer.len());
         map_pages(&mut buffer[*done..end]);
         *done = end;
@@ -1059,7 +1059,7 @@ impl Premapped {
         slot.1 = 0;
         match slot.0.take() {
             Some(p) if p.len() == len => p,
-            _ => crate::ffi::zeroed_huge(len),
+            _ => crate::linalg::pages::zeroed_huge(len),
         }
     }
 }
@@ -1511,7 +1511,7 @@ fn lanczos_pairs(
         options.seed,
         (
             &|theta, y, _| {
-                let out = crate::ffi::zeroed_huge(n * theta.len());
+                let out = crate::linalg::pages::zeroed_huge(n * theta.len());
                 let (lambda, phi) =
                     to_pencil(theta, y, theta.len(), sqrt_mass, |t| shift.lambda(t), out);
                 check_residuals(l, mass, &lambda, &phi, options.max_residual).is_ok()
@@ -1834,7 +1834,7 @@ fn finish(
         Some(pairs) => pairs,
         None => {
             let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-            let out = crate::ffi::zeroed_huge(mass.len() * k);
+            let out = crate::linalg::pages::zeroed_huge(mass.len() * k);
             let (eigenvalues, eigenvectors) = to_pencil(theta, y, k, &sqrt_mass, lambda_of, out);
             let max_residual =
                 check_residuals(l, mass, &eigenvalues, &eigenvectors, options.max_residual)?;

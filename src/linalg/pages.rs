@@ -5,6 +5,12 @@
 //! are mapped in one fault each (the same 34 MB in about 3 ms when the kernel has huge
 //! pages free). The advice is only that: where transparent huge pages are off, or the
 //! kernel has none free, the buffer is mapped as before.
+//!
+//! Why this module holds `unsafe` outside `ffi/`: the numerics that need the buffers
+//! (`spectrum::eigensolver`, `linalg::cholesky`) sit below the C ABI and must not import
+//! it, and `madvise` has no safe wrapper in `std` or `libc`. The unsafe part is the one
+//! system call below, with its `SAFETY:` argument; everything else is safe Rust, and
+//! the rest of `linalg` stays under `deny(unsafe_code)`.
 
 /// Asks the kernel to back the whole 2 MiB extents of `buffer` with transparent huge
 /// pages (`madvise(MADV_HUGEPAGE)`). Call it before the buffer's pages are first
