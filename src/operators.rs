@@ -24,6 +24,19 @@ pub struct Operators {
     pub mass: Vec<f64>,
 }
 
+/// The mesh's cache slot of its operators ([`Mesh::operators`]).
+#[derive(Default)]
+struct OperatorsCache(std::sync::OnceLock<Operators>);
+
+impl Mesh {
+    /// The cotangent stiffness matrix and lumped mass, built on first use and cached.
+    pub fn operators(&self) -> &Operators {
+        self.cache::<OperatorsCache>()
+            .0
+            .get_or_init(|| Operators::new(self))
+    }
+}
+
 /// A sparse matrix in compressed sparse row form, in the caller's vertex numbering.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CsrMatrix {

@@ -36,8 +36,9 @@ pub const DEFAULT_SAMPLES: usize = 400;
 /// A cached product with the `(samples, seed)` it was made for.
 type Keyed<T> = Option<((usize, u64), Arc<T>)>;
 
+/// A mesh's geodesic products (its slot of [`Mesh::cache`]).
 #[derive(Default)]
-pub(crate) struct GeodesicCache {
+struct GeodesicCache {
     heat: Mutex<Option<Arc<HeatSolver>>>,
     local: OnceLock<LocalGeodesics>,
     /// The most recent sampling, keyed by `(samples, seed)`.
@@ -48,6 +49,11 @@ pub(crate) struct GeodesicCache {
 }
 
 impl Mesh {
+    /// This mesh's [`GeodesicCache`] (a slot of [`Mesh::cache`]).
+    fn geodesic_cache(&self) -> &GeodesicCache {
+        self.cache()
+    }
+
     /// The heat-method solver with the default time step, factored on first use.
     pub fn heat_solver(&self) -> Result<Arc<HeatSolver>> {
         // No cache lock is held while computing (here and below): the computation runs

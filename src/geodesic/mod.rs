@@ -14,5 +14,4 @@ pub mod heat;
 pub mod local;
 pub mod sampling;
 
-pub(crate) use cache::GeodesicCache;
 pub use cache::DEFAULT_SAMPLES;

@@ -38,6 +38,7 @@
 //! per-vertex results go back to the caller's numbering with NaN where a vertex was
 //! left out ([`Mesh::scatter_to_input`]).
 
+mod cache;
 mod clean;
 pub(crate) mod geometry;
 pub mod io;
@@ -45,15 +46,14 @@ mod report;
 mod topology;
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
-use crate::operators::Operators;
 
 pub use clean::{MAX_COORDINATE, MIN_EXTENT};
 pub use geometry::{BoundingBox, ZERO_AREA_RELATIVE};
 pub use report::{MeshReport, TriangleStatus, VertexStatus};
 
+use cache::Caches;
 use clean::LEFT_OUT;
 use geometry::Geometry;
 use topology::Edges;
@@ -71,9 +71,9 @@ pub struct Mesh {
     triangle_edges: Vec<[u32; 3]>,
     geometry: Geometry,
     report: MeshReport,
-    operators: OnceLock<Operators>,
-    spectrum: crate::spectrum::SpectrumCache,
-    geodesic: crate::geodesic::GeodesicCache,
+    /// What the layers above cache per shape (operators, spectrum, geodesics), each in
+    /// a slot of its own type ([`Mesh::cache`]).
+    caches: Caches,
 }
 
 impl Mesh {
@@ -149,9 +149,7 @@ impl Mesh {
             triangle_edges: edges.opposite,
             geometry,
             report,
-            operators: OnceLock::new(),
-            spectrum: Default::default(),
-            geodesic: Default::default(),
+            caches: Caches::default(),
         })
     }
 
@@ -281,17 +279,11 @@ impl Mesh {
         self.geometry.bbox
     }
 
-    pub(crate) fn spectrum_cache(&self) -> &crate::spectrum::SpectrumCache {
-        &self.spectrum
-    }
-
-    pub(crate) fn geodesic_cache(&self) -> &crate::geodesic::GeodesicCache {
-        &self.geodesic
-    }
-
-    /// The cotangent stiffness matrix and lumped mass, built on first use and cached.
-    pub fn operators(&self) -> &Operators {
-        self.operators.get_or_init(|| Operators::new(self))
+    /// The mesh's cache slot of type `T` (created empty on first use, then the same
+    /// for every caller; thread-safe). The layers above the mesh keep their per-shape
+    /// products here, each in a type of its own module, so the mesh knows none of them.
+    pub(crate) fn cache<T: Default + Send + Sync + 'static>(&self) -> &T {
+        self.caches.get::<T>()
     }
 
     /// Writes a working-numbered `vertex_count() x columns` row-major array into `out`,

@@ -21,6 +21,11 @@ use crate::progress::{NoProgress, Progress};
 pub(crate) struct SpectrumCache(Mutex<Option<Arc<Eigenpairs>>>);
 
 impl Mesh {
+    /// This mesh's [`SpectrumCache`] (a slot of [`Mesh::cache`]).
+    fn spectrum_cache(&self) -> &SpectrumCache {
+        self.cache()
+    }
+
     /// The `k` smallest eigenpairs of `L phi = lambda M phi` on the working mesh
     /// (working numbering), computed once and cached; thread-safe. See
     /// [`eigensolver`] for the method and its checks.
