@@ -88,8 +88,13 @@ fn unsafe_and_extern_c_live_only_in_ffi() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);
+    // The one exception: the numerics' huge-page advice (`madvise`), one `unsafe` block
+    // in its own module beside the numerics that use it (src/linalg/pages.rs says why),
+    // allowed by one attribute in src/linalg/mod.rs.
+    let pages = src.join("linalg").join("pages.rs");
+    let linalg = src.join("linalg").join("mod.rs");
     for file in files {
-        if file.starts_with(src.join("ffi")) {
+        if file.starts_with(src.join("ffi")) || file == pages {
             continue;
         }
         let source = fs::read_to_string(&file).unwrap();
@@ -97,6 +102,7 @@ fn unsafe_and_extern_c_live_only_in_ffi() {
             let code = line.split("//").next().unwrap();
             if code.trim_start().starts_with("#![deny(unsafe_op")
                 || code.trim() == "#[deny(unsafe_code)]"
+                || (file == linalg && code.trim() == "#[allow(unsafe_code)]")
             {
                 continue;
             }
