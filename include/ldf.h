@@ -1,4 +1,5 @@
-/*
+/**
+ * \file ldf.h
  * libldf: local deep features on triangle meshes. C API.
  *
  * Conventions (the README's "API conventions" has the full text):
@@ -23,691 +24,1112 @@
 
 #include <stddef.h>
 #include <stdint.h>
-/* Version of the library this header belongs to (written from Cargo.toml). */
+/** The major version of the library this header belongs to (written from Cargo.toml). */
 #define LDF_VERSION_MAJOR 0
+/** The minor version of the library this header belongs to. */
 #define LDF_VERSION_MINOR 1
+/** The patch version of the library this header belongs to. */
 #define LDF_VERSION_PATCH 0
-/* major * 10000 + minor * 100 + patch: compare with ldf_version(). */
+/** major * 10000 + minor * 100 + patch: compare with ldf_version(). */
 #define LDF_VERSION_NUMBER (LDF_VERSION_MAJOR * 10000 + LDF_VERSION_MINOR * 100 + LDF_VERSION_PATCH)
+/** The version as text, "major.minor.patch": compare with ldf_version_string(). */
 #define LDF_VERSION_STRING "0.1.0"
-/* C ABI major version: the N of libldf.so.N; compare with ldf_abi_version(). */
+/** C ABI major version: the N of libldf.so.N; compare with ldf_abi_version(). */
 #define LDF_ABI_VERSION 1
 
 
-// Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
+/**
+ * Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
+ */
 #define LDF_DESCRIPTOR_SIHKS_AGD 0
 
-// Descriptor: SI-HKS alone.
+/**
+ * Descriptor: SI-HKS alone.
+ */
 #define LDF_DESCRIPTOR_SIHKS 1
 
-// Descriptor: WKS (`wks_energies` columns) then modified AGD.
+/**
+ * Descriptor: WKS (`wks_energies` columns) then modified AGD.
+ */
 #define LDF_DESCRIPTOR_WKS_AGD 2
 
-// Descriptor: WKS alone.
+/**
+ * Descriptor: WKS alone.
+ */
 #define LDF_DESCRIPTOR_WKS 3
 
-// Descriptor: columns the caller computes (`ldf_codebook_train_descriptors`); reported
-// by `ldf_codebook_descriptor` only.
+/**
+ * Descriptor: columns the caller computes (`ldf_codebook_train_descriptors`); reported
+ * by `ldf_codebook_descriptor` only.
+ */
 #define LDF_DESCRIPTOR_CUSTOM 4
 
-// Words by Minkowski weighted k-means from the anomalous-pattern initialization.
+/**
+ * Words by Minkowski weighted k-means from the anomalous-pattern initialization.
+ */
 #define LDF_CLUSTER_IMWK 0
 
-// Words by Euclidean k-means++ and Lloyd iterations (for comparison).
+/**
+ * Words by Euclidean k-means++ and Lloyd iterations (for comparison).
+ */
 #define LDF_CLUSTER_KMEANS_PP 1
 
-// LGA-BoF terms weighted by the vertices' areas (stable under remeshing).
+/**
+ * LGA-BoF terms weighted by the vertices' areas (stable under remeshing).
+ */
 #define LDF_BOF_AREA 0
 
-// LGA-BoF terms weighted 1 each, as the paper.
+/**
+ * LGA-BoF terms weighted 1 each, as the paper.
+ */
 #define LDF_BOF_PLAIN 1
 
-// The most rounds of the pointwise vote (`LdfCycleParams.vote_rounds`).
+/**
+ * The most rounds of the pointwise vote (`LdfCycleParams.vote_rounds`).
+ */
 #define LDF_MAX_VOTE_ROUNDS 16
 
-// The most hidden layers `LdfDbnParams` holds.
+/**
+ * The most hidden layers `LdfDbnParams` holds.
+ */
 #define LDF_DBN_MAX_LAYERS 8
 
-// First-layer visible units: values in `[0, 1]` taken as probabilities (the default).
+/**
+ * First-layer visible units: values in `[0, 1]` taken as probabilities (the default).
+ */
 #define LDF_DBN_BERNOULLI 0
 
-// First-layer visible units: real values of unit variance (standardize the columns).
+/**
+ * First-layer visible units: real values of unit variance (standardize the columns).
+ */
 #define LDF_DBN_GAUSSIAN 1
 
-// Features: the network's output on each point's LGA-BoF (`ldf_model_feature_dim`
-// values), the local deep features. The default.
+/**
+ * Features: the network's output on each point's LGA-BoF (`ldf_model_feature_dim`
+ * values), the local deep features. The default.
+ */
 #define LDF_FEATURE_LDF 0
 
-// Features: the LGA-BoF itself (`K (K + 1) / 2` values, the network's input).
+/**
+ * Features: the LGA-BoF itself (`K (K + 1) / 2` values, the network's input).
+ */
 #define LDF_FEATURE_LGABOF 1
 
-// Features: the SI-HKS of each point with the codebook's descriptor parameters (6
-// values by default), the paper's low-level baseline.
+/**
+ * Features: the SI-HKS of each point with the codebook's descriptor parameters (6
+ * values by default), the paper's low-level baseline.
+ */
 #define LDF_FEATURE_SIHKS 2
 
-// The most feature points `ldf_extract` computes geometry for (their `n x n` distances
-// take 8 bytes each: 200 MB at the cap); extract more without geometry.
+/**
+ * The most feature points `ldf_extract` computes geometry for (their `n x n` distances
+ * take 8 bytes each: 200 MB at the cap); extract more without geometry.
+ */
 #define LDF_MAX_GEOMETRY_POINTS 5000
 
-// Matching: each point of the first shape to its nearest feature on the second
-// (confidence: how much nearer than the second nearest). Features alone.
+/**
+ * Matching: each point of the first shape to its nearest feature on the second
+ * (confidence: how much nearer than the second nearest). Features alone. The default
+ * (`ldf_match_params_default`), with the orientation refinement on.
+ */
 #define LDF_MATCH_RAW 0
 
-// Matching: the raw matches that are also each other's nearest feature (a subset).
-// Features alone.
+/**
+ * Matching: the raw matches that are also each other's nearest feature (a subset).
+ * Features alone.
+ */
 #define LDF_MATCH_MUTUAL 1
 
-// Matching: spectral matching (Leordeanu & Hebert) of the nearest candidates in feature
-// space by geodesic consistency, one-to-one (confidence: the assignment's eigenvector
-// entry over the largest). Needs geometry. The default.
+/**
+ * Matching: spectral matching (Leordeanu & Hebert) of the nearest candidates in feature
+ * space by geodesic consistency, one-to-one (confidence: the assignment's eigenvector
+ * entry over the largest). Needs geometry.
+ */
 #define LDF_MATCH_SPECTRAL 2
 
-// The most candidate assignments spectral matching takes (points of the first shape x
-// `candidates`): its dense affinity holds their square in doubles (288 MB at the cap).
+/**
+ * The most candidate assignments spectral matching takes (points of the first shape x
+ * `candidates`): its dense affinity holds their square in doubles (288 MB at the cap).
+ */
 #define LDF_MAX_SPECTRAL_ASSIGNMENTS 6000
 
-// The vertex was kept: per-vertex outputs are defined for it.
+/**
+ * The vertex was kept: per-vertex outputs are defined for it.
+ */
 #define LDF_VERTEX_KEPT 0
 
-// The vertex was left out: no kept triangle uses it. Per-vertex outputs are NaN.
+/**
+ * The vertex was left out: no kept triangle uses it. Per-vertex outputs are NaN.
+ */
 #define LDF_VERTEX_UNREFERENCED 1
 
-// The vertex was left out: it lies on a connected component other than the largest.
+/**
+ * The vertex was left out: it lies on a connected component other than the largest.
+ */
 #define LDF_VERTEX_OTHER_COMPONENT 2
 
-// The triangle was kept.
+/**
+ * The triangle was kept.
+ */
 #define LDF_TRIANGLE_KEPT 0
 
-// The triangle was dropped: it repeats an index, as in (i, i, j).
+/**
+ * The triangle was dropped: it repeats an index, as in (i, i, j).
+ */
 #define LDF_TRIANGLE_REPEATED_INDEX 1
 
-// The triangle was dropped: its corners are collinear or coincident.
+/**
+ * The triangle was dropped: its corners are collinear or coincident.
+ */
 #define LDF_TRIANGLE_ZERO_AREA 2
 
-// The triangle was dropped: an earlier triangle has the same three vertices.
+/**
+ * The triangle was dropped: an earlier triangle has the same three vertices.
+ */
 #define LDF_TRIANGLE_DUPLICATE 3
 
-// The triangle was dropped: it lies on a connected component other than the largest.
+/**
+ * The triangle was dropped: it lies on a connected component other than the largest.
+ */
 #define LDF_TRIANGLE_OTHER_COMPONENT 4
 
-// The `SI-HKS` signal: the analytic derivative of `log h` in `tau` (Bronstein's).
+/**
+ * The `SI-HKS` signal: the analytic derivative of `log h` in `tau` (Bronstein's).
+ */
 #define LDF_SIHKS_ANALYTIC 0
 
-// The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
+/**
+ * The `SI-HKS` signal: the forward difference of `log h` (`N - 1` samples).
+ */
 #define LDF_SIHKS_FORWARD_DIFFERENCE 1
 
-// The pretrained network alone (the paper's method; the default).
+/**
+ * The pretrained network alone (the paper's method; the default).
+ */
 #define LDF_TRAINING_UNSUPERVISED 0
 
-// Fine-tuned on the caller's correspondences.
+/**
+ * Fine-tuned on the caller's correspondences.
+ */
 #define LDF_TRAINING_SUPERVISED 1
 
-// Fine-tuned on the library's own confident maps among the training shapes.
+/**
+ * Fine-tuned on the library's own confident maps among the training shapes.
+ */
 #define LDF_TRAINING_SELF 2
 
-// A trained vocabulary of geometric words: descriptor parameters, scaling, words and
-// their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
-// `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
-// `ldf_codebook_free`. Immutable: any number of threads may use one at once.
+/**
+ * A trained vocabulary of geometric words: descriptor parameters, scaling, words and
+ * their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
+ * `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
+ * `ldf_codebook_free`. Immutable: any number of threads may use one at once.
+ */
 typedef struct LdfCodebook LdfCodebook;
 
-// A trained deep belief network (a `Box` around the Rust `Dbn`): immutable, so any
-// number of threads may run `ldf_dbn_forward`, `ldf_dbn_save` and the queries on one
-// network at once; only `ldf_dbn_free` must not race with them.
+/**
+ * A trained deep belief network (a `Box` around the Rust `Dbn`): immutable, so any
+ * number of threads may run `ldf_dbn_forward`, `ldf_dbn_save` and the queries on one
+ * network at once; only `ldf_dbn_free` must not race with them.
+ */
 typedef struct LdfDbn LdfDbn;
 
-// The features of some vertices of one mesh, with the vertices (in the caller's
-// numbering) and, when extracted with geometry, their geodesic distances, the mesh's
-// diameter, positions and outward normals. Made by `ldf_extract`; released by
-// `ldf_features_free`. Immutable: any number of threads may read and match one at
-// once. Holds no reference to the model or the mesh: either may be freed first.
+/**
+ * The features of some vertices of one mesh, with the vertices (in the caller's
+ * numbering) and, when extracted with geometry, their geodesic distances, the mesh's
+ * diameter, positions and outward normals. Made by `ldf_extract`; released by
+ * `ldf_features_free`. Immutable: any number of threads may read and match one at
+ * once. Holds no reference to the model or the mesh: either may be freed first.
+ */
 typedef struct LdfFeatures LdfFeatures;
 
-// Correspondences (or symmetric pairs): for each, the point indices into both
-// features, the vertices in each mesh's caller numbering, and a confidence in [0, 1].
-// Made by `ldf_match` or `ldf_symmetry`; released by `ldf_matches_free`. Immutable and
-// self-contained (the features may be freed first).
+/**
+ * Correspondences (or symmetric pairs): for each, the point indices into both
+ * features, the vertices in each mesh's caller numbering, and a confidence in [0, 1].
+ * Made by `ldf_match` or `ldf_symmetry`; released by `ldf_matches_free`. Immutable and
+ * self-contained (the features may be freed first).
+ */
 typedef struct LdfMatches LdfMatches;
 
-// An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
-//
-// Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
-// `ldf_mesh_free`. It never changes after creation, so any number of threads may use one
-// mesh at the same time, with every `const LdfMesh *` call; only `ldf_mesh_free` must
-// not race with them. The caller's arrays are copied: they may be freed right after
-// creation.
+/**
+ * An immutable, validated and cleaned triangle mesh (a `Box` around the Rust `Mesh`).
+ *
+ * Created by `ldf_mesh_new`, `ldf_mesh_new_f32` or `ldf_mesh_read`; released by
+ * `ldf_mesh_free`. It never changes after creation, so any number of threads may use one
+ * mesh at the same time, with every `const LdfMesh *` call; only `ldf_mesh_free` must
+ * not race with them. The caller's arrays are copied: they may be freed right after
+ * creation.
+ */
 typedef struct LdfMesh LdfMesh;
 
-// A trained model: a codebook (descriptor, scaling, words), a deep belief network that
-// runs on the codebook's LGA-BoFs, and the extraction parameters (feature points per
-// shape, their seed, the LGA-BoF parameters). Made by `ldf_model_train`,
-// `ldf_model_from_parts` or `ldf_model_load`; released by `ldf_model_free`. Immutable:
-// any number of threads may extract with one model at once; only `ldf_model_free`
-// must not race with them.
+/**
+ * A trained model: a codebook (descriptor, scaling, words), a deep belief network that
+ * runs on the codebook's LGA-BoFs, and the extraction parameters (feature points per
+ * shape, their seed, the LGA-BoF parameters). Made by `ldf_model_train`,
+ * `ldf_model_from_parts` or `ldf_model_load`; released by `ldf_model_free`. Immutable:
+ * any number of threads may extract with one model at once; only `ldf_model_free`
+ * must not race with them.
+ */
 typedef struct LdfModel LdfModel;
 
-// The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
-// (all positive). Codes are never renumbered or reused.
+/**
+ * The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
+ * (all positive). Codes are never renumbered or reused.
+ */
 typedef int32_t LdfStatus;
 
-// A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
-// go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
-// nothing. It is called from a libldf worker thread (not necessarily the caller's),
-// never from two threads at once, at most about 1000 times per solve.
+/**
+ * A progress callback: `fraction` in `[0, 1]`, non-decreasing, an estimate. Return 0 to
+ * go on, anything else to cancel: the call then returns `LDF_ERR_CANCELLED` and caches
+ * nothing. It is called from a libldf worker thread (not necessarily the caller's),
+ * never from two threads at once, at most about 1000 times per solve.
+ */
 typedef int32_t (*LdfProgressFn)(double fraction, void *user_data);
 
-// The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
-// what you need.
+/**
+ * The spectrum behind a signature. Fill with `ldf_spectrum_params_default` and change
+ * what you need.
+ */
 typedef struct LdfSpectrumParams {
-  // Eigenpairs used; 0 (the default) = 100, or the kept vertex count if smaller.
+  /**
+   * Eigenpairs used; 0 (the default) = 100, or the kept vertex count if smaller.
+   */
   size_t k;
-  // Called during the eigen-solve (NULL = no reports). Not called when the mesh's
-  // cache already holds the spectrum.
+  /**
+   * Called during the eigen-solve (NULL = no reports). Not called when the mesh's
+   * cache already holds the spectrum.
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
 } LdfSpectrumParams;
 
-// SI-HKS parameters (`method.md` §1). Fill with `ldf_sihks_params_default`; the
-// defaults are the paper's grid with libldf's documented choices.
+/**
+ * SI-HKS parameters (`method.md` §1). Fill with `ldf_sihks_params_default`; the
+ * defaults are the paper's grid with libldf's documented choices.
+ */
 typedef struct LdfSihksParams {
-  // The spectrum: `k` and the progress callback.
+  /**
+   * The spectrum: `k` and the progress callback.
+   */
   struct LdfSpectrumParams spectrum;
-  // Base of `t = alpha^tau`, > 1. Default 2.
+  /**
+   * Base of `t = alpha^tau`, > 1. Default 2.
+   */
   double alpha;
-  // First `tau`. Default 1.
+  /**
+   * First `tau`. Default 1.
+   */
   double tau_start;
-  // Last `tau` (included when on the grid). Default 20.
+  /**
+   * Last `tau` (included when on the grid). Default 20.
+   */
   double tau_end;
-  // `tau` step. Default 0.2 (96 samples).
+  /**
+   * `tau` step. Default 0.2 (96 samples).
+   */
   double tau_step;
-  // `|DFT|` bins returned: the row width of the output. Default 6.
+  /**
+   * `|DFT|` bins returned: the row width of the output. Default 6.
+   */
   size_t frequencies;
-  // `LDF_SIHKS_ANALYTIC` (default) or `LDF_SIHKS_FORWARD_DIFFERENCE`.
+  /**
+   * `LDF_SIHKS_ANALYTIC` (default) or `LDF_SIHKS_FORWARD_DIFFERENCE`.
+   */
   int32_t derivative;
-  // Nonzero: return bins `0 .. frequencies - 1` (DC kept); 0 (default): `1 .. frequencies`.
+  /**
+   * Nonzero: return bins `0 .. frequencies - 1` (DC kept); 0 (default): `1 .. frequencies`.
+   */
   int32_t keep_dc;
-  // Eigenvalues are rescaled to a mesh of this area before sampling, which makes the
-  // descriptor scale-invariant and fits the `tau` window to any mesh's units. Default
-  // 2e4. 0 = raw units, as the paper (suits TOSCA's units only).
+  /**
+   * Eigenvalues are rescaled to a mesh of this area before sampling, which makes the
+   * descriptor scale-invariant and fits the `tau` window to any mesh's units. Default
+   * 2e4. 0 = raw units, as the paper (suits TOSCA's units only).
+   */
   double reference_area;
 } LdfSihksParams;
 
-// How `ldf_codebook_train` works. Fill with `ldf_codebook_params_default`.
+/**
+ * How `ldf_codebook_train` works. Fill with `ldf_codebook_params_default`.
+ */
 typedef struct LdfCodebookParams {
-  // Number of words K, at least 2. Default 100 (the paper's).
+  /**
+   * Number of words K, at least 2. Default 100 (the paper's).
+   */
   size_t n_words;
-  // `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
+  /**
+   * `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
+   */
   int32_t descriptor;
-  // The SI-HKS parameters; `sihks.spectrum.k` is the number of eigenpairs (0 = 100,
-  // or fewer on small meshes; at most 1000); `sihks.spectrum.progress` is not called
-  // (use `progress` below).
+  /**
+   * The SI-HKS parameters; `sihks.spectrum.k` is the number of eigenpairs (0 = 100,
+   * or fewer on small meshes; at most 1000); `sihks.spectrum.progress` is not called
+   * (use `progress` below).
+   */
   struct LdfSihksParams sihks;
-  // WKS energies, for the WKS descriptors. Default 6.
+  /**
+   * WKS energies, for the WKS descriptors. Default 6.
+   */
   size_t wks_energies;
-  // Farthest point samples of the AGD estimate (1 to 4000), and their seed. Default
-  // 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
-  // from it).
+  /**
+   * Farthest point samples of the AGD estimate (1 to 4000), and their seed. Default
+   * 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
+   * from it).
+   */
   size_t agd_samples;
+  /**
+   * The seed of the AGD estimate's farthest point samples (see `agd_samples`).
+   * Default 0.
+   */
   uint64_t agd_seed;
-  // `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.
+  /**
+   * `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.
+   */
   int32_t method;
-  // Minkowski exponent (distance and weight exponent), in [1, 16]. Default 2.
+  /**
+   * Minkowski exponent (distance and weight exponent), in [1, 16]. Default 2.
+   */
   double beta;
-  // Cap on the clustering's assignment passes. Default 100.
+  /**
+   * Cap on the clustering's assignment passes. Default 100.
+   */
   size_t max_iterations;
-  // Seed of the clustering and of the per-shape row sampling. Default 0.
+  /**
+   * Seed of the clustering and of the per-shape row sampling. Default 0.
+   */
   uint64_t seed;
-  // Descriptor rows clustered per shape (uniform draw without replacement); 0 (the
-  // default) = every vertex. The scaling always uses every vertex.
+  /**
+   * Descriptor rows clustered per shape (uniform draw without replacement); 0 (the
+   * default) = every vertex. The scaling always uses every vertex.
+   */
   size_t max_points_per_shape;
-  // Soft quantization width: `theta ~ exp(-|x - c|^2 / (k_bof sigma_min^2))`. Default 1.
+  /**
+   * Soft quantization width: `theta ~ exp(-|x - c|^2 / (k_bof sigma_min^2))`. Default 1.
+   */
   double k_bof;
-  // Called during training with the fraction done (NULL = no reports); return
-  // nonzero to cancel (`LDF_ERR_CANCELLED`, no codebook made).
+  /**
+   * Called during training with the fraction done (NULL = no reports); return
+   * nonzero to cancel (`LDF_ERR_CANCELLED`, no codebook made).
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
 } LdfCodebookParams;
 
-// How `ldf_mesh_lgabof` works. Fill with `ldf_lgabof_params_default`.
+/**
+ * How `ldf_mesh_lgabof` works. Fill with `ldf_lgabof_params_default`.
+ */
 typedef struct LdfLgaBofParams {
-  // Ball radius as a fraction of the geodesic diameter D, in (0, 1]. Default 0.08.
+  /**
+   * Ball radius as a fraction of the geodesic diameter D, in (0, 1]. Default 0.08.
+   */
   double radius;
-  // Kernel `exp(-k_gd g / D)` on in-ball geodesics. Default 10.
+  /**
+   * Kernel `exp(-k_gd g / D)` on in-ball geodesics. Default 10.
+   */
   double k_gd;
-  // `LDF_BOF_AREA` (default) or `LDF_BOF_PLAIN`.
+  /**
+   * `LDF_BOF_AREA` (default) or `LDF_BOF_PLAIN`.
+   */
   int32_t weighting;
-  // Anchors per ball of the in-ball distance estimate (see the README); 0 = every
-  // vertex an anchor, the exact sum (quadratic cost). Default 24.
+  /**
+   * Anchors per ball of the in-ball distance estimate (see the README); 0 = every
+   * vertex an anchor, the exact sum (quadratic cost). Default 24.
+   */
   size_t nodes_per_ball;
-  // Called while the mesh's descriptor is computed (NULL = no reports); return
-  // nonzero to cancel.
+  /**
+   * Called while the mesh's descriptor is computed (NULL = no reports); return
+   * nonzero to cancel.
+   */
   LdfProgressFn progress;
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
 } LdfLgaBofParams;
 
-// The parameters of the cycle-consistent pick (`ldf_match_collection`).
+/**
+ * The parameters of the cycle-consistent pick (`ldf_match_collection`).
+ */
 typedef struct LdfCycleParams {
-  // Two images agree within this geodesic distance, a fraction of the target shape's
-  // diameter; > 0. Default 0.08.
+  /**
+   * Two images agree within this geodesic distance, a fraction of the target shape's
+   * diameter; > 0. Default 0.08.
+   */
   double tolerance;
-  // At most this many rounds (each visits every pair once); >= 1. Default 8.
+  /**
+   * At most this many rounds (each visits every pair once); >= 1. Default 8.
+   */
   size_t rounds;
-  // Rounds of the pointwise vote after the picks: each point of `x` takes, among its
-  // images directly and through every listed `x -> c -> y`, the one most agree with
-  // (the direct one counting twice and winning ties; kept where fewer than three are
-  // known). 0: none, the
-  // picked maps as they are. At most `LDF_MAX_VOTE_ROUNDS`. Default 1.
+  /**
+   * Rounds of the pointwise vote after the picks: each point of `x` takes, among its
+   * images directly and through every listed `x -> c -> y`, the one most agree with
+   * (the direct one counting twice and winning ties; kept where fewer than three are
+   * known). 0: none, the
+   * picked maps as they are. At most `LDF_MAX_VOTE_ROUNDS`. Default 1.
+   */
   size_t vote_rounds;
 } LdfCycleParams;
 
-// The spectral matcher's parameters (`LdfMatchParams.spectral`); distances in units of
-// each shape's geodesic diameter.
+/**
+ * The spectral matcher's parameters (`LdfMatchParams.spectral`); distances in units of
+ * each shape's geodesic diameter.
+ */
 typedef struct LdfSpectralParams {
-  // Candidates per point of the first shape, its nearest points of the second in
-  // feature space; >= 1. The affinity matrix is `(n x candidates)^2` doubles, at most
-  // `LDF_MAX_SPECTRAL_ASSIGNMENTS` assignments (`LDF_ERR_TOO_LARGE` beyond). Default 4.
+  /**
+   * Candidates per point of the first shape, its nearest points of the second in
+   * feature space; >= 1. The affinity matrix is `(n x candidates)^2` doubles, at most
+   * `LDF_MAX_SPECTRAL_ASSIGNMENTS` assignments (`LDF_ERR_TOO_LARGE` beyond). Default 4.
+   */
   size_t candidates;
-  // Width of the geodesic consistency term, > 0. Default 0.05.
+  /**
+   * Width of the geodesic consistency term, > 0. Default 0.05.
+   */
   double sigma;
-  // Assignments whose eigenvector entry is below this fraction of the largest are not
-  // taken; in [0, 1). Default 1e-3.
+  /**
+   * Assignments whose eigenvector entry is below this fraction of the largest are not
+   * taken; in [0, 1). Default 1e-3.
+   */
   double min_confidence;
-  // 1 (default): points left without an assignment take their raw nearest match with
-  // confidence 0, so every point of the first shape has an image. 0: they are left
-  // out.
+  /**
+   * 1 (default): points left without an assignment take their raw nearest match with
+   * confidence 0, so every point of the first shape has an image. 0: they are left
+   * out.
+   */
   int32_t fill_unmatched;
 } LdfSpectralParams;
 
-// The orientation refinement's parameters (`LdfMatchParams.orientation`): it breaks the
-// left-right ambiguity of intrinsic features by keeping the matches whose matched
-// neighbours turn the same way on both surfaces and re-matching every point by
-// geodesic consistency with those. Distances in units of each shape's diameter.
+/**
+ * The orientation refinement's parameters (`LdfMatchParams.orientation`): it breaks the
+ * left-right ambiguity of intrinsic features by keeping the matches whose matched
+ * neighbours turn the same way on both surfaces and re-matching every point by
+ * geodesic consistency with those. Distances in units of each shape's diameter.
+ */
 typedef struct LdfOrientParams {
-  // Matched neighbours within this distance (on both shapes) enter a match's test;
-  // in (0, 1]. Default 0.25.
+  /**
+   * Matched neighbours within this distance (on both shapes) enter a match's test;
+   * in (0, 1]. Default 0.25.
+   */
   double radius;
-  // At most this many of them, the nearest; >= 2. Default 20.
+  /**
+   * At most this many of them, the nearest; >= 2. Default 20.
+   */
   size_t neighbours;
-  // A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
-  // [-1, 1). Default 0.2.
+  /**
+   * A match is an anchor when its orientation score (in [-1, 1]) exceeds this; in
+   * [-1, 1). Default 0.2.
+   */
   double threshold;
-  // Candidates per point in the re-matching, nearest in feature space; >= 1.
-  // Default 32.
+  /**
+   * Candidates per point in the re-matching, nearest in feature space; >= 1.
+   * Default 32.
+   */
   size_t candidates;
-  // Width of the consistency term; in (0, 1]. Default 0.05.
+  /**
+   * Width of the consistency term; in (0, 1]. Default 0.05.
+   */
   double sigma;
-  // Rounds of scoring and re-matching (fewer when the matches stop changing).
-  // Default 3.
+  /**
+   * Rounds of scoring and re-matching (fewer when the matches stop changing).
+   * Default 3.
+   */
   size_t iterations;
 } LdfOrientParams;
 
-// The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
-// dense map between the shapes, seeded by the matches so far, grown in their spectral
-// bases one function at a time from `k_start` to `k_end`.
+/**
+ * The ZoomOut refinement's parameters (`LdfMatchParams.zoomout_params`): a smooth
+ * dense map between the shapes, seeded by the matches so far, grown in their spectral
+ * bases one function at a time from `k_start` to `k_end`.
+ */
 typedef struct LdfZoomOutParams {
-  // The basis size of the fit to the seed matches; >= 1. Default 6.
+  /**
+   * The basis size of the fit to the seed matches; >= 1. Default 6.
+   */
   size_t k_start;
-  // The final basis size; >= `k_start`, at most the features' basis width (the
-  // model's spectrum size). Default 40.
+  /**
+   * The final basis size; >= `k_start`, at most the features' basis width (the
+   * model's spectrum size). Default 40.
+   */
   size_t k_end;
-  // Basis functions added per round; >= 1. Default 1.
+  /**
+   * Basis functions added per round; >= 1. Default 1.
+   */
   size_t step;
-  // Vertices per shape used in the rounds; >= 1. Default 1000.
+  /**
+   * Vertices per shape used in the rounds; >= 1. Default 1000.
+   */
   size_t samples;
-  // 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
-  // starts (the start map's columns 1..=f with their signs flipped every way),
-  // keeping the result whose matches are orientation-consistent and least distort
-  // the local geodesic distances; `2^f` times the cost, and the features need their
-  // geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains up to
-  // 5.5 points on SCAPE but loses about 10 on TOSCA (README, "ZoomOut").
+  /**
+   * 0: ZoomOut from the one start map. `f` in 1..=6, below `k_start`: from `2^f`
+   * starts (the start map's columns 1..=f with their signs flipped every way),
+   * keeping the result whose matches are orientation-consistent and least distort
+   * the local geodesic distances; `2^f` times the cost, and the features need their
+   * geometry (`LdfExtractParams.geometry = 1`, the default). Default 0; 3 gains up to
+   * 5.5 points on SCAPE but loses about 10 on TOSCA (README, "ZoomOut").
+   */
   size_t flips;
 } LdfZoomOutParams;
 
-// How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
-// the defaults.
+/**
+ * How `ldf_match` works. Fill with `ldf_match_params_default`; `params == NULL` means
+ * the defaults.
+ */
 typedef struct LdfMatchParams {
-  // `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
-  // does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
+  /**
+   * `LDF_MATCH_RAW` (default: with `orient`, it ends better than spectral matching
+   * does, at a third of the cost), `LDF_MATCH_SPECTRAL` or `LDF_MATCH_MUTUAL`.
+   */
   int32_t method;
-  // Used by `LDF_MATCH_SPECTRAL` only.
+  /**
+   * Used by `LDF_MATCH_SPECTRAL` only.
+   */
   struct LdfSpectralParams spectral;
-  // 1: refine the method's matches with the orientation test, which breaks the
-  // left-right ambiguity (needs geometry; every point of the first shape then gets
-  // an image, confidence `1 - second / best` of the consistency scores; of the
-  // method's matches and each round's, the map of best consistency among
-  // orientation-consistent matches is returned). 0: no refinement (set it to match
-  // features extracted without geometry by raw or mutual matching). Default 1.
+  /**
+   * 1: refine the method's matches with the orientation test, which breaks the
+   * left-right ambiguity (needs geometry; every point of the first shape then gets
+   * an image, confidence `1 - second / best` of the consistency scores; of the
+   * method's matches and each round's, the map of best consistency among
+   * orientation-consistent matches is returned). 0: no refinement (set it to match
+   * features extracted without geometry by raw or mutual matching). Default 1.
+   */
   int32_t orient;
-  // Used when `orient` is 1.
+  /**
+   * Used when `orient` is 1.
+   */
   struct LdfOrientParams orientation;
-  // 1: then refine by ZoomOut: every point of the first shape is matched again, to
-  // the point of the second nearest to its image under a smooth dense map seeded by
-  // the matches so far (confidence `1 - d1 / d2` of the spectral embedding
-  // distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
-  // It helps near-isometric pairs only (strict accuracy after the orientation test:
-  // SCAPE +4 to +7 points for LDF and LGA-BoF, TOSCA -1.5 to 0, FAUST across
-  // people -7 to +0.4). 0: no ZoomOut (the default).
+  /**
+   * 1: then refine by ZoomOut: every point of the first shape is matched again, to
+   * the point of the second nearest to its image under a smooth dense map seeded by
+   * the matches so far (confidence `1 - d1 / d2` of the spectral embedding
+   * distances). Needs both features extracted with `LdfExtractParams.basis = 1`.
+   * It helps near-isometric pairs only (strict accuracy after the orientation test:
+   * SCAPE +4 to +7 points for LDF and LGA-BoF, TOSCA -1.5 to 0, FAUST across
+   * people -7 to +0.4). 0: no ZoomOut (the default).
+   */
   int32_t zoomout;
-  // Used when `zoomout` is 1.
+  /**
+   * Used when `zoomout` is 1.
+   */
   struct LdfZoomOutParams zoomout_params;
 } LdfMatchParams;
 
-// What one epoch of one layer did, passed to `LdfDbnEpochFn`.
+/**
+ * What one epoch of one layer did, passed to `LdfDbnEpochFn`.
+ */
 typedef struct LdfDbnEpochReport {
-  // The layer being trained, 0-based from the bottom.
+  /**
+   * The layer being trained, 0-based from the bottom.
+   */
   size_t layer;
-  // Hidden layers in the network.
+  /**
+   * Hidden layers in the network.
+   */
   size_t n_layers;
-  // The epoch just finished, 1-based.
+  /**
+   * The epoch just finished, 1-based.
+   */
   size_t epoch;
-  // The most epochs the layer runs (early stopping may end it sooner).
+  /**
+   * The most epochs the layer runs (early stopping may end it sooner).
+   */
   size_t epochs;
-  // Mean squared error per value of the epoch's training reconstructions.
+  /**
+   * Mean squared error per value of the epoch's training reconstructions.
+   */
   double train_error;
-  // Mean squared error per value of the mean-field reconstruction of the held-out
-  // rows; NaN without a hold-out (`holdout_fraction == 0`).
+  /**
+   * Mean squared error per value of the mean-field reconstruction of the held-out
+   * rows; NaN without a hold-out (`holdout_fraction == 0`).
+   */
   double holdout_error;
 } LdfDbnEpochReport;
 
-// Called after each epoch of each layer, from a libldf worker thread, never from two
-// threads at once. Return 0 to go on, anything else to cancel (`LDF_ERR_CANCELLED`,
-// no network).
+/**
+ * Called after each epoch of each layer, from a libldf worker thread, never from two
+ * threads at once. Return 0 to go on, anything else to cancel (`LDF_ERR_CANCELLED`,
+ * no network).
+ */
 typedef int32_t (*LdfDbnEpochFn)(const struct LdfDbnEpochReport *report, void *user_data);
 
-// How to train a DBN. Fill with `ldf_dbn_params_default` and change what you need;
-// `params == NULL` means the defaults.
+/**
+ * How to train a DBN. Fill with `ldf_dbn_params_default` and change what you need;
+ * `params == NULL` means the defaults.
+ */
 typedef struct LdfDbnParams {
-  // Hidden layers used from `layer_sizes`, 1 ..= `LDF_DBN_MAX_LAYERS`. Default 3.
+  /**
+   * Hidden layers used from `layer_sizes`, 1 ..= `LDF_DBN_MAX_LAYERS`. Default 3.
+   */
   size_t n_layers;
-  // Hidden layer sizes, bottom up; the input size is `n_cols`. Default 1000, 800,
-  // 400 (the paper's net). Entries from `n_layers` on are ignored.
+  /**
+   * Hidden layer sizes, bottom up; the input size is `n_cols`. Default 1000, 800,
+   * 400 (the paper's net). Entries from `n_layers` on are ignored.
+   */
   size_t layer_sizes[LDF_DBN_MAX_LAYERS];
-  // `LDF_DBN_BERNOULLI` (default) or `LDF_DBN_GAUSSIAN`: the first layer's visible units.
+  /**
+   * `LDF_DBN_BERNOULLI` (default) or `LDF_DBN_GAUSSIAN`: the first layer's visible units.
+   */
   int32_t visible;
-  // Step on the mean mini-batch gradient, > 0. Default 0.1.
+  /**
+   * Step on the mean mini-batch gradient, > 0. Default 0.1.
+   */
   float learning_rate;
-  // Momentum of each layer's first `momentum_epochs` epochs, in `[0, 1)`. Default 0.5.
+  /**
+   * Momentum of each layer's first `momentum_epochs` epochs, in `[0, 1)`. Default 0.5.
+   */
   float initial_momentum;
-  // Momentum afterwards, in `[0, 1)`. Default 0.9.
+  /**
+   * Momentum afterwards, in `[0, 1)`. Default 0.9.
+   */
   float final_momentum;
-  // Epochs at `initial_momentum`. Default 5.
+  /**
+   * Epochs at `initial_momentum`. Default 5.
+   */
   size_t momentum_epochs;
-  // L2 weight decay on the weights, >= 0. Default 2e-4.
+  /**
+   * L2 weight decay on the weights, >= 0. Default 2e-4.
+   */
   float weight_decay;
-  // Standard deviation of the initial weights, >= 0. Default 0.01.
+  /**
+   * Standard deviation of the initial weights, >= 0. Default 0.01.
+   */
   float init_scale;
-  // Rows per mini-batch, >= 1. Default 100.
+  /**
+   * Rows per mini-batch, >= 1. Default 100.
+   */
   size_t batch_size;
-  // Epochs per layer (at most), >= 1. Default 30.
+  /**
+   * Epochs per layer (at most), >= 1. Default 30.
+   */
   size_t epochs;
-  // Gibbs steps of contrastive divergence (CD-k), >= 1. Default 1.
+  /**
+   * Gibbs steps of contrastive divergence (CD-k), >= 1. Default 1.
+   */
   size_t cd_k;
-  // Fraction of rows held out for early stopping, in `[0, 1)`; 0 = off. Default 0.05.
+  /**
+   * Fraction of rows held out for early stopping, in `[0, 1)`; 0 = off. Default 0.05.
+   */
   double holdout_fraction;
-  // Epochs without a new best held-out error before a layer stops (keeping its
-  // best weights), >= 1. Default 5.
+  /**
+   * Epochs without a new best held-out error before a layer stops (keeping its
+   * best weights), >= 1. Default 5.
+   */
   size_t patience;
-  // Seeds everything random in training. Default 0.
+  /**
+   * Seeds everything random in training. Default 0.
+   */
   uint64_t seed;
-  // Progress fraction, about once per mini-batch (rate-limited); nonzero cancels.
-  // NULL = no reports.
+  /**
+   * Progress fraction, about once per mini-batch (rate-limited); nonzero cancels.
+   * NULL = no reports.
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
-  // Per-layer, per-epoch report; nonzero cancels. NULL = no reports.
+  /**
+   * Per-layer, per-epoch report; nonzero cancels. NULL = no reports.
+   */
   LdfDbnEpochFn on_epoch;
-  // Passed back to `on_epoch` unchanged.
+  /**
+   * Passed back to `on_epoch` unchanged.
+   */
   void *on_epoch_user_data;
 } LdfDbnParams;
 
-// How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`
-// means the defaults.
+/**
+ * How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`
+ * means the defaults.
+ */
 typedef struct LdfExtractParams {
-  // `LDF_FEATURE_LDF` (default), `LDF_FEATURE_LGABOF` or `LDF_FEATURE_SIHKS`.
+  /**
+   * `LDF_FEATURE_LDF` (default), `LDF_FEATURE_LGABOF` or `LDF_FEATURE_SIHKS`.
+   */
   int32_t kind;
-  // The feature points, `n_vertices` vertex ids in the caller's numbering (as given
-  // to `ldf_mesh_new`); each must be a vertex cleaning kept. Not kept: the features
-  // copy what they need.
+  /**
+   * The feature points, `n_vertices` vertex ids in the caller's numbering (as given
+   * to `ldf_mesh_new`); each must be a vertex cleaning kept. Not kept: the features
+   * copy what they need.
+   */
   const uint32_t *vertices;
-  // The number of ids at `vertices`. 0 (the default): the points are the model's own
-  // sampling, `ldf_model_samples(model)` farthest point samples (fewer on a mesh with
-  // fewer kept vertices), and `vertices` is not read.
+  /**
+   * The number of ids at `vertices`. 0 (the default): the points are the model's own
+   * sampling, `ldf_model_samples(model)` farthest point samples (fewer on a mesh with
+   * fewer kept vertices), and `vertices` is not read.
+   */
   size_t n_vertices;
-  // 1 (the default): also compute the points' pairwise geodesic distances, the
-  // mesh's geodesic diameter, and the points' positions and outward normals, which
-  // spectral matching, the orientation test and symmetry need. Free for the model's
-  // own sampling (its distance fields are cached on the mesh); for caller points one
-  // heat-method solve per point (the factorization is cached on the mesh), and
-  // `n x n` doubles of memory (at most `LDF_MAX_GEOMETRY_POINTS` points).
-  // 0: features alone (raw and mutual matching only).
+  /**
+   * 1 (the default): also compute the points' pairwise geodesic distances, the
+   * mesh's geodesic diameter, and the points' positions and outward normals, which
+   * spectral matching, the orientation test and symmetry need. Free for the model's
+   * own sampling (its distance fields are cached on the mesh); for caller points one
+   * heat-method solve per point (the factorization is cached on the mesh), and
+   * `n x n` doubles of memory (at most `LDF_MAX_GEOMETRY_POINTS` points).
+   * 0: features alone (raw and mutual matching only).
+   */
   int32_t geometry;
-  // Called during extraction with the fraction done (geometry 0-50% when asked for,
-  // then the features), from a libldf worker thread; NULL = no reports. Return
-  // nonzero to cancel: `LDF_ERR_CANCELLED`, no features made.
+  /**
+   * Called during extraction with the fraction done (geometry 0-50% when asked for,
+   * then the features), from a libldf worker thread; NULL = no reports. Return
+   * nonzero to cancel: `LDF_ERR_CANCELLED`, no features made.
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
-  // 1: also keep the mesh's spectral basis (its eigenvectors, shared with the mesh's
-  // cache, and vertex areas) with the features, which `LdfMatchParams.zoomout` needs:
-  // `n x k` doubles stay alive as long as the features (the model's `k`, 100 by
-  // default: 10 MB at 12.5k vertices). 0 (the default): not kept.
+  /**
+   * 1: also keep the mesh's spectral basis (its eigenvectors, shared with the mesh's
+   * cache, and vertex areas) with the features, which `LdfMatchParams.zoomout` needs:
+   * `n x k` doubles stay alive as long as the features (the model's `k`, 100 by
+   * default: 10 MB at 12.5k vertices). 0 (the default): not kept.
+   */
   int32_t basis;
 } LdfExtractParams;
 
-// Sampling-based geodesic queries: how many farthest point samples, from which seed,
-// and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
+/**
+ * Sampling-based geodesic queries: how many farthest point samples, from which seed,
+ * and a progress/cancel callback. Fill with `ldf_geodesic_params_default`.
+ */
 typedef struct LdfGeodesicParams {
-  // Farthest point samples; 0 (the default) = 400, or the kept vertex count if smaller.
+  /**
+   * Farthest point samples; 0 (the default) = 400, or the kept vertex count if smaller.
+   */
   size_t n_samples;
-  // Fixes the first sample (the vertex farthest from a seeded random vertex). Default 0.
+  /**
+   * Fixes the first sample (the vertex farthest from a seeded random vertex). Default 0.
+   */
   uint64_t seed;
-  // Called while the samples and their fields are computed (NULL = no reports).
+  /**
+   * Called while the samples and their fields are computed (NULL = no reports).
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
 } LdfGeodesicParams;
 
-// What cleaning did, and the topology of the kept ("working") mesh.
-//
-// Filled by `ldf_mesh_report`. Fields may be added at the end in later versions; a
-// caller passes `sizeof(LdfMeshReport)` so an older or newer library writes only the
-// fields both know.
+/**
+ * What cleaning did, and the topology of the kept ("working") mesh.
+ *
+ * Filled by `ldf_mesh_report`. Fields may be added at the end in later versions; a
+ * caller passes `sizeof(LdfMeshReport)` so an older or newer library writes only the
+ * fields both know.
+ */
 typedef struct LdfMeshReport {
-  // Vertices the caller passed (the length of every per-vertex output).
+  /**
+   * Vertices the caller passed (the length of every per-vertex output).
+   */
   uint64_t input_vertices;
-  // Triangles the caller passed.
+  /**
+   * Triangles the caller passed.
+   */
   uint64_t input_triangles;
-  // Vertices kept in the working mesh.
+  /**
+   * Vertices kept in the working mesh.
+   */
   uint64_t vertices;
-  // Triangles kept in the working mesh.
+  /**
+   * Triangles kept in the working mesh.
+   */
   uint64_t triangles;
-  // Triangles dropped because they repeat an index.
+  /**
+   * Triangles dropped because they repeat an index.
+   */
   uint64_t repeated_index_triangles;
-  // Triangles dropped because their corners are collinear or coincident.
+  /**
+   * Triangles dropped because their corners are collinear or coincident.
+   */
   uint64_t zero_area_triangles;
-  // Triangles dropped because an earlier one has the same vertices.
+  /**
+   * Triangles dropped because an earlier one has the same vertices.
+   */
   uint64_t duplicate_triangles;
-  // Vertices left out because no kept triangle uses them.
+  /**
+   * Vertices left out because no kept triangle uses them.
+   */
   uint64_t unreferenced_vertices;
-  // Connected components among the valid triangles (the largest by area is kept).
+  /**
+   * Connected components among the valid triangles (the largest by area is kept).
+   */
   uint64_t components;
-  // Vertices left out with the smaller components.
+  /**
+   * Vertices left out with the smaller components.
+   */
   uint64_t dropped_component_vertices;
-  // Triangles dropped with the smaller components.
+  /**
+   * Triangles dropped with the smaller components.
+   */
   uint64_t dropped_component_triangles;
-  // Unique edges of the working mesh.
+  /**
+   * Unique edges of the working mesh.
+   */
   uint64_t edges;
-  // Edges of the working mesh with exactly one triangle.
+  /**
+   * Edges of the working mesh with exactly one triangle.
+   */
   uint64_t boundary_edges;
-  // Boundary loops (holes) of the working mesh.
+  /**
+   * Boundary loops (holes) of the working mesh.
+   */
   uint64_t boundary_loops;
-  // Edges of the working mesh with three or more triangles.
+  /**
+   * Edges of the working mesh with three or more triangles.
+   */
   uint64_t nonmanifold_edges;
-  // Vertices of the working mesh whose triangles form two or more separate fans.
+  /**
+   * Vertices of the working mesh whose triangles form two or more separate fans.
+   */
   uint64_t nonmanifold_vertices;
-  // Interior edges whose two triangles disagree on orientation.
+  /**
+   * Interior edges whose two triangles disagree on orientation.
+   */
   uint64_t inconsistently_oriented_edges;
-  // V - E + F of the working mesh.
+  /**
+   * V - E + F of the working mesh.
+   */
   int64_t euler_characteristic;
 } LdfMeshReport;
 
-// How `ldf_model_train` works. Fill with `ldf_model_params_default` and change what
-// you need; `params == NULL` means the defaults.
+/**
+ * How `ldf_model_train` works. Fill with `ldf_model_params_default` and change what
+ * you need; `params == NULL` means the defaults.
+ */
 typedef struct LdfModelParams {
-  // The codebook's training (see `LdfCodebookParams`; defaults: 100 words, SI-HKS +
-  // AGD). Its `progress` callback is not called: use `progress` below.
+  /**
+   * The codebook's training (see `LdfCodebookParams`; defaults: 100 words, SI-HKS +
+   * AGD). Its `progress` callback is not called: use `progress` below.
+   */
   struct LdfCodebookParams codebook;
-  // The network's training on the training shapes' LGA-BoFs (see `LdfDbnParams`;
-  // defaults: layers 1000, 800, 400, 30 epochs). Its `progress` and `on_epoch`
-  // callbacks are not called: use `progress` below. Its input size is the codebook's
-  // `K (K + 1) / 2`.
+  /**
+   * The network's training on the training shapes' LGA-BoFs (see `LdfDbnParams`;
+   * defaults: layers 1000, 800, 400, 30 epochs). Its `progress` and `on_epoch`
+   * callbacks are not called: use `progress` below. Its input size is the codebook's
+   * `K (K + 1) / 2`.
+   */
   struct LdfDbnParams dbn;
-  // The LGA-BoF of each feature point, in training and in every later extraction with
-  // the model (see `LdfLgaBofParams`). Its `progress` callback is not called.
+  /**
+   * The LGA-BoF of each feature point, in training and in every later extraction with
+   * the model (see `LdfLgaBofParams`). Its `progress` callback is not called.
+   */
   struct LdfLgaBofParams lgabof;
-  // Feature points per training shape, and per shape in `ldf_extract` when the caller
-  // names none: farthest point samples (fewer on a mesh with fewer kept vertices).
-  // At least 1. Default 400.
+  /**
+   * Feature points per training shape, and per shape in `ldf_extract` when the caller
+   * names none: farthest point samples (fewer on a mesh with fewer kept vertices).
+   * At least 1. Default 400.
+   */
   size_t samples;
-  // The samples' seed. Default 0 (the sampling the AGD estimate and the geodesic
-  // diameter also use, so a mesh computes it once).
+  /**
+   * The samples' seed. Default 0 (the sampling the AGD estimate and the geodesic
+   * diameter also use, so a mesh computes it once).
+   */
   uint64_t seed;
-  // Called during training with the fraction done (codebook 0-40%, bags 40-60%,
-  // network 60-100%), from a libldf worker thread; NULL = no reports. Return nonzero
-  // to cancel: `LDF_ERR_CANCELLED`, no model made.
+  /**
+   * Called during training with the fraction done (codebook 0-40%, bags 40-60%,
+   * network 60-100%), from a libldf worker thread; NULL = no reports. Return nonzero
+   * to cancel: `LDF_ERR_CANCELLED`, no model made.
+   */
   LdfProgressFn progress;
-  // Passed back to `progress` unchanged.
+  /**
+   * Passed back to `progress` unchanged.
+   */
   void *progress_user_data;
 } LdfModelParams;
 
-// How a model's network is fine-tuned after its pretraining. Fill with
-// `ldf_tuning_params_default` and change what you need. Every field is checked
-// whatever the mode (except with `LDF_TRAINING_UNSUPERVISED`, which ignores them).
+/**
+ * How a model's network is fine-tuned after its pretraining. Fill with
+ * `ldf_tuning_params_default` and change what you need. Every field is checked
+ * whatever the mode (except with `LDF_TRAINING_UNSUPERVISED`, which ignores them).
+ */
 typedef struct LdfTuningParams {
-  // `LDF_TRAINING_UNSUPERVISED` (default), `LDF_TRAINING_SUPERVISED` or
-  // `LDF_TRAINING_SELF`.
+  /**
+   * `LDF_TRAINING_UNSUPERVISED` (default), `LDF_TRAINING_SUPERVISED` or
+   * `LDF_TRAINING_SELF`.
+   */
   int32_t mode;
-  // Optimizer steps (Adam), one ordered pair of training shapes each; 1 to 10^6.
-  // Default 1500.
+  /**
+   * Optimizer steps (Adam), one ordered pair of training shapes each; 1 to 10^6.
+   * Default 1500.
+   */
   size_t steps;
-  // Adam's step size, > 0. Default 1e-3.
+  /**
+   * Adam's step size, > 0. Default 1e-3.
+   */
   float learning_rate;
-  // Softmax temperature of the soft InfoNCE loss, > 0. Default 0.07.
+  /**
+   * Softmax temperature of the soft InfoNCE loss, > 0. Default 0.07.
+   */
   float temperature;
-  // Width of the target around the true point, in geodesic diameters, > 0.
-  // Default 0.02.
+  /**
+   * Width of the target around the true point, in geodesic diameters, > 0.
+   * Default 0.02.
+   */
   double sigma;
-  // Source points per step, >= 1. Default 128.
+  /**
+   * Source points per step, >= 1. Default 128.
+   */
   size_t points_per_step;
-  // Target points per step (the sources' true points and a seeded draw of the
-  // others; 0: every point of the target shape). Default 256.
+  /**
+   * Target points per step (the sources' true points and a seeded draw of the
+   * others; 0: every point of the target shape). Default 256.
+   */
   size_t targets_per_step;
-  // Outputs of the linear layer put on the pretrained stack (0: none, the stack's top
-  // layer is the output); at most 4096. The features are unit vectors either way.
-  // Default 64.
+  /**
+   * Outputs of the linear layer put on the pretrained stack (0: none, the stack's top
+   * layer is the output); at most 4096. The features are unit vectors either way.
+   * Default 64.
+   */
   size_t head;
-  // Pretrained layers kept in the encoder, bottom up (0: all). Default 1 (measured:
-  // as good as the whole stack on SCAPE, better on small training sets).
+  /**
+   * Pretrained layers kept in the encoder, bottom up (0: all). Default 1 (measured:
+   * as good as the whole stack on SCAPE, better on small training sets).
+   */
   size_t layers;
-  // Decoupled weight decay, >= 0. Default 0.
+  /**
+   * Decoupled weight decay, >= 0. Default 0.
+   */
   float weight_decay;
-  // Seeds the head's initial weights and each step's draws. Default 0.
+  /**
+   * Seeds the head's initial weights and each step's draws. Default 0.
+   */
   uint64_t seed;
-  // Self-supervised: rounds of matching then fine-tuning (`steps` shared among them), 1
-  // to 16. Default 2.
+  /**
+   * Self-supervised: rounds of matching then fine-tuning (`steps` shared among them), 1
+   * to 16. Default 2.
+   */
   size_t rounds;
-  // Self-supervised: share of the round-trip-consistent matches kept (the most
-  // confident), in (0, 1]. Default 0.5.
+  /**
+   * Self-supervised: share of the round-trip-consistent matches kept (the most
+   * confident), in (0, 1]. Default 0.5.
+   */
   double keep;
-  // Self-supervised: a match is round-trip consistent when the reverse map sends its
-  // target back within this many geodesic diameters, > 0. Default 0.05.
+  /**
+   * Self-supervised: a match is round-trip consistent when the reverse map sends its
+   * target back within this many geodesic diameters, > 0. Default 0.05.
+   */
   double cycle_tolerance;
-  // Self-supervised: each shape is matched to at most this many others of its group,
-  // >= 1. Default 8.
+  /**
+   * Self-supervised: each shape is matched to at most this many others of its group,
+   * >= 1. Default 8.
+   */
   size_t partners;
 } LdfTuningParams;
 
-// Success.
+/**
+ * Success.
+ */
 #define LDF_OK 0
 
-// A required pointer argument was NULL.
+/**
+ * A required pointer argument was NULL.
+ */
 #define LDF_ERR_NULL 1
 
-// An argument is outside its documented domain; also a handle that is not live, as far
-// as a tag check can tell. What is detected, exactly: every handle (`LdfMesh`,
-// `LdfCodebook`, `LdfDbn`, `LdfModel`, `LdfFeatures`, `LdfMatches`) carries a tag of its
-// type that creation sets and `*_free` overwrites before releasing the memory, and every
-// call reads the tag before anything else. So `LDF_ERR_INVALID_ARG` (and a no-op from
-// `*_free`) comes for: a zeroed or other fake struct, a handle of another type, and a
-// handle already freed by its `*_free` (a second free, a use after free) while its
-// memory still holds the overwritten tag or the allocator's bookkeeping, which with the
-// common allocators is until a new handle of the same type takes that memory. That last
-// case reads freed memory: it works in practice, is undefined behaviour by the letter,
-// and memory checkers (AddressSanitizer, Valgrind) report it. Not detected, undefined
-// behaviour as with any C library: a pointer to unmapped or unreadable memory (the
-// process crashes, on the calling thread or a libldf worker thread), a misaligned
-// pointer, memory that happens to hold the tag, a freed handle whose memory now holds a
-// new handle of the same type (the call uses that handle; a second free frees it), and a
-// `*_free` racing another call on the same handle. libldf keeps no registry of live
-// handles: a pointer is trusted to be one it handed out.
+/**
+ * An argument is outside its documented domain; also a handle that is not live, as far
+ * as a tag check can tell. What is detected, exactly: every handle (`LdfMesh`,
+ * `LdfCodebook`, `LdfDbn`, `LdfModel`, `LdfFeatures`, `LdfMatches`) carries a tag of its
+ * type that creation sets and `*_free` overwrites before releasing the memory, and every
+ * call reads the tag before anything else. So `LDF_ERR_INVALID_ARG` (and a no-op from
+ * `*_free`) comes for: a zeroed or other fake struct, a handle of another type, and a
+ * handle already freed by its `*_free` (a second free, a use after free) while its
+ * memory still holds the overwritten tag or the allocator's bookkeeping, which with the
+ * common allocators is until a new handle of the same type takes that memory. That last
+ * case reads freed memory: it works in practice, is undefined behaviour by the letter,
+ * and memory checkers (AddressSanitizer, Valgrind) report it. Not detected, undefined
+ * behaviour as with any C library: a pointer to unmapped or unreadable memory (the
+ * process crashes, on the calling thread or a libldf worker thread), a misaligned
+ * pointer, memory that happens to hold the tag, a freed handle whose memory now holds a
+ * new handle of the same type (the call uses that handle; a second free frees it), and a
+ * `*_free` racing another call on the same handle. libldf keeps no registry of live
+ * handles: a pointer is trusted to be one it handed out.
+ */
 #define LDF_ERR_INVALID_ARG 2
 
-// The mesh cannot be used: no vertices or triangles, a non-finite coordinate, an index
-// out of range, or no usable triangle after cleaning.
+/**
+ * The mesh cannot be used: no vertices or triangles, a non-finite coordinate, an index
+ * out of range, or no usable triangle after cleaning.
+ */
 #define LDF_ERR_INVALID_MESH 3
 
-// A count whose byte size overflows the address space.
+/**
+ * A count whose byte size overflows the address space.
+ */
 #define LDF_ERR_TOO_LARGE 4
 
-// An output buffer is smaller than the result; the message gives the size needed.
+/**
+ * An output buffer is smaller than the result; the message gives the size needed.
+ */
 #define LDF_ERR_BUFFER_TOO_SMALL 5
 
-// A file could not be opened or read.
+/**
+ * A file could not be opened or read.
+ */
 #define LDF_ERR_IO 6
 
-// A file's content is malformed (truncated, wrong counts, bad syntax).
+/**
+ * A file's content is malformed (truncated, wrong counts, bad syntax).
+ */
 #define LDF_ERR_FORMAT 7
 
-// A numerical method failed (factorization, convergence).
+/**
+ * A numerical method failed (factorization, convergence).
+ */
 #define LDF_ERR_NUMERICAL 8
 
-// A progress callback asked to stop; nothing was built.
+/**
+ * A progress callback asked to stop; nothing was built.
+ */
 #define LDF_ERR_CANCELLED 9
 
-// A bug inside libldf was caught at the boundary; the message says where. Please report it.
+/**
+ * A bug inside libldf was caught at the boundary; the message says where. Please report it.
+ */
 #define LDF_ERR_PANIC 10
 
-// A file (codebook, network, model) was written by a newer libldf: its format version
-// is above the one this library reads. Upgrade libldf to read it.
+/**
+ * A file (codebook, network, model) was written by a newer libldf: its format version
+ * is above the one this library reads. Upgrade libldf to read it.
+ */
 #define LDF_ERR_UNSUPPORTED_VERSION 11
 
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
 
-// Fills `*out` with the codebook defaults. NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the codebook defaults. NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_codebook_params_default(struct LdfCodebookParams *out);
 
-// Fills `*out` with the LGA-BoF defaults. NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the LGA-BoF defaults. NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_lgabof_params_default(struct LdfLgaBofParams *out);
 
-// Trains a codebook on `n_meshes` meshes (`params` NULL = defaults): each mesh's
-// descriptor (computed and cached on the mesh, meshes in parallel), the scaling on
-// every vertex, the words by clustering. Errors: NULL pointers, no meshes, bad
-// parameters (`LDF_ERR_INVALID_ARG`), fewer distinct descriptor rows than words,
-// `LDF_ERR_NUMERICAL` if the eigen-solve fails, `LDF_ERR_CANCELLED`. `*out` is written
-// only on success.
+/**
+ * Trains a codebook on `n_meshes` meshes (`params` NULL = defaults): each mesh's
+ * descriptor (computed and cached on the mesh, meshes in parallel), the scaling on
+ * every vertex, the words by clustering. Errors: NULL pointers, no meshes, bad
+ * parameters (`LDF_ERR_INVALID_ARG`), fewer distinct descriptor rows than words,
+ * `LDF_ERR_NUMERICAL` if the eigen-solve fails, `LDF_ERR_CANCELLED`. `*out` is written
+ * only on success.
+ */
 LdfStatus ldf_codebook_train(const struct LdfMesh *const *meshes,
                              size_t n_meshes,
                              const struct LdfCodebookParams *params,
                              struct LdfCodebook **out);
 
-// Trains a codebook on caller-computed descriptors: `n_sets` row-major blocks, block
-// `i` at `descriptors[i]` with `n_rows[i]` rows of `dim` finite values (one block per
-// training shape). `params->descriptor` is ignored (the codebook's descriptor is
-// "custom"); use it with `ldf_mesh_lgabof_descriptors`.
+/**
+ * Trains a codebook on caller-computed descriptors: `n_sets` row-major blocks, block
+ * `i` at `descriptors[i]` with `n_rows[i]` rows of `dim` finite values (one block per
+ * training shape). `params->descriptor` is ignored (the codebook's descriptor is
+ * "custom"); use it with `ldf_mesh_lgabof_descriptors`.
+ */
 LdfStatus ldf_codebook_train_descriptors(const double *const *descriptors,
                                          const size_t *n_rows,
                                          size_t n_sets,
@@ -715,52 +1137,72 @@ LdfStatus ldf_codebook_train_descriptors(const double *const *descriptors,
                                          const struct LdfCodebookParams *params,
                                          struct LdfCodebook **out);
 
-// Writes the codebook to `path` (a safetensors file; see the README for its tensors
-// and metadata), atomically: a temporary file renamed into place.
+/**
+ * Writes the codebook to `path` (a safetensors file; see the README for its tensors
+ * and metadata), atomically: a temporary file renamed into place.
+ */
 LdfStatus ldf_codebook_save(const struct LdfCodebook *codebook, const char *path);
 
-// Reads a codebook file. Truncated, corrupted, foreign or inconsistent files:
-// `LDF_ERR_FORMAT`; a newer format version: `LDF_ERR_UNSUPPORTED_VERSION`; unreadable:
-// `LDF_ERR_IO`.
+/**
+ * Reads a codebook file. Truncated, corrupted, foreign or inconsistent files:
+ * `LDF_ERR_FORMAT`; a newer format version: `LDF_ERR_UNSUPPORTED_VERSION`; unreadable:
+ * `LDF_ERR_IO`.
+ */
 LdfStatus ldf_codebook_load(const char *path, struct LdfCodebook **out);
 
-// Frees a codebook. NULL is a no-op; a second free is caught in the common case (what is
-// and is not detected: `LDF_ERR_INVALID_ARG`).
+/**
+ * Frees a codebook. NULL is a no-op; a second free is caught in the common case (what is
+ * and is not detected: `LDF_ERR_INVALID_ARG`).
+ */
 void ldf_codebook_free(struct LdfCodebook *codebook);
 
-// The number of words K (0 for NULL or a dead handle).
+/**
+ * The number of words K (0 for NULL or a dead handle).
+ */
 size_t ldf_codebook_size(const struct LdfCodebook *codebook);
 
-// Descriptor columns per vertex (0 for NULL or a dead handle).
+/**
+ * Descriptor columns per vertex (0 for NULL or a dead handle).
+ */
 size_t ldf_codebook_dim(const struct LdfCodebook *codebook);
 
-// Values per LGA-BoF: K (K + 1) / 2 (5050 for K = 100; 0 for NULL).
+/**
+ * Values per LGA-BoF: K (K + 1) / 2 (5050 for K = 100; 0 for NULL).
+ */
 size_t ldf_codebook_bof_len(const struct LdfCodebook *codebook);
 
-// The codebook's descriptor, an `LDF_DESCRIPTOR_*` value (-1 for NULL).
+/**
+ * The codebook's descriptor, an `LDF_DESCRIPTOR_*` value (-1 for NULL).
+ */
 int32_t ldf_codebook_descriptor(const struct LdfCodebook *codebook);
 
-// Copies the words (K x dim, row-major, in the scaled space) into `words` and, unless
-// NULL, their feature weights (K x dim) into `weights`; `capacity` is each array's
-// length in values.
+/**
+ * Copies the words (K x dim, row-major, in the scaled space) into `words` and, unless
+ * NULL, their feature weights (K x dim) into `weights`; `capacity` is each array's
+ * length in values.
+ */
 LdfStatus ldf_codebook_words(const struct LdfCodebook *codebook,
                              double *words,
                              double *weights,
                              size_t capacity_values);
 
-// Soft assignments of `n_rows` descriptor rows (`dim` unscaled values each, as the
-// codebook's descriptor gives them): `out` gets `n_rows x K` values, each row
-// non-negative and summing to 1.
+/**
+ * Soft assignments of `n_rows` descriptor rows (`dim` unscaled values each, as the
+ * codebook's descriptor gives them): `out` gets `n_rows x K` values, each row
+ * non-negative and summing to 1.
+ */
 LdfStatus ldf_codebook_assign(const struct LdfCodebook *codebook,
                               const double *rows,
                               size_t n_rows,
                               double *out);
 
-// The LGA-BoFs of `n_points` feature points (caller's vertex ids) of `mesh`:
-// `out` gets `n_points x ldf_codebook_bof_len(codebook)` floats, row by row the upper
-// triangle of each K x K bag, largest entry 1. The mesh's descriptor (the codebook's
-// kind, not "custom"), geodesic diameter and distances are computed and cached on the
-// mesh. A point left out by cleaning or out of range: `LDF_ERR_INVALID_ARG`.
+/**
+ * The LGA-BoFs of `n_points` feature points (caller's vertex ids) of `mesh`:
+ * `out` gets `n_points x ldf_codebook_bof_len(codebook)` floats, row by row the upper
+ * triangle of each K x K bag, largest entry 1. The mesh's descriptor (the codebook's
+ * kind, not "custom"), geodesic diameter and distances are computed and cached on the
+ * mesh. A point left out by cleaning or out of range: `LDF_ERR_INVALID_ARG`.
+ */
 LdfStatus ldf_mesh_lgabof(const struct LdfMesh *mesh,
                           const struct LdfCodebook *codebook,
                           const uint32_t *points,
@@ -768,9 +1210,11 @@ LdfStatus ldf_mesh_lgabof(const struct LdfMesh *mesh,
                           const struct LdfLgaBofParams *params,
                           float *out);
 
-// `ldf_mesh_lgabof` from the caller's descriptor: `descriptors` holds
-// `ldf_mesh_input_vertex_count(mesh) x ldf_codebook_dim(codebook)` values in the
-// caller's numbering (rows of vertices left out by cleaning are ignored and may be NaN).
+/**
+ * `ldf_mesh_lgabof` from the caller's descriptor: `descriptors` holds
+ * `ldf_mesh_input_vertex_count(mesh) x ldf_codebook_dim(codebook)` values in the
+ * caller's numbering (rows of vertices left out by cleaning are ignored and may be NaN).
+ */
 LdfStatus ldf_mesh_lgabof_descriptors(const struct LdfMesh *mesh,
                                       const struct LdfCodebook *codebook,
                                       const double *descriptors,
@@ -779,34 +1223,38 @@ LdfStatus ldf_mesh_lgabof_descriptors(const struct LdfMesh *mesh,
                                       const struct LdfLgaBofParams *params,
                                       float *out);
 
-// Fills `*out` with the defaults (the Rust `CycleParams::default()`). NULL `out`:
-// `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults (the Rust `CycleParams::default()`). NULL `out`:
+ * `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_cycle_params_default(struct LdfCycleParams *out);
 
-// Matches `pair_count` ordered pairs of a collection of `count` features (`features`,
-// an array of handles; `pairs`, `2 x pair_count` indices into it, pair `i` from
-// `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults; features extracted
-// with geometry). With ZoomOut from several starts (`zoomout = 1`,
-// `zoomout_params.flips >= 1`, features extracted with the basis) it picks each pair's
-// map among the starts' results by agreement with the maps composed through the other
-// shapes (`x -> c -> y` where both are listed), with `cycle` (NULL: the defaults);
-// otherwise each pair has its one map. Then `cycle.vote_rounds` rounds of a pointwise
-// vote through the same triangles correct the maps point by point (two points may
-// then share an image). List the pairs that close such triangles: every ordered pair
-// of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
-// its own map. The picks suit near-isometric collections (one body in many poses;
-// SCAPE: 79.3% -> 89.0% within 0.08 D, 92.9% with the vote); on TOSCA and FAUST they
-// harm, and one start with the vote is better (TOSCA 92.4% -> 93.2% within 0.125 D,
-// FAUST 76.4% -> 84.3% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
-// handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
-// only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
-// (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
-// nothing written). Thread-safe; the same result whatever the thread count.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
-// a pair from a shape to itself or listed twice, features of different models or kinds
-// (all must be of one model and kind), features of different dimensions or
-// without geometry, without the basis where ZoomOut is asked for, any parameter outside
-// its domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
+/**
+ * Matches `pair_count` ordered pairs of a collection of `count` features (`features`,
+ * an array of handles; `pairs`, `2 x pair_count` indices into it, pair `i` from
+ * `pairs[2i]` to `pairs[2i + 1]`) by `params` (NULL: the defaults; features extracted
+ * with geometry). With ZoomOut from several starts (`zoomout = 1`,
+ * `zoomout_params.flips >= 1`, features extracted with the basis) it picks each pair's
+ * map among the starts' results by agreement with the maps composed through the other
+ * shapes (`x -> c -> y` where both are listed), with `cycle` (NULL: the defaults);
+ * otherwise each pair has its one map. Then `cycle.vote_rounds` rounds of a pointwise
+ * vote through the same triangles correct the maps point by point (two points may
+ * then share an image). List the pairs that close such triangles: every ordered pair
+ * of a few shapes, or each shape to and from a few hub shapes; a pair in none keeps
+ * its own map. The picks suit near-isometric collections (one body in many poses;
+ * SCAPE: 79.3% -> 89.0% within 0.08 D, 92.9% with the vote); on TOSCA and FAUST they
+ * harm, and one start with the vote is better (TOSCA 92.4% -> 93.2% within 0.125 D,
+ * FAUST 76.4% -> 84.3% within 0.08 D; README, "Evaluation"). `out` receives `pair_count` new
+ * handles, pair `i`'s matches in `out[i]` (free each with `ldf_matches_free`), written
+ * only on success. Cost: `2^flips` ZoomOuts per pair, in parallel over pairs; `progress`
+ * (NULL: none) hears the share of pairs matched and may cancel (`LDF_ERR_CANCELLED`,
+ * nothing written). Thread-safe; the same result whatever the thread count.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, an index out of range,
+ * a pair from a shape to itself or listed twice, features of different models or kinds
+ * (all must be of one model and kind), features of different dimensions or
+ * without geometry, without the basis where ZoomOut is asked for, any parameter outside
+ * its domain); `LDF_ERR_TOO_LARGE` (as `ldf_match`); `LDF_ERR_CANCELLED`.
+ */
 LdfStatus ldf_match_collection(const struct LdfFeatures *const *features,
                                size_t count,
                                const size_t *pairs,
@@ -817,411 +1265,519 @@ LdfStatus ldf_match_collection(const struct LdfFeatures *const *features,
                                void *progress_user_data,
                                struct LdfMatches **out);
 
-// Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;
-// learning rate 0.1; momentum 0.5 for 5 epochs, then 0.9; weight decay 2e-4; initial
-// weights 0.01 N(0, 1); batches of 100; 30 epochs per layer; CD-1; 5% held out for
-// early stopping with patience 5; seed 0; no callbacks. NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;
+ * learning rate 0.1; momentum 0.5 for 5 epochs, then 0.9; weight decay 2e-4; initial
+ * weights 0.01 N(0, 1); batches of 100; 30 epochs per layer; CD-1; 5% held out for
+ * early stopping with patience 5; seed 0; no callbacks. NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_dbn_params_default(struct LdfDbnParams *out);
 
-// Trains a DBN on `data`, `n_rows x n_cols` row-major floats (values in `[0, 1]`
-// for Bernoulli visible units, finite for Gaussian ones), greedily layer by layer
-// by contrastive divergence, and stores the new network in `*out`. `params == NULL`:
-// the defaults. Deterministic for a seed, whatever the thread count. Memory: the
-// caller's data is not copied; training holds about three `v x h` float arrays for
-// the layer in training and `n_rows x (h_l + h_(l+1))` floats of activations.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows or columns, a NaN or
-// infinite value, a value outside `[0, 1]` for Bernoulli units, a layer size 0,
-// parameters outside their domains); `LDF_ERR_TOO_LARGE` (sizes that overflow,
-// memory that cannot be had); `LDF_ERR_NUMERICAL` (training diverged: lower the
-// learning rate); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+/**
+ * Trains a DBN on `data`, `n_rows x n_cols` row-major floats (values in `[0, 1]`
+ * for Bernoulli visible units, finite for Gaussian ones), greedily layer by layer
+ * by contrastive divergence, and stores the new network in `*out`. `params == NULL`:
+ * the defaults. Deterministic for a seed, whatever the thread count. Memory: the
+ * caller's data is not copied; training holds about three `v x h` float arrays for
+ * the layer in training and `n_rows x (h_l + h_(l+1))` floats of activations.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows or columns, a NaN or
+ * infinite value, a value outside `[0, 1]` for Bernoulli units, a layer size 0,
+ * parameters outside their domains); `LDF_ERR_TOO_LARGE` (sizes that overflow,
+ * memory that cannot be had); `LDF_ERR_NUMERICAL` (training diverged: lower the
+ * learning rate); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+ */
 LdfStatus ldf_dbn_train(const float *data,
                         size_t n_rows,
                         size_t n_cols,
                         const struct LdfDbnParams *params,
                         struct LdfDbn **out);
 
-// The features of `n_rows` rows of `data` (`n_rows x n_cols` row-major floats,
-// `n_cols == ldf_dbn_input_dim(dbn)`): `out` receives `n_rows x
-// ldf_dbn_output_dim(dbn)` floats, row-major, the top layer's hidden probabilities.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows, `n_cols` other than the
-// network's input, a NaN or infinite value, a value outside `[0, 1]` for a Bernoulli
-// network); `LDF_ERR_TOO_LARGE`. Nothing is written on failure. Thread-safe.
+/**
+ * The features of `n_rows` rows of `data` (`n_rows x n_cols` row-major floats,
+ * `n_cols == ldf_dbn_input_dim(dbn)`): `out` receives `n_rows x
+ * ldf_dbn_output_dim(dbn)` floats, row-major, the top layer's hidden probabilities.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows, `n_cols` other than the
+ * network's input, a NaN or infinite value, a value outside `[0, 1]` for a Bernoulli
+ * network); `LDF_ERR_TOO_LARGE`. Nothing is written on failure. Thread-safe.
+ */
 LdfStatus ldf_dbn_forward(const struct LdfDbn *dbn,
                           const float *data,
                           size_t n_rows,
                           size_t n_cols,
                           float *out);
 
-// The features per row `ldf_dbn_forward` writes (the top layer's size); 0 for NULL
-// or a handle that is not a live network. Thread-safe.
+/**
+ * The features per row `ldf_dbn_forward` writes (the top layer's size); 0 for NULL
+ * or a handle that is not a live network. Thread-safe.
+ */
 size_t ldf_dbn_output_dim(const struct LdfDbn *dbn);
 
-// The columns the network takes (`n_cols` of `ldf_dbn_forward`); 0 for NULL or a
-// handle that is not a live network. Thread-safe.
+/**
+ * The columns the network takes (`n_cols` of `ldf_dbn_forward`); 0 for NULL or a
+ * handle that is not a live network. Thread-safe.
+ */
 size_t ldf_dbn_input_dim(const struct LdfDbn *dbn);
 
-// Writes the network to the file `path` (libldf's safetensors container, kind
-// `dbn`, format version 1: weights and biases as named f32 tensors, layer sizes and
-// every training parameter as metadata), atomically (a temporary sibling, then a
-// rename). Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8),
-// `LDF_ERR_IO`. Thread-safe.
+/**
+ * Writes the network to the file `path` (libldf's safetensors container, kind
+ * `dbn`, format version 1: weights and biases as named f32 tensors, layer sizes and
+ * every training parameter as metadata), atomically (a temporary sibling, then a
+ * rename). Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8),
+ * `LDF_ERR_IO`. Thread-safe.
+ */
 LdfStatus ldf_dbn_save(const struct LdfDbn *dbn, const char *path);
 
-// Reads a network written by `ldf_dbn_save` into a new `*out`. Errors:
-// `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated,
-// corrupted, not a libldf dbn file, or inconsistent sizes); `LDF_ERR_UNSUPPORTED_VERSION`
-// (written by a newer libldf). `*out` is written only on success.
+/**
+ * Reads a network written by `ldf_dbn_save` into a new `*out`. Errors:
+ * `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated,
+ * corrupted, not a libldf dbn file, or inconsistent sizes); `LDF_ERR_UNSUPPORTED_VERSION`
+ * (written by a newer libldf). `*out` is written only on success.
+ */
 LdfStatus ldf_dbn_load(const char *path, struct LdfDbn **out);
 
-// Releases a network; NULL is a no-op; a second free is caught in the common case (what
-// is and is not detected: `LDF_ERR_INVALID_ARG`).
+/**
+ * Releases a network; NULL is a no-op; a second free is caught in the common case (what
+ * is and is not detected: `LDF_ERR_INVALID_ARG`).
+ */
 void ldf_dbn_free(struct LdfDbn *dbn);
 
-// Fills `*out` with the defaults: `LDF_FEATURE_LDF` at the model's own samples
-// (`vertices` NULL, `n_vertices` 0), with geometry, no callback. NULL `out`:
-// `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults: `LDF_FEATURE_LDF` at the model's own samples
+ * (`vertices` NULL, `n_vertices` 0), with geometry, no callback. NULL `out`:
+ * `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_extract_params_default(struct LdfExtractParams *out);
 
-// Extracts features of `mesh`'s feature points with `model` (`params` NULL = the
-// defaults: local deep features at the model's own farthest point samples, with
-// geometry) into a new `*out`. The mesh's spectrum, descriptors, sampling and distance
-// fields are computed once and cached on the mesh, so a second extraction (another
-// kind, other points) costs only the bags and the network. Thread-safe: several
-// threads may extract with one model and one mesh at once.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, as far as
-// that code's comment says it is detected; `kind` or `geometry` not one of their
-// values, a vertex out of range or left out by cleaning, more than
-// `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve
-// failed); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+/**
+ * Extracts features of `mesh`'s feature points with `model` (`params` NULL = the
+ * defaults: local deep features at the model's own farthest point samples, with
+ * geometry) into a new `*out`. The mesh's spectrum, descriptors, sampling and distance
+ * fields are computed once and cached on the mesh, so a second extraction (another
+ * kind, other points) costs only the bags and the network. Thread-safe: several
+ * threads may extract with one model and one mesh at once.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (a handle that is not live, as far as
+ * that code's comment says it is detected; `kind` or `geometry` not one of their
+ * values, a vertex out of range or left out by cleaning, more than
+ * `LDF_MAX_GEOMETRY_POINTS` points with geometry); `LDF_ERR_NUMERICAL` (an eigen-solve
+ * failed); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+ */
 LdfStatus ldf_extract(const struct LdfModel *model,
                       const struct LdfMesh *mesh,
                       const struct LdfExtractParams *params,
                       struct LdfFeatures **out);
 
-// Releases features. NULL is a no-op; a second free is caught in the common case (what
-// is and is not detected: `LDF_ERR_INVALID_ARG`).
-// Matches made from them stay valid (they hold copies of what they need).
+/**
+ * Releases features. NULL is a no-op; a second free is caught in the common case (what
+ * is and is not detected: `LDF_ERR_INVALID_ARG`).
+ * Matches made from them stay valid (they hold copies of what they need).
+ */
 void ldf_features_free(struct LdfFeatures *features);
 
-// The number of feature points n (0 for NULL or a dead handle). Thread-safe.
+/**
+ * The number of feature points n (0 for NULL or a dead handle). Thread-safe.
+ */
 size_t ldf_features_count(const struct LdfFeatures *features);
 
-// Values per feature point (0 for NULL or a dead handle). Thread-safe.
+/**
+ * Values per feature point (0 for NULL or a dead handle). Thread-safe.
+ */
 size_t ldf_features_dim(const struct LdfFeatures *features);
 
-// The kind the features were extracted as, an `LDF_FEATURE_*` value (-1 for NULL or a
-// dead handle). Thread-safe.
+/**
+ * The kind the features were extracted as, an `LDF_FEATURE_*` value (-1 for NULL or a
+ * dead handle). Thread-safe.
+ */
 int32_t ldf_features_kind(const struct LdfFeatures *features);
 
-// The identity of the model that extracted the features: a 64-bit content hash of
-// the model (codebook, network, fine-tuned encoder, parameters), the same for a saved
-// and reloaded model, never 0; 0 for NULL or a dead handle. `ldf_match` refuses
-// features whose ids differ. Thread-safe.
+/**
+ * The identity of the model that extracted the features: a 64-bit content hash of
+ * the model (codebook, network, fine-tuned encoder, parameters), the same for a saved
+ * and reloaded model, never 0; 0 for NULL or a dead handle. `ldf_match` refuses
+ * features whose ids differ. Thread-safe.
+ */
 uint64_t ldf_features_model_id(const struct LdfFeatures *features);
 
-// 1 if the features were extracted with geometry (distances, diameter, positions,
-// normals), 0 if not or for NULL or a dead handle. Thread-safe.
+/**
+ * 1 if the features were extracted with geometry (distances, diameter, positions,
+ * normals), 0 if not or for NULL or a dead handle. Thread-safe.
+ */
 int32_t ldf_features_has_geometry(const struct LdfFeatures *features);
 
-// 1 if the features carry the mesh's spectral basis (extracted with
-// `LdfExtractParams.basis = 1`, which ZoomOut matching needs), 0 if not or for NULL or
-// a dead handle. Thread-safe.
+/**
+ * 1 if the features carry the mesh's spectral basis (extracted with
+ * `LdfExtractParams.basis = 1`, which ZoomOut matching needs), 0 if not or for NULL or
+ * a dead handle. Thread-safe.
+ */
 int32_t ldf_features_has_basis(const struct LdfFeatures *features);
 
-// Copies the features, `ldf_features_count x ldf_features_dim` floats, row-major (row
-// `i` is point `i`, in the order of `ldf_features_vertices`), into `out`, which holds
-// `capacity` floats. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (dead handle),
-// `LDF_ERR_BUFFER_TOO_SMALL` (nothing written). Thread-safe.
+/**
+ * Copies the features, `ldf_features_count x ldf_features_dim` floats, row-major (row
+ * `i` is point `i`, in the order of `ldf_features_vertices`), into `out`, which holds
+ * `capacity` floats. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (dead handle),
+ * `LDF_ERR_BUFFER_TOO_SMALL` (nothing written). Thread-safe.
+ */
 LdfStatus ldf_features_data(const struct LdfFeatures *features, float *out, size_t capacity_values);
 
-// Copies the feature points, `ldf_features_count` vertex ids in the caller's numbering
-// of the mesh they came from, into `out` (`capacity` ids). Errors as
-// `ldf_features_data`. Thread-safe.
+/**
+ * Copies the feature points, `ldf_features_count` vertex ids in the caller's numbering
+ * of the mesh they came from, into `out` (`capacity` ids). Errors as
+ * `ldf_features_data`. Thread-safe.
+ */
 LdfStatus ldf_features_vertices(const struct LdfFeatures *features,
                                 uint32_t *out,
                                 size_t capacity_values);
 
-// Writes the mesh's geodesic diameter estimate (in the mesh's units) to `*out`.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handle, or features extracted
-// without geometry). Thread-safe.
+/**
+ * Writes the mesh's geodesic diameter estimate (in the mesh's units) to `*out`.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handle, or features extracted
+ * without geometry). Thread-safe.
+ */
 LdfStatus ldf_features_diameter(const struct LdfFeatures *features, double *out);
 
-// Copies the points' geodesic distances, `n x n` doubles row-major (`n =
-// ldf_features_count`, in the mesh's units, symmetric: the mean of the heat-method
-// distance both ways; 0 on the diagonal), into `out` (`capacity` values). Errors as
-// `ldf_features_data`, and `LDF_ERR_INVALID_ARG` for features without geometry.
+/**
+ * Copies the points' geodesic distances, `n x n` doubles row-major (`n =
+ * ldf_features_count`, in the mesh's units, symmetric: the mean of the heat-method
+ * distance both ways; 0 on the diagonal), into `out` (`capacity` values). Errors as
+ * `ldf_features_data`, and `LDF_ERR_INVALID_ARG` for features without geometry.
+ */
 LdfStatus ldf_features_distances(const struct LdfFeatures *features,
                                  double *out,
                                  size_t capacity_values);
 
-// Copies the points' positions (`n x 3` doubles, row-major, the mesh's coordinates)
-// into `positions` and, unless NULL, their unit outward normals (`n x 3`; area-weighted
-// vertex normals, flipped when the mesh's triangles enclose a negative volume) into
-// `normals`; `capacity` is each array's length in values. Errors as
-// `ldf_features_distances`.
+/**
+ * Copies the points' positions (`n x 3` doubles, row-major, the mesh's coordinates)
+ * into `positions` and, unless NULL, their unit outward normals (`n x 3`; area-weighted
+ * vertex normals, flipped when the mesh's triangles enclose a negative volume) into
+ * `normals`; `capacity` is each array's length in values. Errors as
+ * `ldf_features_distances`.
+ */
 LdfStatus ldf_features_positions(const struct LdfFeatures *features,
                                  double *positions,
                                  double *normals,
                                  size_t capacity_values);
 
-// Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
-// NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults (400 samples or fewer, seed 0, no callback).
+ * NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_geodesic_params_default(struct LdfGeodesicParams *out);
 
-// Geodesic distance from every vertex to the nearest of `sources` (caller ids) by the
-// heat method (Crane et al. 2013; time step = mean edge length squared; averaged
-// Neumann and Dirichlet solutions on meshes with boundary): `out` receives
-// `ldf_mesh_vertex_count(mesh)` values, 0 at the sources, NaN at left-out vertices
-// (a dropped component has no path to the kept one). The factorization is done once
-// per mesh and cached. Mean error against exact polyhedral geodesics: about 1.3% on
-// SCAPE, 3% on TOSCA david. Empty, out-of-range or left-out source:
-// `LDF_ERR_INVALID_ARG`.
+/**
+ * Geodesic distance from every vertex to the nearest of `sources` (caller ids) by the
+ * heat method (Crane et al. 2013; time step = mean edge length squared; averaged
+ * Neumann and Dirichlet solutions on meshes with boundary): `out` receives
+ * `ldf_mesh_vertex_count(mesh)` values, 0 at the sources, NaN at left-out vertices
+ * (a dropped component has no path to the kept one). The factorization is done once
+ * per mesh and cached. Mean error against exact polyhedral geodesics: about 1.3% on
+ * SCAPE, 3% on TOSCA david. Empty, out-of-range or left-out source:
+ * `LDF_ERR_INVALID_ARG`.
+ */
 LdfStatus ldf_mesh_geodesic(const struct LdfMesh *mesh,
                             const uint32_t *sources,
                             size_t n_sources,
                             double *out);
 
-// Geodesic distance to the nearest of `sources` by fast marching (first order, obtuse
-// corners unfolded), stopped at `radius` (`INFINITY` = the whole mesh): `out` receives
-// `ldf_mesh_vertex_count(mesh)` values, `INFINITY` where the front did not reach
-// within `radius`, NaN at left-out vertices. The accurate local distance behind the
-// geodesic balls; cheap when `radius` is small. `radius` NaN or negative:
-// `LDF_ERR_INVALID_ARG`.
+/**
+ * Geodesic distance to the nearest of `sources` by fast marching (first order, obtuse
+ * corners unfolded), stopped at `radius` (`INFINITY` = the whole mesh): `out` receives
+ * `ldf_mesh_vertex_count(mesh)` values, `INFINITY` where the front did not reach
+ * within `radius`, NaN at left-out vertices. The accurate local distance behind the
+ * geodesic balls; cheap when `radius` is small. `radius` NaN or negative:
+ * `LDF_ERR_INVALID_ARG`.
+ */
 LdfStatus ldf_mesh_geodesic_local(const struct LdfMesh *mesh,
                                   const uint32_t *sources,
                                   size_t n_sources,
                                   double radius,
                                   double *out);
 
-// Farthest point sampling: the first sample is the vertex farthest from vertex
-// `splitmix64(seed) mod n` (working order), each next one the vertex farthest from
-// those chosen (fast marching; ties to the lowest id). `out` receives `n_samples` caller
-// vertex ids, in the order chosen, none repeated. Deterministic for a seed, whatever
-// the thread count. Computes no distance fields (and caches nothing) unless the mesh
-// already holds that sampling from `ldf_mesh_fps_fields`. `n_samples` 0 or above the
-// kept vertex count: `LDF_ERR_INVALID_ARG`.
+/**
+ * Farthest point sampling: the first sample is the vertex farthest from vertex
+ * `splitmix64(seed) mod n` (working order), each next one the vertex farthest from
+ * those chosen (fast marching; ties to the lowest id). `out` receives `n_samples` caller
+ * vertex ids, in the order chosen, none repeated. Deterministic for a seed, whatever
+ * the thread count. Computes no distance fields (and caches nothing) unless the mesh
+ * already holds that sampling from `ldf_mesh_fps_fields`. `n_samples` 0 or above the
+ * kept vertex count: `LDF_ERR_INVALID_ARG`.
+ */
 LdfStatus ldf_mesh_fps(const struct LdfMesh *mesh, size_t n_samples, uint64_t seed, uint32_t *out);
 
-// Farthest point sampling as `ldf_mesh_fps`, with `params` (NULL = defaults; with
-// `n_samples == 0` the count is 400 or the kept vertex count if smaller) and optional
-// outputs: `samples` (`n_samples` caller ids), `fields` (NULL or `n_samples x
-// ldf_mesh_vertex_count(mesh)`, row `i` the heat-method distance from sample `i`, NaN at
-// left-out vertices) and `cell_areas` (NULL or `n_samples`: each sample's geodesic
-// Voronoi cell area; they sum to the kept area). The result is cached per mesh for the
-// latest `(n_samples, seed)`. Memory: `n_samples x n` floats (84 MB at 400 x 52k).
+/**
+ * Farthest point sampling as `ldf_mesh_fps`, with `params` (NULL = defaults; with
+ * `n_samples == 0` the count is 400 or the kept vertex count if smaller) and optional
+ * outputs: `samples` (`n_samples` caller ids), `fields` (NULL or `n_samples x
+ * ldf_mesh_vertex_count(mesh)`, row `i` the heat-method distance from sample `i`, NaN at
+ * left-out vertices) and `cell_areas` (NULL or `n_samples`: each sample's geodesic
+ * Voronoi cell area; they sum to the kept area). The result is cached per mesh for the
+ * latest `(n_samples, seed)`. Memory: `n_samples x n` floats (84 MB at 400 x 52k).
+ */
 LdfStatus ldf_mesh_fps_fields(const struct LdfMesh *mesh,
                               const struct LdfGeodesicParams *params,
                               uint32_t *samples,
                               double *fields,
                               double *cell_areas);
 
-// The `n_samples x n_samples` geodesic distances between the farthest point samples of
-// `params` (NULL = defaults), row-major in sample order: `(d_ij + d_ji) / 2` from the
-// samples' heat-method fields, 0 on the diagonal, exactly symmetric.
+/**
+ * The `n_samples x n_samples` geodesic distances between the farthest point samples of
+ * `params` (NULL = defaults), row-major in sample order: `(d_ij + d_ji) / 2` from the
+ * samples' heat-method fields, 0 on the diagonal, exactly symmetric.
+ */
 LdfStatus ldf_mesh_sample_distances(const struct LdfMesh *mesh,
                                     const struct LdfGeodesicParams *params,
                                     double *out);
 
-// The geodesic diameter `D` (the unit of every radius and error in LDF): the largest
-// distance in the heat-method fields of the farthest point samples of `params` (NULL =
-// defaults: 400 samples, seed 0). The second sample is the end of a double sweep, so
-// this is at least the double-sweep value; it estimates the true diameter from below,
-// up to the heat method's error (about 1-3%).
+/**
+ * The geodesic diameter `D` (the unit of every radius and error in LDF): the largest
+ * distance in the heat-method fields of the farthest point samples of `params` (NULL =
+ * defaults: 400 samples, seed 0). The second sample is the end of a double sweep, so
+ * this is at least the double-sweep value; it estimates the true diameter from below,
+ * up to the heat method's error (about 1-3%).
+ */
 LdfStatus ldf_mesh_geodesic_diameter(const struct LdfMesh *mesh,
                                      const struct LdfGeodesicParams *params,
                                      double *out);
 
-// The modified average geodesic distance of every vertex (Bu et al. 2014, §3.1): the
-// area-weighted mean geodesic distance to the rest of the shape divided by its
-// area-weighted mean over the shape, so its area-weighted mean is 1; invariant to
-// isometries and scaling. Estimated from the 400 (or fewer) farthest point samples,
-// weighted by their Voronoi areas (about 1% from the all-pairs value). `out` receives
-// `ldf_mesh_vertex_count(mesh)` values, NaN at left-out vertices.
+/**
+ * The modified average geodesic distance of every vertex (Bu et al. 2014, §3.1): the
+ * area-weighted mean geodesic distance to the rest of the shape divided by its
+ * area-weighted mean over the shape, so its area-weighted mean is 1; invariant to
+ * isometries and scaling. Estimated from the 400 (or fewer) farthest point samples,
+ * weighted by their Voronoi areas (about 1% from the all-pairs value). `out` receives
+ * `ldf_mesh_vertex_count(mesh)` values, NaN at left-out vertices.
+ */
 LdfStatus ldf_mesh_agd(const struct LdfMesh *mesh, double *out);
 
-// As `ldf_mesh_agd`, with the sampling of `params` (NULL = defaults) and its progress
-// callback.
+/**
+ * As `ldf_mesh_agd`, with the sampling of `params` (NULL = defaults) and its progress
+ * callback.
+ */
 LdfStatus ldf_mesh_agd_with_params(const struct LdfMesh *mesh,
                                    const struct LdfGeodesicParams *params,
                                    double *out);
 
-// Fills `*out` with the defaults, taken from the library's own (the Rust
-// `MatchParams::default()` and `OrientParams::default()`; each field's comment gives
-// today's value): spectral matching, and the orientation refinement's parameters
-// filled in whether or not `orient` is on. NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults, taken from the library's own (the Rust
+ * `MatchParams::default()` and `OrientParams::default()`; each field's comment gives
+ * today's value): raw matching (`LDF_MATCH_RAW`) with the orientation refinement on
+ * (`orient = 1`), no ZoomOut, and the spectral matcher's and the orientation
+ * refinement's parameters filled in whether or not they are used. NULL `out`:
+ * `LDF_ERR_NULL`. Thread-safe; writes only `*out`.
+ */
 LdfStatus ldf_match_params_default(struct LdfMatchParams *out);
 
-// Matches the feature points of `a` (first shape, the sources) to those of `b`
-// (second shape, the targets) by `params->method` (`params` NULL = the defaults),
-// refined by the orientation test when `params->orient` is 1, into a new `*out`.
-// Matches come sorted by source point. Both features must come from the same model
-// (the same content, `ldf_features_model_id`: a saved and reloaded model is the same
-// model) and be of the same kind; features of two models, even of the same width, or
-// of two kinds are refused. Cost: raw and mutual `n_a x n_b` feature distances;
-// spectral also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and
-// 4 candidates), and its power iteration. Thread-safe.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
-// "features of different models", "features of different kinds", `method`, `orient`
-// or `fill_unmatched` not one of their values, parameters outside their domains (every
-// field is checked, whichever method runs), spectral matching or the orientation test
-// on features extracted without geometry); `LDF_ERR_TOO_LARGE` (more than
-// `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
-// `*out` is written only on success.
+/**
+ * Matches the feature points of `a` (first shape, the sources) to those of `b`
+ * (second shape, the targets) by `params->method` (`params` NULL = the defaults),
+ * refined by the orientation test when `params->orient` is 1, into a new `*out`.
+ * Matches come sorted by source point. Both features must come from the same model
+ * (the same content, `ldf_features_model_id`: a saved and reloaded model is the same
+ * model) and be of the same kind; features of two models, even of the same width, or
+ * of two kinds are refused. Cost: raw and mutual `n_a x n_b` feature distances;
+ * spectral also an `L x L` affinity, `L = n_a x candidates` (20 MB at 400 points and
+ * 4 candidates), and its power iteration. Thread-safe.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, different dimensions,
+ * "features of different models", "features of different kinds", `method`, `orient`
+ * or `fill_unmatched` not one of their values, parameters outside their domains (every
+ * field is checked, whichever method runs), spectral matching or the orientation test
+ * on features extracted without geometry); `LDF_ERR_TOO_LARGE` (more than
+ * `LDF_MAX_SPECTRAL_ASSIGNMENTS` spectral assignments).
+ * `*out` is written only on success.
+ */
 LdfStatus ldf_match(const struct LdfFeatures *a,
                     const struct LdfFeatures *b,
                     const struct LdfMatchParams *params,
                     struct LdfMatches **out);
 
-// Intrinsic symmetry on one shape: pairs of feature points of `features` that are each
-// other's nearest feature among the points farther than `exclusion` (a fraction of the
-// geodesic diameter, in [0, 1); 0.08, the LGA-BoF ball radius, is the natural choice)
-// from themselves, as matches `source < target` (point indices; both vertices in the
-// same mesh's caller numbering), sorted by source, confidence against the next
-// candidate. Needs features extracted with geometry. Errors: `LDF_ERR_NULL`;
-// `LDF_ERR_INVALID_ARG` (dead handle, no geometry, `exclusion` outside [0, 1)).
-// `*out` is written only on success. Thread-safe.
+/**
+ * Intrinsic symmetry on one shape: pairs of feature points of `features` that are each
+ * other's nearest feature among the points farther than `exclusion` (a fraction of the
+ * geodesic diameter, in [0, 1); 0.08, the LGA-BoF ball radius, is the natural choice)
+ * from themselves, as matches `source < target` (point indices; both vertices in the
+ * same mesh's caller numbering), sorted by source, confidence against the next
+ * candidate. Needs features extracted with geometry. Errors: `LDF_ERR_NULL`;
+ * `LDF_ERR_INVALID_ARG` (dead handle, no geometry, `exclusion` outside [0, 1)).
+ * `*out` is written only on success. Thread-safe.
+ */
 LdfStatus ldf_symmetry(const struct LdfFeatures *features,
                        double exclusion,
                        struct LdfMatches **out);
 
-// Releases matches. NULL is a no-op; a second free is caught in the common case (what
-// is and is not detected: `LDF_ERR_INVALID_ARG`).
+/**
+ * Releases matches. NULL is a no-op; a second free is caught in the common case (what
+ * is and is not detected: `LDF_ERR_INVALID_ARG`).
+ */
 void ldf_matches_free(struct LdfMatches *matches);
 
-// The number of matches (0 for NULL or a dead handle). Thread-safe.
+/**
+ * The number of matches (0 for NULL or a dead handle). Thread-safe.
+ */
 size_t ldf_matches_count(const struct LdfMatches *matches);
 
-// Copies the matches, one entry per match in the same order in each array: the source
-// vertex (in the first mesh's caller numbering) into `source_vertices`, the target
-// vertex (the second mesh's caller numbering; for `ldf_symmetry` the same mesh) into
-// `target_vertices`, the confidence in [0, 1] into `confidence`. Any of the three may
-// be NULL (not written); each non-NULL one holds `capacity` values, which must be at
-// least `ldf_matches_count` (else `LDF_ERR_BUFFER_TOO_SMALL`, nothing written).
-// Errors: `LDF_ERR_NULL` (matches), `LDF_ERR_INVALID_ARG` (dead handle). Thread-safe.
+/**
+ * Copies the matches, one entry per match in the same order in each array: the source
+ * vertex (in the first mesh's caller numbering) into `source_vertices`, the target
+ * vertex (the second mesh's caller numbering; for `ldf_symmetry` the same mesh) into
+ * `target_vertices`, the confidence in [0, 1] into `confidence`. Any of the three may
+ * be NULL (not written); each non-NULL one holds `capacity` values, which must be at
+ * least `ldf_matches_count` (else `LDF_ERR_BUFFER_TOO_SMALL`, nothing written).
+ * Errors: `LDF_ERR_NULL` (matches), `LDF_ERR_INVALID_ARG` (dead handle). Thread-safe.
+ */
 LdfStatus ldf_matches_get(const struct LdfMatches *matches,
                           uint32_t *source_vertices,
                           uint32_t *target_vertices,
                           double *confidence,
                           size_t capacity_values);
 
-// As `ldf_matches_get`, but the point indices: row `i` of the first features (the
-// order of `ldf_features_vertices`) into `source_points`, row of the second into
-// `target_points`. Either may be NULL; each non-NULL one holds `capacity` values.
+/**
+ * As `ldf_matches_get`, but the point indices: row `i` of the first features (the
+ * order of `ldf_features_vertices`) into `source_points`, row of the second into
+ * `target_points`. Either may be NULL; each non-NULL one holds `capacity` values.
+ */
 LdfStatus ldf_matches_points(const struct LdfMatches *matches,
                              uint32_t *source_points,
                              uint32_t *target_points,
                              size_t capacity_values);
 
-// Builds a mesh from double-precision positions.
-//
-// `xyz` holds `n_vertices * 3` numbers, row-major (x0 y0 z0 x1 ...: for Eigen/libigl use
-// a `RowMajor` matrix); `triangles` holds `n_triangles * 3` 0-based vertex indices. Both
-// are copied. The mesh is validated and cleaned (see `LdfMeshReport` and the README):
-// - refused with `LDF_ERR_INVALID_MESH`: zero vertices or triangles, a NaN or infinite
-//   coordinate, a coordinate outside the accepted range (magnitude at most 1e30, and
-//   the triangles spanning at least 1e-30 along some axis: outside it areas overflow or
-//   underflow `double`; rescale such a mesh), an index `>= n_vertices`, or no usable
-//   triangle after cleaning;
-// - refused with `LDF_ERR_TOO_LARGE`: counts whose byte size overflows;
-// - dropped and reported: triangles with a repeated index or zero area, duplicates,
-//   unreferenced vertices, and every connected component but the largest by area.
-//
-// On success `*out` receives a new mesh that the caller frees with `ldf_mesh_free`.
-// On failure `*out` is left untouched. NULL `xyz`, `triangles` or `out`: `LDF_ERR_NULL`.
-// Thread-safe.
+/**
+ * Builds a mesh from double-precision positions.
+ *
+ * `xyz` holds `n_vertices * 3` numbers, row-major (x0 y0 z0 x1 ...: for Eigen/libigl use
+ * a `RowMajor` matrix); `triangles` holds `n_triangles * 3` 0-based vertex indices. Both
+ * are copied. The mesh is validated and cleaned (see `LdfMeshReport` and the README):
+ * - refused with `LDF_ERR_INVALID_MESH`: zero vertices or triangles, a NaN or infinite
+ *   coordinate, a coordinate outside the accepted range (magnitude at most 1e30, and
+ *   the triangles spanning at least 1e-30 along some axis: outside it areas overflow or
+ *   underflow `double`; rescale such a mesh), an index `>= n_vertices`, or no usable
+ *   triangle after cleaning;
+ * - refused with `LDF_ERR_TOO_LARGE`: counts whose byte size overflows;
+ * - dropped and reported: triangles with a repeated index or zero area, duplicates,
+ *   unreferenced vertices, and every connected component but the largest by area.
+ *
+ * On success `*out` receives a new mesh that the caller frees with `ldf_mesh_free`.
+ * On failure `*out` is left untouched. NULL `xyz`, `triangles` or `out`: `LDF_ERR_NULL`.
+ * Thread-safe.
+ */
 LdfStatus ldf_mesh_new(const double *xyz,
                        size_t n_vertices,
                        const uint32_t *triangles,
                        size_t n_triangles,
                        struct LdfMesh **out);
 
-// As `ldf_mesh_new`, from single-precision positions (widened to double inside; every
-// result is computed in double precision).
+/**
+ * As `ldf_mesh_new`, from single-precision positions (widened to double inside; every
+ * result is computed in double precision).
+ */
 LdfStatus ldf_mesh_new_f32(const float *xyz,
                            size_t n_vertices,
                            const uint32_t *triangles,
                            size_t n_triangles,
                            struct LdfMesh **out);
 
-// Reads a mesh file and builds a mesh from it, in the file's vertex numbering.
-//
-// `path` is a NUL-terminated UTF-8 path; the format follows the extension (`.off`,
-// `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
-// corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
-// (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
-// index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or
-// non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
-// the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
-// with `ldf_mesh_free`. Thread-safe.
+/**
+ * Reads a mesh file and builds a mesh from it, in the file's vertex numbering.
+ *
+ * `path` is a NUL-terminated UTF-8 path; the format follows the extension (`.off`,
+ * `.ply` ASCII or binary, `.obj`, case-insensitive). Polygons with more than three
+ * corners are fan-triangulated. Cannot open or read: `LDF_ERR_IO`; malformed content
+ * (truncated, wrong counts, bad syntax, faces with fewer than three corners, a face
+ * index beyond the file's vertex count): `LDF_ERR_FORMAT`; unknown extension or
+ * non-UTF-8 path: `LDF_ERR_INVALID_ARG`; then
+ * the same validation as `ldf_mesh_new`. On success `*out` receives a new mesh to free
+ * with `ldf_mesh_free`. Thread-safe.
+ */
 LdfStatus ldf_mesh_read(const char *path, struct LdfMesh **out);
 
-// Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
-// caller error, caught in the common case as `LDF_ERR_INVALID_ARG` (which says exactly
-// what is and is not detected).
+/**
+ * Frees a mesh. NULL is a no-op. Freeing a mesh twice, or using it afterwards, is a
+ * caller error, caught in the common case as `LDF_ERR_INVALID_ARG` (which says exactly
+ * what is and is not detected).
+ */
 void ldf_mesh_free(struct LdfMesh *mesh);
 
-// Vertices the caller passed when building the mesh: the length (rows) of every
-// per-vertex output. 0 for NULL. Thread-safe.
+/**
+ * Vertices the caller passed when building the mesh: the length (rows) of every
+ * per-vertex output. 0 for NULL. Thread-safe.
+ */
 size_t ldf_mesh_vertex_count(const struct LdfMesh *mesh);
 
-// Triangles the caller passed when building the mesh: the length of per-triangle
-// outputs. 0 for NULL. Thread-safe.
+/**
+ * Triangles the caller passed when building the mesh: the length of per-triangle
+ * outputs. 0 for NULL. Thread-safe.
+ */
 size_t ldf_mesh_triangle_count(const struct LdfMesh *mesh);
 
-// Copies the cleaning report into `*out`.
-//
-// Pass `report_size = sizeof(LdfMeshReport)`: the library writes the first
-// `min(report_size, its own size)` bytes, so callers built against another version
-// stay safe (zero-initialize the struct to see which fields were filled).
-// `report_size` must be a positive multiple of 8 (`LDF_ERR_INVALID_ARG`).
-// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Copies the cleaning report into `*out`.
+ *
+ * Pass `report_size = sizeof(LdfMeshReport)`: the library writes the first
+ * `min(report_size, its own size)` bytes, so callers built against another version
+ * stay safe (zero-initialize the struct to see which fields were filled).
+ * `report_size` must be a positive multiple of 8 (`LDF_ERR_INVALID_ARG`).
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_report(const struct LdfMesh *mesh,
                           struct LdfMeshReport *out,
                           size_t report_size);
 
-// Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity_bytes`
-// bytes (at least `ldf_mesh_vertex_count(mesh)`, else `LDF_ERR_BUFFER_TOO_SMALL`).
-// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes one `LDF_VERTEX_*` code per caller vertex into `out`, which holds `capacity_bytes`
+ * bytes (at least `ldf_mesh_vertex_count(mesh)`, else `LDF_ERR_BUFFER_TOO_SMALL`).
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_vertex_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
-// Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
-// `capacity_bytes` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
-// `LDF_ERR_BUFFER_TOO_SMALL`). NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes one `LDF_TRIANGLE_*` code per caller triangle into `out`, which holds
+ * `capacity_bytes` bytes (at least `ldf_mesh_triangle_count(mesh)`, else
+ * `LDF_ERR_BUFFER_TOO_SMALL`). NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_triangle_status(const struct LdfMesh *mesh, uint8_t *out, size_t capacity_bytes);
 
-// Writes the total area of the working (kept) mesh into `*out`.
-// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes the total area of the working (kept) mesh into `*out`.
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_area(const struct LdfMesh *mesh, double *out);
 
-// Writes the mean edge length of the working mesh into `*out`.
-// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes the mean edge length of the working mesh into `*out`.
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_mean_edge_length(const struct LdfMesh *mesh, double *out);
 
-// Writes the bounding box of the working mesh's vertices: `min[3]` and `max[3]`
-// (x, y, z). NULL `mesh`, `min` or `max`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes the bounding box of the working mesh's vertices: `min[3]` and `max[3]`
+ * (x, y, z). NULL `mesh`, `min` or `max`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_bounding_box(const struct LdfMesh *mesh, double *min, double *max);
 
-// Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
-// `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles.
-// NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes the area of each caller triangle into `out` (`capacity_doubles` doubles, at least
+ * `ldf_mesh_triangle_count(mesh)`); NaN for dropped triangles.
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_triangle_areas(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
-// Writes the number of stored entries of the stiffness matrix L into `*nnz`: the size
-// of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches
-// the operators on first use. NULL `mesh` or `nnz`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Writes the number of stored entries of the stiffness matrix L into `*nnz`: the size
+ * of the `col_idx` and `values` arrays of `ldf_mesh_stiffness_csr`. Builds and caches
+ * the operators on first use. NULL `mesh` or `nnz`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_stiffness_nnz(const struct LdfMesh *mesh, size_t *nnz);
 
-// Copies the cotangent stiffness matrix L in CSR form, in the caller's vertex numbering.
-//
-// L is symmetric positive semi-definite (diagonal >= 0, off-diagonal
-// `-(cot a + cot b) / 2`, rows summing to 0; the negative of libigl's `cotmatrix`),
-// `n x n` with `n = ldf_mesh_vertex_count(mesh)`; rows of left-out vertices are empty.
-// `row_ptr` receives `n + 1` offsets (`row_ptr_capacity` is its length); `col_idx` and
-// `values` receive `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within
-// each row (`capacity_entries` is their length). Either capacity too small:
-// `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
-// `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
-// convert while copying. NULL for any pointer: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Copies the cotangent stiffness matrix L in CSR form, in the caller's vertex numbering.
+ *
+ * L is symmetric positive semi-definite (diagonal >= 0, off-diagonal
+ * `-(cot a + cot b) / 2`, rows summing to 0; the negative of libigl's `cotmatrix`),
+ * `n x n` with `n = ldf_mesh_vertex_count(mesh)`; rows of left-out vertices are empty.
+ * `row_ptr` receives `n + 1` offsets (`row_ptr_capacity` is its length); `col_idx` and
+ * `values` receive `nnz = ldf_mesh_stiffness_nnz(mesh)` entries, columns ascending within
+ * each row (`capacity_entries` is their length). Either capacity too small:
+ * `LDF_ERR_BUFFER_TOO_SMALL`, nothing written. Offsets are `size_t` and columns
+ * `uint32_t` (vertex indices are 32-bit); Eigen or SciPy users with other index types
+ * convert while copying. NULL for any pointer: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
                                  size_t *row_ptr,
                                  size_t row_ptr_capacity,
@@ -1229,43 +1785,51 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
                                  double *values,
                                  size_t capacity_entries);
 
-// Copies the diagonal of the lumped (barycentric) mass matrix M, in the caller's
-// numbering: a third of the area of each incident triangle; NaN for left-out vertices.
-// `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
-// entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+/**
+ * Copies the diagonal of the lumped (barycentric) mass matrix M, in the caller's
+ * numbering: a third of the area of each incident triangle; NaN for left-out vertices.
+ * `out` holds `capacity_doubles` doubles, at least `ldf_mesh_vertex_count(mesh)`. The kept
+ * entries sum to the mesh's area. NULL `mesh` or `out`: `LDF_ERR_NULL`. Thread-safe.
+ */
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
-// Fills `*out` with the defaults: the defaults of `ldf_codebook_params_default`,
-// `ldf_dbn_params_default` and `ldf_lgabof_params_default`, 400 samples, seed 0, no
-// callback. NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults: the defaults of `ldf_codebook_params_default`,
+ * `ldf_dbn_params_default` and `ldf_lgabof_params_default`, 400 samples, seed 0, no
+ * callback. NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_model_params_default(struct LdfModelParams *out);
 
-// Trains a model on `n_meshes` meshes as the paper does (`params` NULL = defaults):
-// the codebook on every vertex of every mesh (descriptors computed and cached on the
-// meshes), `params->samples` farthest point samples per mesh and their LGA-BoFs, then
-// the network on those bags. Cost: each mesh's eigen-solve, geodesics and bags (as
-// `ldf_codebook_train` and `ldf_mesh_lgabof`), then the network's training on
-// `n_meshes x samples` rows (as `ldf_dbn_train`), which dominates with the default
-// 1000-800-400 network. Memory: the bags, `n_meshes x samples x K (K + 1) / 2` floats
-// (80 MB for 10 shapes of 400 points at K = 100). Deterministic for given seeds,
-// whatever the thread count.
-// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (no meshes, a mesh handle that is not
-// live, `samples == 0`, any parameter outside its domain, an enum value not defined,
-// fewer distinct descriptor rows than words); `LDF_ERR_NUMERICAL` (an eigen-solve
-// failed, or the network diverged: lower `dbn.learning_rate`); `LDF_ERR_TOO_LARGE`;
-// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+/**
+ * Trains a model on `n_meshes` meshes as the paper does (`params` NULL = defaults):
+ * the codebook on every vertex of every mesh (descriptors computed and cached on the
+ * meshes), `params->samples` farthest point samples per mesh and their LGA-BoFs, then
+ * the network on those bags. Cost: each mesh's eigen-solve, geodesics and bags (as
+ * `ldf_codebook_train` and `ldf_mesh_lgabof`), then the network's training on
+ * `n_meshes x samples` rows (as `ldf_dbn_train`), which dominates with the default
+ * 1000-800-400 network. Memory: the bags, `n_meshes x samples x K (K + 1) / 2` floats
+ * (80 MB for 10 shapes of 400 points at K = 100). Deterministic for given seeds,
+ * whatever the thread count.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (no meshes, a mesh handle that is not
+ * live, `samples == 0`, any parameter outside its domain, an enum value not defined,
+ * fewer distinct descriptor rows than words); `LDF_ERR_NUMERICAL` (an eigen-solve
+ * failed, or the network diverged: lower `dbn.learning_rate`); `LDF_ERR_TOO_LARGE`;
+ * `LDF_ERR_CANCELLED`. `*out` is written only on success.
+ */
 LdfStatus ldf_model_train(const struct LdfMesh *const *meshes,
                           size_t n_meshes,
                           const struct LdfModelParams *params,
                           struct LdfModel **out);
 
-// A model from a codebook and a network trained apart (both copied: free yours when
-// you like), with `samples` (>= 1) feature points per shape from `seed`, and the
-// LGA-BoF parameters `lgabof` (NULL = the defaults; its callback is not kept).
-// The network must take the codebook's bags: `ldf_dbn_input_dim(dbn) ==
-// ldf_codebook_bof_len(codebook)`, else `LDF_ERR_INVALID_ARG`. A codebook of custom
-// descriptors (`ldf_codebook_train_descriptors`) cannot extract from meshes:
-// `LDF_ERR_INVALID_ARG`. `*out` is written only on success.
+/**
+ * A model from a codebook and a network trained apart (both copied: free yours when
+ * you like), with `samples` (>= 1) feature points per shape from `seed`, and the
+ * LGA-BoF parameters `lgabof` (NULL = the defaults; its callback is not kept).
+ * The network must take the codebook's bags: `ldf_dbn_input_dim(dbn) ==
+ * ldf_codebook_bof_len(codebook)`, else `LDF_ERR_INVALID_ARG`. A codebook of custom
+ * descriptors (`ldf_codebook_train_descriptors`) cannot extract from meshes:
+ * `LDF_ERR_INVALID_ARG`. `*out` is written only on success.
+ */
 LdfStatus ldf_model_from_parts(const struct LdfCodebook *codebook,
                                const struct LdfDbn *dbn,
                                size_t samples,
@@ -1273,163 +1837,203 @@ LdfStatus ldf_model_from_parts(const struct LdfCodebook *codebook,
                                const struct LdfLgaBofParams *lgabof,
                                struct LdfModel **out);
 
-// Writes the model to `path`: one safetensors file of kind `model` (format version 2)
-// holding the codebook's tensors (`codebook.*`), the pretrained network's (`dbn.*`),
-// a fine-tuned model's encoder (`encoder.*`), and the extraction parameters and the
-// training record (mode, shapes, rounds) as metadata; atomically (a temporary sibling, then a rename).
-// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
-// Thread-safe.
+/**
+ * Writes the model to `path`: one safetensors file of kind `model` (format version 2)
+ * holding the codebook's tensors (`codebook.*`), the pretrained network's (`dbn.*`),
+ * a fine-tuned model's encoder (`encoder.*`), and the extraction parameters and the
+ * training record (mode, shapes, rounds) as metadata; atomically (a temporary sibling, then a rename).
+ * Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
+ * Thread-safe.
+ */
 LdfStatus ldf_model_save(const struct LdfModel *model,
                          const char *path);
 
-// Reads a model file written by `ldf_model_save` into a new `*out`. Errors:
-// `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated, corrupted,
-// not a libldf model file, e.g. a codebook or network file, or parts that disagree);
-// `LDF_ERR_UNSUPPORTED_VERSION` (written by a newer libldf). `*out` is written only on
-// success.
+/**
+ * Reads a model file written by `ldf_model_save` into a new `*out`. Errors:
+ * `LDF_ERR_NULL`; `LDF_ERR_IO` (cannot read); `LDF_ERR_FORMAT` (truncated, corrupted,
+ * not a libldf model file, e.g. a codebook or network file, or parts that disagree);
+ * `LDF_ERR_UNSUPPORTED_VERSION` (written by a newer libldf). `*out` is written only on
+ * success.
+ */
 LdfStatus ldf_model_load(const char *path, struct LdfModel **out);
 
-// Releases a model. NULL is a no-op; a second free is caught in the common case.
-// Features extracted with the model stay valid (they hold no reference to it).
+/**
+ * Releases a model. NULL is a no-op; a second free is caught in the common case.
+ * Features extracted with the model stay valid (they hold no reference to it).
+ */
 void ldf_model_free(struct LdfModel *model);
 
-// Values per local deep feature (`LDF_FEATURE_LDF`): the fine-tuned encoder's outputs
-// for a fine-tuned model, else the network's top layer size (0 for NULL or a handle
-// that is not a live model). Thread-safe.
+/**
+ * Values per local deep feature (`LDF_FEATURE_LDF`): the fine-tuned encoder's outputs
+ * for a fine-tuned model, else the network's top layer size (0 for NULL or a handle
+ * that is not a live model). Thread-safe.
+ */
 size_t ldf_model_feature_dim(const struct LdfModel *model);
 
-// Feature points per shape when `ldf_extract` is given none (farthest point samples;
-// fewer on a mesh with fewer kept vertices). 0 for NULL or a dead handle. Thread-safe.
+/**
+ * Feature points per shape when `ldf_extract` is given none (farthest point samples;
+ * fewer on a mesh with fewer kept vertices). 0 for NULL or a dead handle. Thread-safe.
+ */
 size_t ldf_model_samples(const struct LdfModel *model);
 
-// A copy of the model's codebook as a new `*out` (free it with `ldf_codebook_free`).
-// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+/**
+ * A copy of the model's codebook as a new `*out` (free it with `ldf_codebook_free`).
+ * Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+ */
 LdfStatus ldf_model_codebook(const struct LdfModel *model, struct LdfCodebook **out);
 
-// A copy of the model's pretrained network as a new `*out` (free it with
-// `ldf_dbn_free`); a fine-tuned model's features come from its encoder, not from this
-// network.
-// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+/**
+ * A copy of the model's pretrained network as a new `*out` (free it with
+ * `ldf_dbn_free`); a fine-tuned model's features come from its encoder, not from this
+ * network.
+ * Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
+ */
 LdfStatus ldf_model_dbn(const struct LdfModel *model, struct LdfDbn **out);
 
-// Fills `*out` with the defaults (k automatic, no progress callback).
-// NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults (k automatic, no progress callback).
+ * NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_spectrum_params_default(struct LdfSpectrumParams *out);
 
-// Fills `*out` with the SI-HKS defaults: alpha 2, tau 1..20 step 0.2, 6 frequencies,
-// analytic derivative, DC dropped, reference area 2e4, k automatic.
-// NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the SI-HKS defaults: alpha 2, tau 1..20 step 0.2, 6 frequencies,
+ * analytic derivative, DC dropped, reference area 2e4, k automatic.
+ * NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_sihks_params_default(struct LdfSihksParams *out);
 
-// As `ldf_mesh_spectrum`, with `k` and a progress/cancel callback from `params`
-// (NULL = defaults: k automatic, no callback). `eigenvalues` receives `k` values (`k`
-// as resolved: with `params->k == 0`, 100 or the kept vertex count if smaller).
+/**
+ * As `ldf_mesh_spectrum`, with `k` and a progress/cancel callback from `params`
+ * (NULL = defaults: k automatic, no callback). `eigenvalues` receives `k` values (`k`
+ * as resolved: with `params->k == 0`, 100 or the kept vertex count if smaller).
+ */
 LdfStatus ldf_mesh_spectrum_with_params(const struct LdfMesh *mesh,
                                         const struct LdfSpectrumParams *params,
                                         double *eigenvalues,
                                         double *eigenvectors);
 
-// The scale-invariant heat kernel signature of every vertex: `out` receives
-// `ldf_mesh_vertex_count(mesh) x params->frequencies` values (6 with NULL params),
-// row-major, caller numbering, NaN rows for left-out vertices. The spectrum is computed
-// once per mesh and cached. Bad parameters: `LDF_ERR_INVALID_ARG` with the reason;
-// cancelled: `LDF_ERR_CANCELLED`. Nothing is written on failure.
+/**
+ * The scale-invariant heat kernel signature of every vertex: `out` receives
+ * `ldf_mesh_vertex_count(mesh) x params->frequencies` values (6 with NULL params),
+ * row-major, caller numbering, NaN rows for left-out vertices. The spectrum is computed
+ * once per mesh and cached. Bad parameters: `LDF_ERR_INVALID_ARG` with the reason;
+ * cancelled: `LDF_ERR_CANCELLED`. Nothing is written on failure.
+ */
 LdfStatus ldf_mesh_sihks(const struct LdfMesh *mesh,
                          const struct LdfSihksParams *params,
                          double *out);
 
-// The heat kernel signature `h(x, t) = sum_k exp(-lambda_k t) phi_k(x)^2` at the
-// caller's `n_times` times (each finite and > 0, in the mesh's own units: `t` scales
-// as area): `out` receives `ldf_mesh_vertex_count(mesh) x n_times` values, row-major,
-// caller numbering, NaN rows for left-out vertices. `params`: the spectrum (NULL =
-// defaults). Evaluated in log space, so it never underflows to 0.
+/**
+ * The heat kernel signature `h(x, t) = sum_k exp(-lambda_k t) phi_k(x)^2` at the
+ * caller's `n_times` times (each finite and > 0, in the mesh's own units: `t` scales
+ * as area): `out` receives `ldf_mesh_vertex_count(mesh) x n_times` values, row-major,
+ * caller numbering, NaN rows for left-out vertices. `params`: the spectrum (NULL =
+ * defaults). Evaluated in log space, so it never underflows to 0.
+ */
 LdfStatus ldf_mesh_hks(const struct LdfMesh *mesh,
                        const double *times,
                        size_t n_times,
                        const struct LdfSpectrumParams *params,
                        double *out);
 
-// The wave kernel signature at `n_energies` log-spaced energies (Aubry et al. 2011, as
-// pyFM's scaled `auto_WKS`): `out` receives `ldf_mesh_vertex_count(mesh) x n_energies`
-// values, row-major, caller numbering, NaN rows for left-out vertices.
+/**
+ * The wave kernel signature at `n_energies` log-spaced energies (Aubry et al. 2011, as
+ * pyFM's scaled `auto_WKS`): `out` receives `ldf_mesh_vertex_count(mesh) x n_energies`
+ * values, row-major, caller numbering, NaN rows for left-out vertices.
+ */
 LdfStatus ldf_mesh_wks(const struct LdfMesh *mesh,
                        size_t n_energies,
                        const struct LdfSpectrumParams *params,
                        double *out);
 
-// Computes (once per mesh, then cached) the `k` smallest eigenpairs of
-// `L phi = lambda M phi` on the kept part of the mesh, and copies them out.
-//
-// `eigenvalues` receives `k` values, ascending, the first 0 (the constant mode).
-// `eigenvectors`, if not NULL, receives `ldf_mesh_vertex_count(mesh) x k` values,
-// row-major in the caller's vertex numbering (row `i` holds `phi_0(i) .. phi_{k-1}(i)`),
-// M-orthonormal, NaN on rows of left-out vertices; each vector's largest-magnitude
-// entry is positive. Method: shift-invert block Lanczos on a sparse Cholesky
-// factorization, with `k + max(20, k/5)` pairs computed, a search for skipped members
-// of degenerate clusters, and every returned pair's relative residual checked (<= 1e-8).
-// `k` 0 or above the kept vertex count: `LDF_ERR_INVALID_ARG`; no convergence:
-// `LDF_ERR_NUMERICAL`, nothing written. NULL `mesh` or `eigenvalues`: `LDF_ERR_NULL`.
-// Memory: about `(2 (k + margin) + 16) * n` doubles for the Lanczos basis, twice
-// `k * n` for the result, plus the Cholesky factor: about 0.9 GB at 200k vertices and
-// `k = 100`. Thread-safe; concurrent calls on
-// one mesh compute it once.
+/**
+ * Computes (once per mesh, then cached) the `k` smallest eigenpairs of
+ * `L phi = lambda M phi` on the kept part of the mesh, and copies them out.
+ *
+ * `eigenvalues` receives `k` values, ascending, the first 0 (the constant mode).
+ * `eigenvectors`, if not NULL, receives `ldf_mesh_vertex_count(mesh) x k` values,
+ * row-major in the caller's vertex numbering (row `i` holds `phi_0(i) .. phi_{k-1}(i)`),
+ * M-orthonormal, NaN on rows of left-out vertices; each vector's largest-magnitude
+ * entry is positive. Method: shift-invert block Lanczos on a sparse Cholesky
+ * factorization, with `k + max(20, k/5)` pairs computed, a search for skipped members
+ * of degenerate clusters, and every returned pair's relative residual checked (<= 1e-8).
+ * `k` 0 or above the kept vertex count: `LDF_ERR_INVALID_ARG`; no convergence:
+ * `LDF_ERR_NUMERICAL`, nothing written. NULL `mesh` or `eigenvalues`: `LDF_ERR_NULL`.
+ * Memory: about `(2 (k + margin) + 16) * n` doubles for the Lanczos basis, twice
+ * `k * n` for the result, plus the Cholesky factor: about 0.9 GB at 200k vertices and
+ * `k = 100`. Thread-safe; concurrent calls on
+ * one mesh compute it once.
+ */
 LdfStatus ldf_mesh_spectrum(const struct LdfMesh *mesh,
                             size_t k,
                             double *eigenvalues,
                             double *eigenvectors);
 
-// Copies this thread's last failure message into `buf` as a NUL-terminated string,
-// truncated to fit `len` bytes, and returns the length it needs, NUL included (so a
-// return value larger than `len` means it was truncated).
-//
-// The message is the one of the most recent call on this thread that returned a
-// failure status; successful calls leave it as it was. With no failure yet it is the
-// empty string (returns 1). `buf` may be NULL (then `len` is ignored and nothing is
-// written): call once with NULL to learn the size. Thread-safe; never fails.
+/**
+ * Copies this thread's last failure message into `buf` as a NUL-terminated string,
+ * truncated to fit `len` bytes, and returns the length it needs, NUL included (so a
+ * return value larger than `len` means it was truncated).
+ *
+ * The message is the one of the most recent call on this thread that returned a
+ * failure status; successful calls leave it as it was. With no failure yet it is the
+ * empty string (returns 1). `buf` may be NULL (then `len` is ignored and nothing is
+ * written): call once with NULL to learn the size. Thread-safe; never fails.
+ */
 size_t ldf_last_error(char *buf, size_t len);
 
-// The name of a status code as a static NUL-terminated string ("LDF_OK",
-// "LDF_ERR_NULL", ...; "LDF_ERR_UNKNOWN" for a value this library does not define).
-// Never NULL, never to be freed. Thread-safe.
+/**
+ * The name of a status code as a static NUL-terminated string ("LDF_OK",
+ * "LDF_ERR_NULL", ...; "LDF_ERR_UNKNOWN" for a value this library does not define).
+ * Never NULL, never to be freed. Thread-safe.
+ */
 const char *ldf_status_name(LdfStatus status);
 
-// Sets how many worker threads libldf uses for its parallel work: `n >= 1` threads, or
-// 0 for the default (the `RAYON_NUM_THREADS` environment variable if set, else one per
-// core). Calls already running finish on the threads they started with; later calls
-// use the new setting. Results are bitwise identical whatever the thread count.
-// `n > 1024`: `LDF_ERR_INVALID_ARG`. Thread-safe.
+/**
+ * Sets how many worker threads libldf uses for its parallel work: `n >= 1` threads, or
+ * 0 for the default (the `RAYON_NUM_THREADS` environment variable if set, else one per
+ * core). Calls already running finish on the threads they started with; later calls
+ * use the new setting. Results are bitwise identical whatever the thread count.
+ * `n > 1024`: `LDF_ERR_INVALID_ARG`. Thread-safe.
+ */
 LdfStatus ldf_set_num_threads(size_t n);
 
-// The number of worker threads libldf's parallel work runs on (starting the pool with
-// the default size if nothing has used it yet); 0 if it cannot be started.
-// Thread-safe.
+/**
+ * The number of worker threads libldf's parallel work runs on (starting the pool with
+ * the default size if nothing has used it yet); 0 if it cannot be started.
+ * Thread-safe.
+ */
 size_t ldf_num_threads(void);
 
-// Fills `*out` with the defaults (`LDF_TRAINING_UNSUPERVISED`, 1500 steps, learning
-// rate 1e-3, temperature 0.07, sigma 0.02, 128 source and 256 target points per step, a 64-output head, no
-// weight decay, seed 0; self-supervised: 2 rounds, keep 0.5, tolerance 0.05, 8
-// partners). NULL `out`: `LDF_ERR_NULL`.
+/**
+ * Fills `*out` with the defaults (`LDF_TRAINING_UNSUPERVISED`, 1500 steps, learning
+ * rate 1e-3, temperature 0.07, sigma 0.02, 128 source and 256 target points per step, a 64-output head, no
+ * weight decay, seed 0; self-supervised: 2 rounds, keep 0.5, tolerance 0.05, 8
+ * partners). NULL `out`: `LDF_ERR_NULL`.
+ */
 LdfStatus ldf_tuning_params_default(struct LdfTuningParams *out);
 
-// `ldf_model_train` followed by fine-tuning (`tuning` NULL = the defaults, which do
-// none). Supervised: `correspondences[i]` is NULL or points to one `uint32_t` per input
-// vertex of `meshes[i]` (its vertex count as passed to `ldf_mesh_new` or read from the
-// file): the vertex's template index, `UINT32_MAX` where it has none. Shared numbering
-// (poses of one body) is the identity; a template (FAUST's `corr/`) its inverse map.
-// At least two meshes need one. `groups` (NULL: all one group) gives each mesh a
-// template group: meshes of different groups are never paired (e.g. TOSCA's classes,
-// each numbered on its own). Self-supervised: `correspondences` must be NULL; `groups`
-// as above. Progress: `params->progress`, codebook 0-30%, bags 30-45%, network
-// 45-70%, fine-tuning 70-100% (unsupervised: as `ldf_model_train`). Cost: the
-// pretraining's, then `tuning->steps` steps of about `6 (points_per_step + samples)
-// x (the network's weights)` flops each (about 0.1-0.3 s with the default network on
-// two cores); self-supervised adds each round's matching. Deterministic for given
-// seeds, whatever the thread count.
-// Errors: those of `ldf_model_train`; `LDF_ERR_INVALID_ARG` (a tuning field outside
-// its domain or an undefined mode; fewer than two meshes with a correspondence; no
-// two meshes of one group sharing a template index; correspondences with another mode
-// than supervised). A correspondence array's length cannot be checked: it must hold
-// the mesh's input vertex count of values. `*out` is written only on success.
+/**
+ * `ldf_model_train` followed by fine-tuning (`tuning` NULL = the defaults, which do
+ * none). Supervised: `correspondences[i]` is NULL or points to one `uint32_t` per input
+ * vertex of `meshes[i]` (its vertex count as passed to `ldf_mesh_new` or read from the
+ * file): the vertex's template index, `UINT32_MAX` where it has none. Shared numbering
+ * (poses of one body) is the identity; a template (FAUST's `corr/`) its inverse map.
+ * At least two meshes need one. `groups` (NULL: all one group) gives each mesh a
+ * template group: meshes of different groups are never paired (e.g. TOSCA's classes,
+ * each numbered on its own). Self-supervised: `correspondences` must be NULL; `groups`
+ * as above. Progress: `params->progress`, codebook 0-30%, bags 30-45%, network
+ * 45-70%, fine-tuning 70-100% (unsupervised: as `ldf_model_train`). Cost: the
+ * pretraining's, then `tuning->steps` steps of about `6 (points_per_step + samples)
+ * x (the network's weights)` flops each (about 0.1-0.3 s with the default network on
+ * two cores); self-supervised adds each round's matching. Deterministic for given
+ * seeds, whatever the thread count.
+ * Errors: those of `ldf_model_train`; `LDF_ERR_INVALID_ARG` (a tuning field outside
+ * its domain or an undefined mode; fewer than two meshes with a correspondence; no
+ * two meshes of one group sharing a template index; correspondences with another mode
+ * than supervised). A correspondence array's length cannot be checked: it must hold
+ * the mesh's input vertex count of values. `*out` is written only on success.
+ */
 LdfStatus ldf_model_train_tuned(const struct LdfMesh *const *meshes,
                                 size_t n_meshes,
                                 const struct LdfModelParams *params,
@@ -1438,14 +2042,16 @@ LdfStatus ldf_model_train_tuned(const struct LdfMesh *const *meshes,
                                 const uint32_t *groups,
                                 struct LdfModel **out);
 
-// A new `*out`: `model` with its pretrained network fine-tuned on `meshes` (the
-// codebook and extraction parameters kept; a fine-tuned model is tuned again from its
-// pretrained network). `correspondences` and `groups` as for `ldf_model_train_tuned`;
-// `tuning` NULL = the defaults (unsupervised: a copy of the pretrained model).
-// `progress` (NULL = none) is called with the fraction done from a libldf worker
-// thread; nonzero cancels (`LDF_ERR_CANCELLED`, nothing made). Errors as
-// `ldf_model_train_tuned`'s, and `LDF_ERR_INVALID_ARG` for a model that is not live.
-// `model` is not changed; several threads may fine-tune one model at once.
+/**
+ * A new `*out`: `model` with its pretrained network fine-tuned on `meshes` (the
+ * codebook and extraction parameters kept; a fine-tuned model is tuned again from its
+ * pretrained network). `correspondences` and `groups` as for `ldf_model_train_tuned`;
+ * `tuning` NULL = the defaults (unsupervised: a copy of the pretrained model).
+ * `progress` (NULL = none) is called with the fraction done from a libldf worker
+ * thread; nonzero cancels (`LDF_ERR_CANCELLED`, nothing made). Errors as
+ * `ldf_model_train_tuned`'s, and `LDF_ERR_INVALID_ARG` for a model that is not live.
+ * `model` is not changed; several threads may fine-tune one model at once.
+ */
 LdfStatus ldf_model_fine_tune(const struct LdfModel *model,
                               const struct LdfMesh *const *meshes,
                               size_t n_meshes,
@@ -1456,26 +2062,34 @@ LdfStatus ldf_model_fine_tune(const struct LdfModel *model,
                               void *user_data,
                               struct LdfModel **out);
 
-// How the model's network was trained, as its file records it: the mode
-// (`LDF_TRAINING_*`), the training shapes and the rounds of fine-tuning (0 and 0
-// when unsupervised). Any out-pointer may be NULL. A file written before fine-tuning
-// existed reads as unsupervised. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a
-// live model). Thread-safe.
+/**
+ * How the model's network was trained, as its file records it: the mode
+ * (`LDF_TRAINING_*`), the training shapes and the rounds of fine-tuning (0 and 0
+ * when unsupervised). Any out-pointer may be NULL. A file written before fine-tuning
+ * existed reads as unsupervised. Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a
+ * live model). Thread-safe.
+ */
 LdfStatus ldf_model_training(const struct LdfModel *model,
                              int32_t *mode,
                              size_t *shapes,
                              size_t *rounds);
 
-// The library version as `major * 10000 + minor * 100 + patch` (compare with
-// `LDF_VERSION_NUMBER` from the header you compiled against). Thread-safe.
+/**
+ * The library version as `major * 10000 + minor * 100 + patch` (compare with
+ * `LDF_VERSION_NUMBER` from the header you compiled against). Thread-safe.
+ */
 uint32_t ldf_version(void);
 
-// The library version as a static NUL-terminated string such as "0.1.0".
-// Never NULL, never to be freed. Thread-safe.
+/**
+ * The library version as a static NUL-terminated string such as "0.1.0".
+ * Never NULL, never to be freed. Thread-safe.
+ */
 const char *ldf_version_string(void);
 
-// The C ABI major version: the `N` of the shared library's SONAME `libldf.so.N`
-// (compare with `LDF_ABI_VERSION`). It changes only when the ABI breaks. Thread-safe.
+/**
+ * The C ABI major version: the `N` of the shared library's SONAME `libldf.so.N`
+ * (compare with `LDF_ABI_VERSION`). It changes only when the ABI breaks. Thread-safe.
+ */
 uint32_t ldf_abi_version(void);
 
 #ifdef __cplusplus

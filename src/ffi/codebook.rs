@@ -69,6 +69,8 @@ pub struct LdfCodebookParams {
     /// 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
     /// from it).
     pub agd_samples: usize,
+    /// The seed of the AGD estimate's farthest point samples (see `agd_samples`).
+    /// Default 0.
     pub agd_seed: u64,
     /// `LDF_CLUSTER_IMWK` (default) or `LDF_CLUSTER_KMEANS_PP`.
     pub method: i32,
@@ -106,6 +108,7 @@ pub struct LdfLgaBofParams {
     /// Called while the mesh's descriptor is computed (NULL = no reports); return
     /// nonzero to cancel.
     pub progress: LdfProgressFn,
+    /// Passed back to `progress` unchanged.
     pub progress_user_data: *mut c_void,
 }
 

@@ -11,14 +11,15 @@ use crate::matching::{
 };
 
 /// Matching: each point of the first shape to its nearest feature on the second
-/// (confidence: how much nearer than the second nearest). Features alone.
+/// (confidence: how much nearer than the second nearest). Features alone. The default
+/// (`ldf_match_params_default`), with the orientation refinement on.
 pub const LDF_MATCH_RAW: i32 = 0;
 /// Matching: the raw matches that are also each other's nearest feature (a subset).
 /// Features alone.
 pub const LDF_MATCH_MUTUAL: i32 = 1;
 /// Matching: spectral matching (Leordeanu & Hebert) of the nearest candidates in feature
 /// space by geodesic consistency, one-to-one (confidence: the assignment's eigenvector
-/// entry over the largest). Needs geometry. The default.
+/// entry over the largest). Needs geometry.
 pub const LDF_MATCH_SPECTRAL: i32 = 2;
 
 /// The most candidate assignments spectral matching takes (points of the first shape x
@@ -290,8 +291,10 @@ pub(super) fn need_geometry(f: &LdfFeatures, name: &str, what: &str) -> Result<(
 
 /// Fills `*out` with the defaults, taken from the library's own (the Rust
 /// `MatchParams::default()` and `OrientParams::default()`; each field's comment gives
-/// today's value): spectral matching, and the orientation refinement's parameters
-/// filled in whether or not `orient` is on. NULL `out`: `LDF_ERR_NULL`.
+/// today's value): raw matching (`LDF_MATCH_RAW`) with the orientation refinement on
+/// (`orient = 1`), no ZoomOut, and the spectral matcher's and the orientation
+/// refinement's parameters filled in whether or not they are used. NULL `out`:
+/// `LDF_ERR_NULL`. Thread-safe; writes only `*out`.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_match_params_default(out: *mut LdfMatchParams) -> LdfStatus {
     guard_here(|| {
