@@ -35,8 +35,11 @@ const KEY_CHECKSUM: &str = "checksum";
 /// One tensor's values, row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TensorData {
+    /// Single-precision floats.
     F32(Vec<f32>),
+    /// Double-precision floats.
     F64(Vec<f64>),
+    /// 32-bit unsigned integers.
     U32(Vec<u32>),
 }
 
@@ -106,6 +109,8 @@ pub struct TensorFile {
 }
 
 impl TensorFile {
+    /// An empty file of `kind` (what it holds: "model", "codebook", ...) at format
+    /// `version`.
     pub fn new(kind: &str, version: u32) -> TensorFile {
         TensorFile {
             kind: kind.to_string(),
@@ -115,6 +120,7 @@ impl TensorFile {
         }
     }
 
+    /// What the file holds, as its metadata names it.
     pub fn kind(&self) -> &str {
         &self.kind
     }
@@ -134,6 +140,7 @@ impl TensorFile {
         self.meta.insert(key.to_string(), value.to_string());
     }
 
+    /// The metadata value of `key`; a format error when missing.
     pub fn meta(&self, key: &str) -> Result<&str> {
         self.meta
             .get(key)
@@ -141,6 +148,7 @@ impl TensorFile {
             .ok_or_else(|| Error::Format(format!("{} file: metadata '{key}' missing", self.kind)))
     }
 
+    /// The metadata value of `key`, parsed; a format error when missing or unparsable.
     pub fn meta_parse<T: FromStr>(&self, key: &str) -> Result<T> {
         let text = self.meta(key)?;
         text.parse().map_err(|_| {
@@ -173,6 +181,7 @@ impl TensorFile {
             .ok_or_else(|| Error::Format(format!("{} file: tensor '{name}' missing", self.kind)))
     }
 
+    /// The shape of tensor `name`; a format error when missing.
     pub fn shape(&self, name: &str) -> Result<&[usize]> {
         Ok(&self.get(name)?.shape)
     }
@@ -201,6 +210,8 @@ impl TensorFile {
         }
     }
 
+    /// The values of the `f64` tensor `name`, refused (a format error) unless it has that
+    /// type and `shape`.
     pub fn f64(&self, name: &str, shape: &[usize]) -> Result<&[f64]> {
         let t = self.get(name)?;
         self.check_shape(name, t, shape)?;
@@ -210,6 +221,8 @@ impl TensorFile {
         }
     }
 
+    /// The values of the `u32` tensor `name`, refused (a format error) unless it has that
+    /// type and `shape`.
     pub fn u32(&self, name: &str, shape: &[usize]) -> Result<&[u32]> {
         let t = self.get(name)?;
         self.check_shape(name, t, shape)?;

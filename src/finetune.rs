@@ -41,6 +41,7 @@ pub enum TrainingMode {
 }
 
 impl TrainingMode {
+    /// The mode's name in model files and on command lines.
     pub fn name(self) -> &'static str {
         match self {
             TrainingMode::Unsupervised => "unsupervised",
@@ -49,6 +50,7 @@ impl TrainingMode {
         }
     }
 
+    /// The mode of a [`TrainingMode::name`]; `None` for an unknown name.
     pub fn from_name(s: &str) -> Option<TrainingMode> {
         [
             TrainingMode::Unsupervised,
@@ -90,8 +92,11 @@ impl Default for SelfParams {
 /// The fine-tuning part of [`crate::model::ModelParams`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct TuningParams {
+    /// Unsupervised (the stack alone), supervised or self-supervised fine-tuning.
     pub mode: TrainingMode,
+    /// The fine-tuning steps themselves (both fine-tuned modes).
     pub tune: TuneParams,
+    /// The rounds of matching and tuning of the self-supervised mode.
     pub self_supervised: SelfParams,
 }
 
@@ -109,6 +114,7 @@ impl Default for TuningParams {
 pub const MAX_SELF_ROUNDS: usize = 16;
 
 impl TuningParams {
+    /// Refuses out-of-range parameters with an invalid-argument error that names them.
     pub fn validate(&self) -> Result<()> {
         if self.mode == TrainingMode::Unsupervised {
             return Ok(());
@@ -143,7 +149,10 @@ impl TuningParams {
 /// template group (empty: all one group). Meshes of different groups are never paired.
 #[derive(Clone, Debug, Default)]
 pub struct Supervision<'a> {
+    /// Per training mesh, each vertex's corresponding vertex on the group's template
+    /// (`None`: unknown; the mesh then takes no part in supervised pairs).
     pub correspondences: Vec<Option<&'a [u32]>>,
+    /// Per training mesh, its template group (empty: all one group).
     pub groups: Vec<u32>,
 }
 
@@ -151,6 +160,7 @@ pub struct Supervision<'a> {
 pub(crate) struct ShapePoints {
     /// `k x cols` LGA-BoFs.
     pub bags: Vec<f32>,
+    /// The points' geometry (distances, diameter, positions, normals).
     pub geometry: PointGeometry,
     /// Per feature point, its template index (supervised; `u32::MAX`: none).
     pub template_of_point: Vec<u32>,
@@ -350,7 +360,9 @@ fn point_set<'a>(s: &'a ShapePoints, features: &'a [f32], dim: usize) -> PointSe
 
 /// What [`fine_tune`] made.
 pub(crate) struct Tuned {
+    /// The fine-tuned encoder.
     pub encoder: Encoder,
+    /// Rounds of fine-tuning run.
     pub rounds: usize,
     /// Ordered pairs with at least one correspondence (the last round's).
     pub pairs: usize,

@@ -22,6 +22,7 @@ use crate::lgabof::{bof_len, BofWeighting, LgaBofParams};
 use crate::progress::{NoProgress, Progress, Span, Tracker};
 use crate::Mesh;
 
+/// The kind a model file names in its metadata ([`crate::container::TensorFile::kind`]).
 pub const MODEL_KIND: &str = "model";
 /// The model format this build writes and the newest it reads. Version 2 added the
 /// training record and the fine-tuned encoder; version 1 files load as unsupervised.
@@ -30,6 +31,7 @@ pub const MODEL_FORMAT_VERSION: u32 = 2;
 /// How a model's network was trained, as its file records it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingRecord {
+    /// Unsupervised, supervised or self-supervised.
     pub mode: TrainingMode,
     /// Training shapes (meshes) of the fine-tuning; 0 when unsupervised or unknown.
     pub shapes: usize,
@@ -70,13 +72,16 @@ impl Default for TrainingRecord {
 /// How [`Model::train`] works.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelParams {
+    /// The codebook's training: descriptors, scaling, clustering.
     pub codebook: CodebookParams,
+    /// The network's training on the training shapes' LGA-BoFs.
     pub dbn: DbnParams,
     /// Feature points per shape (farthest point samples). Default 400.
     pub samples: usize,
     /// Their seed. Default 0 (the sampling the AGD and diameter also use, so it is
     /// computed once per mesh).
     pub seed: u64,
+    /// How the LGA-BoF of each feature point is built (its radius and nodes).
     pub lgabof: LgaBofParams,
     /// Fine-tuning after the pretraining. Default: none (`TrainingMode::Unsupervised`).
     pub tuning: TuningParams,
@@ -98,15 +103,21 @@ impl Default for ModelParams {
 /// A codebook and a network that runs on its bags.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
+    /// The scaling and the words the bags are built on.
     pub codebook: Codebook,
     /// The pretrained network (the paper's LDF is its output).
     pub dbn: Dbn,
     /// The fine-tuned encoder, when the model was fine-tuned: it, not `dbn`, then makes
     /// the model's local deep features.
     pub encoder: Option<Encoder>,
+    /// How the network was trained (as the model's file records it).
     pub training: TrainingRecord,
+    /// Feature points per shape (farthest point samples) extraction takes by default.
     pub samples: usize,
+    /// Their seed.
     pub seed: u64,
+    /// The LGA-BoF parameters the model's network was trained on (extraction uses the
+    /// same).
     pub lgabof: LgaBofParams,
     /// The content hash ([`Model::id`]), set by every constructor (`with_id`).
     id: crate::identity::Identity,
@@ -344,6 +355,7 @@ impl Model {
         .with_id())
     }
 
+    /// The model as a file: named tensors and metadata ([`crate::container`]).
     pub fn to_file(&self) -> TensorFile {
         let mut f = TensorFile::new(MODEL_KIND, MODEL_FORMAT_VERSION);
         f.insert_prefixed("codebook.", &self.codebook.to_file());
@@ -482,6 +494,8 @@ impl Model {
         Ok((record, Some(encoder)))
     }
 
+    /// The model a file holds; a format error for a file of another kind, a future version,
+    /// or inconsistent tensors.
     pub fn from_file(f: &TensorFile) -> Result<Model> {
         let codebook = Codebook::from_file(&f.extract_prefixed(
             "codebook.",
@@ -523,10 +537,13 @@ impl Model {
         Ok(model.with_id())
     }
 
+    /// Writes the model file ([`Model::to_file`]) to `path`.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         self.to_file().save(path.as_ref())
     }
 
+    /// Reads a model file written by [`Model::save`] (refusing a truncated, corrupted or
+    /// future file).
     pub fn load(path: impl AsRef<Path>) -> Result<Model> {
         Model::from_file(&TensorFile::load(
             path.as_ref(),
@@ -535,6 +552,7 @@ impl Model {
         )?)
     }
 
+    /// As [`Model::load`], from the bytes of a model file.
     pub fn from_bytes(bytes: &[u8]) -> Result<Model> {
         Model::from_file(&TensorFile::from_bytes(
             bytes,

@@ -14,9 +14,10 @@ use std::sync::Mutex;
 use crate::error::{Error, Result};
 
 /// A sink for progress reports. `report` returns `true` to go on, `false` to cancel.
-/// Called at most once per [`Tracker::MIN_STEP`] of progress, from one thread at a
+/// Called at most once per `Tracker::MIN_STEP` (1e-3) of progress, from one thread at a
 /// time, but not necessarily from the thread that started the computation.
 pub trait Progress: Sync {
+    /// The fraction done, in `[0, 1]`; `false` asks to stop.
     fn report(&self, fraction: f64) -> bool;
 }
 
@@ -49,6 +50,7 @@ impl<'a> Tracker<'a> {
     /// Reports closer together than this are dropped (1000 calls at most per run).
     pub(crate) const MIN_STEP: f64 = 1e-3;
 
+    /// A tracker that reports to `sink`.
     pub fn new(sink: &'a dyn Progress) -> Tracker<'a> {
         Tracker {
             sink,
@@ -81,6 +83,7 @@ impl<'a> Tracker<'a> {
         go_on
     }
 
+    /// Whether the sink has asked to stop.
     pub fn is_cancelled(&self) -> bool {
         self.cancelled.load(Ordering::Relaxed)
     }
@@ -114,6 +117,8 @@ pub struct Span<'a, 'b> {
 }
 
 impl<'a, 'b> Span<'a, 'b> {
+    /// The part `[start, start + span)` of `outer`'s run: a fraction `f` of the span
+    /// reports `start + f * span`.
     pub fn new(outer: &'a Tracker<'b>, start: f64, span: f64) -> Span<'a, 'b> {
         Span { outer, start, span }
     }

@@ -135,9 +135,14 @@ fn unit(p: [f64; 3]) -> [f64; 3] {
 /// height and its width along the tube.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TubeBump {
+    /// Where along the tube, from 0 (one end) to 4 (the other).
     pub along: f64,
+    /// Where around the tube, in radians (0 away from the bend plane's centre, pi/2
+    /// along +y).
     pub around: f64,
+    /// Its height, relative to the tube's radius.
     pub height: f64,
+    /// Its width along the tube (the Gaussian's scale, in the units of `along`).
     pub width: f64,
 }
 

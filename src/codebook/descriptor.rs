@@ -46,6 +46,8 @@ impl DescriptorKind {
         }
     }
 
+    /// The kind of a [`DescriptorKind::name`] (`dim`: the width of a custom descriptor);
+    /// `None` for an unknown name.
     pub fn from_name(name: &str, dim: usize) -> Option<DescriptorKind> {
         Some(match name {
             "sihks+agd" => DescriptorKind::SihksAgd,
@@ -61,16 +63,19 @@ impl DescriptorKind {
 /// Everything needed to compute the descriptor the same way on every mesh.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DescriptorParams {
+    /// Which descriptor. Default SI-HKS + AGD (the paper's).
     pub kind: DescriptorKind,
     /// Eigenpairs of the spectrum (at most the mesh's vertex count), `2 ..=`
     /// [`MAX_SPECTRUM_K`]. Default 100.
     pub spectrum_k: usize,
+    /// The SI-HKS parameters (SI-HKS kinds).
     pub sihks: SihksParams,
     /// WKS energies. Default 6, as many as SI-HKS frequencies.
     pub wks_energies: usize,
     /// Farthest point samples of the AGD estimate, `1 ..=` [`MAX_AGD_SAMPLES`], and their
     /// seed (the mesh caches that sampling, which later stages reuse). Default 400 and 0.
     pub agd_samples: usize,
+    /// The seed of the AGD estimate's samples.
     pub agd_seed: u64,
 }
 

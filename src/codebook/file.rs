@@ -22,6 +22,7 @@ use crate::container::{TensorData, TensorFile};
 use crate::error::{Error, Result};
 use crate::spectrum::signatures::{SihksDerivative, SihksParams};
 
+/// The kind a codebook file names in its metadata.
 pub const KIND: &str = "codebook";
 /// The codebook format this build writes and the newest it reads.
 pub const CODEBOOK_FORMAT_VERSION: u32 = 1;
@@ -34,6 +35,7 @@ fn derivative_name(d: SihksDerivative) -> &'static str {
 }
 
 impl Codebook {
+    /// The codebook as a file: named tensors and metadata ([`crate::container`]).
     pub fn to_file(&self) -> TensorFile {
         let (k, dim) = (self.size(), self.dim());
         let mut f = TensorFile::new(KIND, CODEBOOK_FORMAT_VERSION);

@@ -230,8 +230,11 @@ pub(crate) fn weights_from_dispersion(
 /// One anomalous cluster of the iMWK initialisation: its centre, its weights and how
 /// many points (of the initialisation's set) it took.
 pub(crate) struct Anomalous {
+    /// The cluster's centre.
     pub centre: Vec<f64>,
+    /// Its feature weights (summing to 1).
     pub weights: Vec<f64>,
+    /// How many points it took.
     pub size: usize,
 }
 

@@ -1,7 +1,7 @@
 //! Geometric words: the per-vertex low-level descriptor ([`descriptor`]), its scaling to
 //! `[-1, 1]` fitted on the training shapes ([`scaling`]), the vocabulary by Minkowski
 //! weighted k-means ([`kmeans`]), the soft quantization `theta` ([`quantize`]), and the
-//! trained [`Codebook`] that holds them all ([`train`]) with its file format ([`file`]).
+//! trained [`Codebook`] that holds them all ([`train`]) with its file format ([`mod@file`]).
 
 pub mod descriptor;
 pub mod file;
@@ -9,6 +9,9 @@ pub mod kmeans;
 mod minkowski;
 pub mod quantize;
 pub mod scaling;
+// TODO(issue 26): document the public items of train.rs (being changed on another
+// branch; the lint then applies here too).
+#[allow(missing_docs)]
 pub mod train;
 
 pub use train::{Codebook, CodebookParams};

@@ -7,7 +7,9 @@ use crate::error::{Error, Result};
 /// Per dimension, the training minimum and maximum.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scaling {
+    /// Per dimension, the training minimum.
     pub min: Vec<f64>,
+    /// Per dimension, the training maximum.
     pub max: Vec<f64>,
 }
 
@@ -49,6 +51,7 @@ impl Scaling {
         Ok(Scaling { min, max })
     }
 
+    /// The number of dimensions.
     pub fn dim(&self) -> usize {
         self.min.len()
     }

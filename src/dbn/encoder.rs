@@ -3,7 +3,7 @@
 //! output row scaled to unit length), with the backward pass that fine-tuning needs.
 //!
 //! Every product is faer's single-threaded GEMM on fixed blocks of the output, the
-//! blocks in parallel ([`par_gemm`]): the blocks, not the threads, decide the
+//! blocks in parallel (`par_gemm`): the blocks, not the threads, decide the
 //! arithmetic, so a forward or backward pass gives the same bits on any pool.
 
 use faer::{Accum, MatMut, MatRef};
@@ -16,24 +16,33 @@ use crate::error::{try_zeroed, Error, Result};
 /// What a layer applies to `x W + b`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Activation {
+    /// The logistic function `1 / (1 + e^-z)` (the RBMs' hidden units).
     Sigmoid,
+    /// The identity.
     Linear,
 }
 
 /// One fully connected layer: `y = f(x W + b)`, `W` `n_in x n_out` row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dense {
+    /// Inputs.
     pub n_in: usize,
+    /// Outputs.
     pub n_out: usize,
+    /// `W`, `n_in x n_out` row-major.
     pub weights: Vec<f32>,
+    /// `b`, `n_out` values.
     pub bias: Vec<f32>,
+    /// What the layer applies to `x W + b`.
     pub activation: Activation,
 }
 
 /// The encoder: layers bottom up, and whether each output row is scaled to unit length.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Encoder {
+    /// The layers, bottom up.
     pub layers: Vec<Dense>,
+    /// Whether each output row is scaled to unit length.
     pub normalize: bool,
 }
 
@@ -200,10 +209,12 @@ impl Encoder {
         Ok(Encoder { layers, normalize })
     }
 
+    /// The width of an input row.
     pub fn input_dim(&self) -> usize {
         self.layers[0].n_in
     }
 
+    /// The width of an output row.
     pub fn output_dim(&self) -> usize {
         self.layers[self.layers.len() - 1].n_out
     }
@@ -268,11 +279,14 @@ pub struct Workspace {
 
 /// Gradients of every layer's weights and biases, in the layers' layouts.
 pub struct Gradients {
+    /// Per layer, the gradient of its weights (the layer's layout).
     pub weights: Vec<Vec<f32>>,
+    /// Per layer, the gradient of its bias.
     pub bias: Vec<Vec<f32>>,
 }
 
 impl Gradients {
+    /// Zero gradients in `e`'s layouts; an error when they cannot be allocated.
     pub fn zeros_like(e: &Encoder) -> Result<Gradients> {
         Ok(Gradients {
             weights: e
@@ -286,6 +300,8 @@ impl Gradients {
 }
 
 impl Workspace {
+    /// Buffers for `e`'s passes over batches of at most `max_rows` rows; an error when they
+    /// cannot be allocated.
     pub fn new(e: &Encoder, max_rows: usize) -> Result<Workspace> {
         let mut acts = vec![try_zeroed(max_rows * e.input_dim(), "the batch")?];
         for d in &e.layers {

@@ -178,10 +178,12 @@ impl Dbn {
         })
     }
 
+    /// The network as the bytes of its file.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         self.to_file().to_bytes()
     }
 
+    /// The network of a file's bytes (refusing a truncated, corrupted or future file).
     pub fn from_bytes(bytes: &[u8]) -> Result<Dbn> {
         Dbn::from_file(&TensorFile::from_bytes(bytes, KIND, DBN_FORMAT_VERSION)?)
     }

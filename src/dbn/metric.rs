@@ -76,9 +76,11 @@ impl Default for TuneParams {
 
 /// The most steps and head outputs [`TuneParams::validate`] accepts.
 pub const MAX_TUNE_STEPS: usize = 1_000_000;
+/// The most outputs of the head [`TuneParams::validate`] accepts.
 pub const MAX_HEAD: usize = 4096;
 
 impl TuneParams {
+    /// Refuses out-of-range parameters with an invalid-argument error that names them.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::InvalidArgument(m));
         if self.steps == 0 || self.steps > MAX_TUNE_STEPS {
@@ -136,17 +138,22 @@ impl TuneShape<'_> {
 /// the points of `b` (`u32::MAX`: none).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TunePair {
+    /// The first shape (index into the shapes).
     pub a: usize,
+    /// The second shape.
     pub b: usize,
+    /// Per point of `a`, its corresponding point of `b` (`u32::MAX`: none).
     pub target: Vec<u32>,
 }
 
 /// What fine-tuning did: the mean loss of each block of [`LOSS_BLOCK`] steps.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TuneTrace {
+    /// Per block of [`LOSS_BLOCK`] steps, the mean loss.
     pub losses: Vec<f64>,
 }
 
+/// Steps per block of [`TuneTrace::losses`].
 pub const LOSS_BLOCK: usize = 50;
 
 /// Adam's moment estimates, one pair of buffers per parameter array.

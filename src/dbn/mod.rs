@@ -5,7 +5,7 @@
 //!
 //! * [`Dbn::train`] trains the stack on a row-major `n_rows x n_cols` `f32` matrix;
 //!   [`Dbn::forward`] runs it; [`Dbn::save`] / [`Dbn::load`] keep it in libldf's
-//!   versioned container (kind `dbn`, see [`file`]).
+//!   versioned container (kind `dbn`, see [`mod@file`]).
 //! * Training is GEMM-bound: per mini-batch of `b` rows and a `v -> h` layer, three
 //!   products of `2 b v h` flops (`v0 W`, `h W'`, `v1 W`) and one of `4 b v h` (the
 //!   weight gradient, stacked), each a single-threaded faer GEMM per fixed output
@@ -115,6 +115,7 @@ impl Default for DbnParams {
 pub struct EpochReport {
     /// The layer being trained, 0-based from the bottom.
     pub layer: usize,
+    /// The layers of the stack.
     pub n_layers: usize,
     /// The epoch just finished, 1-based.
     pub epoch: usize,
@@ -136,9 +137,11 @@ pub struct EpochReport {
 /// training, which then returns [`Error::Cancelled`] and no network. Both default to
 /// "go on".
 pub trait DbnObserver: Sync {
+    /// The fraction of the training done; `false` cancels.
     fn progress(&self, _fraction: f64) -> bool {
         true
     }
+    /// A layer's epoch just finished; `false` cancels.
     fn epoch(&self, _report: &EpochReport) -> bool {
         true
     }
@@ -472,6 +475,7 @@ impl Dbn {
         self.layers[self.layers.len() - 1].n_hidden()
     }
 
+    /// The trained RBMs, bottom up.
     pub fn layers(&self) -> &[Rbm] {
         &self.layers
     }

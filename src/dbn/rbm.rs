@@ -87,8 +87,11 @@ pub struct Rbm {
 /// The hyper-parameters of one CD update.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CdHyper {
+    /// The step size.
     pub learning_rate: f32,
+    /// The share of the previous increment added to this one.
     pub momentum: f32,
+    /// L2 decay of the weights per step.
     pub weight_decay: f32,
     /// Gibbs steps of the negative phase (CD-k), >= 1.
     pub cd_k: usize,
@@ -175,10 +178,12 @@ impl CdState {
         &self.inc_w
     }
 
+    /// The last update's increment of the visible biases (the momentum's memory).
     pub fn visible_bias_increment(&self) -> &[f32] {
         &self.inc_a
     }
 
+    /// The last update's increment of the hidden biases.
     pub fn hidden_bias_increment(&self) -> &[f32] {
         &self.inc_c
     }
@@ -271,14 +276,17 @@ impl Rbm {
         })
     }
 
+    /// Visible units.
     pub fn n_visible(&self) -> usize {
         self.n_visible
     }
 
+    /// Hidden units.
     pub fn n_hidden(&self) -> usize {
         self.n_hidden
     }
 
+    /// Bernoulli or Gaussian visible units.
     pub fn visible_units(&self) -> VisibleUnits {
         self.visible
     }
@@ -288,10 +296,12 @@ impl Rbm {
         &self.weights
     }
 
+    /// The visible biases.
     pub fn visible_bias(&self) -> &[f32] {
         &self.visible_bias
     }
 
+    /// The hidden biases.
     pub fn hidden_bias(&self) -> &[f32] {
         &self.hidden_bias
     }

@@ -197,7 +197,9 @@ pub fn farthest_point_sampling(
 /// A geodesic diameter estimate and the pair of vertices that realizes it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diameter {
+    /// The estimate: the geodesic distance between `endpoints`.
     pub value: f64,
+    /// The two vertices (working ids) that realize it.
     pub endpoints: [u32; 2],
 }
 

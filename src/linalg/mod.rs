@@ -1,5 +1,5 @@
 //! Shared linear algebra kernels: the sparse Cholesky, the sequential dense product, and
-//! the thin products of the eigensolver's Gram–Schmidt ([`thin`]), and the zeroed,
+//! the thin products of the eigensolver's Gram–Schmidt (`thin`), and the zeroed,
 //! huge-page-advised allocation of their large buffers (`pages`).
 
 pub mod cholesky;

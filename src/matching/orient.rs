@@ -54,6 +54,7 @@ impl Default for OrientParams {
 }
 
 impl OrientParams {
+    /// Refuses out-of-range parameters with an invalid-argument error that names them.
     pub fn validate(&self) -> Result<()> {
         let fraction = |x: f64| x.is_finite() && x > 0.0 && x <= 1.0;
         if !fraction(self.radius) || !fraction(self.sigma) {
@@ -137,7 +138,7 @@ fn turn(s: &PointSet, i: usize, j: usize, k: usize) -> f64 {
 /// Every point of `a` matched again by geodesic consistency with the orientation
 /// consistent matches of `matches` (see the module). Confidence: `1 - second / best`
 /// of the consistency scores. Of the input and each round's map, the one of best
-/// [`quality`] is returned: with too few anchors, or when re-matching only makes
+/// `quality` is returned: with too few anchors, or when re-matching only makes
 /// things worse, that is the input unchanged.
 pub fn refine(
     a: &PointSet,
@@ -238,7 +239,7 @@ pub fn refine(
 /// the orientation-consistent ones. A mirrored or scrambled map scores low; [`refine`]
 /// returns the best-scoring of its input and its rounds, so it never makes a map worse
 /// by this measure.
-/// [`quality`] of `matches` with their orientation scores computed here.
+/// `quality` of `matches` with their orientation scores computed here.
 pub fn map_quality(a: &PointSet, b: &PointSet, matches: &[Match], params: &OrientParams) -> f64 {
     let scores = orientation_scores(a, b, matches, params);
     quality(a, b, matches, &scores, params)

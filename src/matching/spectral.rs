@@ -40,6 +40,7 @@ impl Default for SpectralParams {
 }
 
 impl SpectralParams {
+    /// Refuses out-of-range parameters with an invalid-argument error that names them.
     pub fn validate(&self) -> Result<()> {
         if self.candidates == 0 {
             return Err(Error::InvalidArgument(
@@ -69,6 +70,10 @@ pub const MAX_ASSIGNMENTS: usize = 6000;
 const POWER_ITERATIONS: usize = 1000;
 const POWER_TOLERANCE: f64 = 1e-10;
 
+/// Spectral matching of `a`'s points to `b`'s (the method: the module's docs), one-to-one.
+/// Both point sets need their geodesic distances and features of one width; refused with an
+/// invalid-argument error otherwise or for invalid `params`, and with a too-large error
+/// beyond [`MAX_ASSIGNMENTS`] candidate assignments.
 pub fn spectral_matches(a: &PointSet, b: &PointSet, params: &SpectralParams) -> Result<Vec<Match>> {
     a.validate("first shape", true)?;
     b.validate("second shape", true)?;

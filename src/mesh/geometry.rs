@@ -45,11 +45,14 @@ pub(crate) fn is_zero_area(a: Vec3, b: Vec3, c: Vec3) -> bool {
 /// Axis-aligned bounding box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoundingBox {
+    /// The smallest coordinates.
     pub min: Vec3,
+    /// The largest coordinates.
     pub max: Vec3,
 }
 
 impl BoundingBox {
+    /// The length of the diagonal.
     pub fn diagonal(&self) -> f64 {
         norm(sub(self.max, self.min))
     }

@@ -208,6 +208,7 @@ impl Mesh {
             .copied()
             .filter(|&w| w != LEFT_OUT)
     }
+    /// Per working triangle, its area.
     pub fn face_areas(&self) -> &[f64] {
         &self.geometry.face_areas
     }
@@ -267,6 +268,7 @@ impl Mesh {
     pub fn edge_lengths(&self) -> &[f64] {
         &self.geometry.edge_lengths
     }
+    /// The mean length of [`Mesh::edges`].
     pub fn mean_edge_length(&self) -> f64 {
         self.geometry.mean_edge_length
     }

@@ -34,19 +34,27 @@ pub enum TriangleStatus {
 /// the working mesh, i.e. after the dropped triangles and components are gone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct MeshReport {
+    /// Vertices the caller passed in.
     pub input_vertices: usize,
+    /// Triangles the caller passed in.
     pub input_triangles: usize,
     /// Vertices of the working mesh.
     pub vertices: usize,
     /// Triangles of the working mesh.
     pub triangles: usize,
+    /// Triangles dropped for a repeated index, such as `(i, i, j)`.
     pub repeated_index_triangles: usize,
+    /// Triangles dropped for a zero area.
     pub zero_area_triangles: usize,
+    /// Triangles dropped as duplicates of an earlier one.
     pub duplicate_triangles: usize,
+    /// Vertices left out because no triangle used them.
     pub unreferenced_vertices: usize,
     /// Connected components (sharing a vertex connects) among the valid triangles.
     pub components: usize,
+    /// Vertices left out with the components but the largest.
     pub dropped_component_vertices: usize,
+    /// Triangles dropped with the components but the largest.
     pub dropped_component_triangles: usize,
     /// Unique edges of the working mesh.
     pub edges: usize,

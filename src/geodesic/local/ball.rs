@@ -8,9 +8,13 @@ use super::*;
 /// their fast-marching distances from the centre.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ball {
+    /// The centre (working vertex id).
     pub centre: u32,
+    /// The radius the ball was cut at.
     pub radius: f64,
+    /// The vertices within `radius` (working ids), nearest first.
     pub vertices: Vec<u32>,
+    /// Their fast-marching distances from the centre.
     pub distances: Vec<f64>,
 }
 
@@ -18,6 +22,7 @@ pub struct Ball {
 /// or a well-spread subsample of them (see [`LocalGeodesics::ball_pairwise`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BallDistances {
+    /// The ball.
     pub ball: Ball,
     /// The nodes, as indices into `ball.vertices`: `0..m` when every vertex is a node,
     /// else the in-ball farthest point samples, centre first.
@@ -37,6 +42,7 @@ pub struct BallDistances {
 /// subsample; see [`LocalGeodesics::ball_fields`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BallFields {
+    /// The ball.
     pub ball: Ball,
     /// The nodes, as indices into `ball.vertices`: `0..m` when every vertex is a node,
     /// else the in-ball farthest point samples, centre first.

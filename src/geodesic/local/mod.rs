@@ -170,6 +170,7 @@ const UNSEEN: u32 = u32::MAX;
 const DONE: u32 = u32::MAX - 1;
 
 impl LocalGeodesics {
+    /// The mesh's vertex count.
     pub fn vertex_count(&self) -> usize {
         self.n
     }

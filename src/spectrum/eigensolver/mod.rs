@@ -48,7 +48,7 @@
 //! The products with the `n`-row basis run in parallel over fixed blocks of rows
 //! (partial sums added in block order), everything else is sequential, so the bits do
 //! not depend on the thread count. Gram–Schmidt's two products (`B^T x`, `x - B c`) go
-//! through our thin kernels ([`crate::linalg::thin`]: 1.2x on the whole solve, SCAPE
+//! through our thin kernels (`linalg::thin`: 1.2x on the whole solve, SCAPE
 //! and TOSCA david0), the update only over the basis columns whose coefficients are
 //! above their own rounding level, and the block stays row-stored from the solve to its
 //! QR (also on the thin kernels): together 5-10% on the whole solve (one thread, FAUST to
@@ -163,9 +163,11 @@ impl Default for EigenOptions {
 /// The result: `k` eigenvalues ascending and the `n x k` row-major eigenvectors.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Eigenpairs {
+    /// The `k` eigenvalues, ascending.
     pub eigenvalues: Vec<f64>,
     /// Row-major `n x k`: row `i` holds `phi_0(i) .. phi_{k-1}(i)`.
     pub eigenvectors: Vec<f64>,
+    /// The number of vertices (rows of `eigenvectors`).
     pub n: usize,
     /// The largest relative residual among the returned pairs.
     pub max_residual: f64,
