@@ -90,7 +90,11 @@ fn line(what: &str, hash: u64, extra: String) {
 
 fn main() -> ldf::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let data = PathBuf::from(args.first().map(String::as_str).unwrap_or("../shared/data/scape"));
+    let data = PathBuf::from(
+        args.first()
+            .map(String::as_str)
+            .unwrap_or("../shared/data/scape"),
+    );
     let model_path = PathBuf::from(
         args.get(1)
             .map(String::as_str)
@@ -151,7 +155,11 @@ fn main() -> ldf::Result<()> {
     let oriented = match_features(&features[0], &features[1], &MatchParams::default())?;
     let mut h = Fnv::new();
     matches_hash(&mut h, &oriented);
-    line("0->1 raw+orient", h.0, format!("{} matches", oriented.len()));
+    line(
+        "0->1 raw+orient",
+        h.0,
+        format!("{} matches", oriented.len()),
+    );
 
     // Cycle consistency on three shapes: each ordered pair has two candidates (raw,
     // raw + orientation), the pairs' own pick the raw one.
@@ -208,7 +216,11 @@ fn main() -> ldf::Result<()> {
         matches_hash(&mut h, m);
     }
     h.usizes(&coll.picks.picks);
-    line("4 shapes match_collection", h.0, format!("{} maps", coll.maps.len()));
+    line(
+        "4 shapes match_collection",
+        h.0,
+        format!("{} maps", coll.maps.len()),
+    );
 
     // A small model trained on generated tubes: k-means, the codebook, the network.
     let tubes: Vec<Mesh> = [[0.0, 0.0, 0.0], [30.0, -20.0, 25.0]]
@@ -240,7 +252,11 @@ fn main() -> ldf::Result<()> {
     h.bytes(&small.to_file().to_bytes()?);
     line("tube model file", h.0, String::new());
     let tf = small.extract(&tubes[1], None, &NoProgress)?;
-    line("tube model features", features_hash(&tf), format!("{} x {}", tf.len(), tf.dim));
+    line(
+        "tube model features",
+        features_hash(&tf),
+        format!("{} x {}", tf.len(), tf.dim),
+    );
 
     eprintln!("fingerprint: {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
