@@ -89,9 +89,6 @@ pub mod container;
 pub mod dbn;
 #[deny(unsafe_code)]
 pub mod error;
-// TODO(issue 26): document the public items of extract.rs (being changed on another branch;
-// the lint then applies here too).
-#[allow(missing_docs)]
 #[deny(unsafe_code)]
 pub mod extract;
 pub mod ffi;
@@ -101,9 +98,6 @@ pub mod finetune;
 pub mod geodesic;
 #[deny(unsafe_code)]
 mod identity;
-// TODO(issue 26): document the public items of lgabof.rs (being changed on another branch;
-// the lint then applies here too).
-#[allow(missing_docs)]
 #[deny(unsafe_code)]
 pub mod lgabof;
 #[deny(unsafe_code)]

@@ -9,9 +9,6 @@ pub mod kmeans;
 mod minkowski;
 pub mod quantize;
 pub mod scaling;
-// TODO(issue 26): document the public items of train.rs (being changed on another
-// branch; the lint then applies here too).
-#[allow(missing_docs)]
 pub mod train;
 
 pub use train::{Codebook, CodebookParams};
