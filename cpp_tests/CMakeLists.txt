@@ -99,6 +99,12 @@ target_link_libraries(test_model PRIVATE OpenMeshCore Threads::Threads)
 target_compile_options(test_model PRIVATE ${ldf_openmesh_quiet})
 add_test(NAME openmesh_model COMMAND test_model)
 
+# ---- recognition: a recognizer trained from OpenMesh-loaded shapes ----------------------
+ldf_add_test_exe(test_recognizer ldf::ldf test_recognizer.cpp)
+target_link_libraries(test_recognizer PRIVATE OpenMeshCore Threads::Threads)
+target_compile_options(test_recognizer PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_recognizer COMMAND test_recognizer)
+
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)
 target_link_libraries(test_degenerate PRIVATE OpenMeshCore)

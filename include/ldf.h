@@ -130,6 +130,18 @@
 // The triangle was dropped: it lies on a connected component other than the largest.
 #define LDF_TRIANGLE_OTHER_COMPONENT 4
 
+// Classifier: the class of the nearest training descriptor by `metric` (the default).
+#define LDF_CLASSIFIER_NEAREST 0
+
+// Classifier: multinomial logistic regression on the descriptors' square roots.
+#define LDF_CLASSIFIER_LOGISTIC 1
+
+// Histogram distance: chi-squared, `1/2 sum (a - b)^2 / (a + b)`, in [0, 1] (the default).
+#define LDF_DISTANCE_CHI2 0
+
+// Histogram distance: L1, `sum |a - b|`, in [0, 2].
+#define LDF_DISTANCE_L1 1
+
 // The `SI-HKS` signal: the analytic derivative of `log h` in `tau` (Bronstein's).
 #define LDF_SIHKS_ANALYTIC 0
 
@@ -185,6 +197,14 @@ typedef struct LdfMesh LdfMesh;
 // any number of threads may extract with one model at once; only `ldf_model_free`
 // must not race with them.
 typedef struct LdfModel LdfModel;
+
+// A trained recognizer: a vocabulary of feature words (k-means on the training
+// shapes' features), the training shapes' descriptors (soft bags of words) and labels,
+// the class names and a classifier. Made by `ldf_recognizer_train`,
+// `ldf_recognizer_train_meshes` or `ldf_recognizer_load`; released by
+// `ldf_recognizer_free`. Immutable: any number of threads may classify with one at
+// once; only `ldf_recognizer_free` must not race with them.
+typedef struct LdfRecognizer LdfRecognizer;
 
 // The result of every fallible call: `LDF_OK` (0) or one of the `LDF_ERR_*` codes
 // (all positive). Codes are never renumbered or reused.
@@ -581,6 +601,37 @@ typedef struct LdfModelParams {
   // Passed back to `progress` unchanged.
   void *progress_user_data;
 } LdfModelParams;
+
+// How `ldf_recognizer_train` works. Fill with `ldf_recognizer_params_default` and
+// change what you need; `params == NULL` means the defaults.
+typedef struct LdfRecognizerParams {
+  // Words of the vocabulary (the descriptor's length), 2 to 4096. Default 64.
+  size_t words;
+  // k-means runs on at most this many feature rows, a seeded draw from all the
+  // training shapes' points (0: all). Default 10000.
+  size_t max_points;
+  // The soft assignment's width as a multiple of the median distance of a training
+  // point to its nearest word (> 0). Default 1.
+  double sigma_factor;
+  // k-means passes at most (>= 1). Default 50.
+  size_t max_iterations;
+  // Seed of the draw and of the k-means++ seeding. Default 0.
+  uint64_t seed;
+  // `LDF_CLASSIFIER_NEAREST` (default) or `LDF_CLASSIFIER_LOGISTIC`.
+  int32_t classifier;
+  // `LDF_DISTANCE_CHI2` (default) or `LDF_DISTANCE_L1`: the nearest-class
+  // classifier's distance and `ldf_shape_distance`'s.
+  int32_t metric;
+  // The logistic regression's L2 penalty (>= 0). Default 0.01.
+  double logistic_l2;
+  // Its gradient steps (>= 1). Default 500.
+  size_t logistic_iterations;
+  // Called during training with the fraction done, from a libldf worker thread;
+  // NULL = no reports. Return nonzero to cancel: `LDF_ERR_CANCELLED`, nothing made.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfRecognizerParams;
 
 // How a model's network is fine-tuned after its pretraining. Fill with
 // `ldf_tuning_params_default` and change what you need. Every field is checked
@@ -1311,6 +1362,113 @@ LdfStatus ldf_model_codebook(const struct LdfModel *model, struct LdfCodebook **
 // network.
 // Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (not a live model).
 LdfStatus ldf_model_dbn(const struct LdfModel *model, struct LdfDbn **out);
+
+// Fills `*out` with the defaults: 64 words, at most 10000 rows for k-means, sigma
+// factor 1, 50 k-means passes, seed 0, the nearest class by chi-squared, logistic L2
+// 0.01 and 500 steps, no callback. NULL `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_recognizer_params_default(struct LdfRecognizerParams *out);
+
+// Trains a recognizer on `n` labelled shapes' features (from `ldf_extract`, all of one
+// kind and one model; `labels[i]` in `0..n_classes` is shape i's class; `class_names`
+// holds `n_classes` NUL-terminated UTF-8 names, copied, or NULL for "class0",
+// "class1", ...). Cost: k-means on at most `params->max_points` feature rows, then
+// one bag of words per shape. Deterministic for `params->seed`, whatever the thread
+// count. Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (an empty list, fewer than 2
+// classes, an empty or repeated name, a label out of range, a class with no shape,
+// features of different kinds, models or widths, a handle that is not live, a
+// parameter outside its domain, fewer distinct feature rows than words);
+// `LDF_ERR_CANCELLED`. `*out` is written only on success.
+LdfStatus ldf_recognizer_train(const struct LdfFeatures *const *features,
+                               const uint32_t *labels,
+                               size_t n,
+                               const char *const *class_names,
+                               size_t n_classes,
+                               const struct LdfRecognizerParams *params,
+                               struct LdfRecognizer **out);
+
+// `ldf_recognizer_train` from meshes: extracts each mesh's features of `kind`
+// (`LDF_FEATURE_*`) with `model` at the model's own samples, without geometry
+// (progress 0-50%), then trains (50-100%). Errors as `ldf_recognizer_train` and
+// `ldf_extract`. `*out` is written only on success.
+LdfStatus ldf_recognizer_train_meshes(const struct LdfModel *model,
+                                      const struct LdfMesh *const *meshes,
+                                      const uint32_t *labels,
+                                      size_t n,
+                                      const char *const *class_names,
+                                      size_t n_classes,
+                                      int32_t kind,
+                                      const struct LdfRecognizerParams *params,
+                                      struct LdfRecognizer **out);
+
+// Classifies one shape from its features (extracted with the training features'
+// model and kind): `*label` the class index of the highest score; `scores` (NULL, or
+// room for `n_scores >= ldf_recognizer_class_count(rec)` doubles) one score per class
+// in [0, 1] summing to 1 (logistic: the probabilities; nearest class:
+// `softmax(-d_c / t)` of the distance to each class's nearest training descriptor). A
+// shape of a class absent from training gets the nearest trained class: no error.
+// Errors: `LDF_ERR_NULL` (`rec`, `features`, `label`); `LDF_ERR_INVALID_ARG` (features
+// of another kind, model or width; not live handles); `LDF_ERR_BUFFER_TOO_SMALL`.
+// Outputs are written only on success. Thread-safe.
+LdfStatus ldf_recognizer_classify(const struct LdfRecognizer *rec,
+                                  const struct LdfFeatures *features,
+                                  uint32_t *label,
+                                  double *scores,
+                                  size_t n_scores);
+
+// The number of classes (0 for NULL or a dead handle). Thread-safe.
+size_t ldf_recognizer_class_count(const struct LdfRecognizer *rec);
+
+// The descriptor length: the vocabulary's words (0 for NULL or a dead handle).
+// Thread-safe.
+size_t ldf_recognizer_words(const struct LdfRecognizer *rec);
+
+// The kind (`LDF_FEATURE_*`) of features the recognizer takes (-1 for NULL or a dead
+// handle). Thread-safe.
+int32_t ldf_recognizer_feature_kind(const struct LdfRecognizer *rec);
+
+// Copies class `index`'s name into `buf` as a NUL-terminated UTF-8 string, truncated
+// to fit `len` bytes, and returns the length it needs, NUL included (as
+// `ldf_last_error`; `buf` may be NULL to learn the size). Returns 0 for NULL or a dead
+// handle or an index out of range. Thread-safe.
+size_t ldf_recognizer_class_name(const struct LdfRecognizer *rec,
+                                 size_t index,
+                                 char *buf,
+                                 size_t len);
+
+// A shape's descriptor with the recognizer's vocabulary: its soft bag of words,
+// `ldf_recognizer_words(rec)` doubles summing to 1, into `out` (room for `len`).
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (features of another kind, model or
+// width); `LDF_ERR_BUFFER_TOO_SMALL`. `out` is written only on success. Thread-safe.
+LdfStatus ldf_shape_descriptor(const struct LdfRecognizer *rec,
+                               const struct LdfFeatures *features,
+                               double *out,
+                               size_t len);
+
+// The distance between two descriptors of `len` values (from `ldf_shape_descriptor`)
+// with the recognizer's metric, into `*out`: 0 for equal descriptors, larger for less
+// alike shapes (chi-squared in [0, 1], L1 in [0, 2]). Errors: `LDF_ERR_NULL`;
+// `LDF_ERR_INVALID_ARG` (`len` other than `ldf_recognizer_words(rec)`, a negative or
+// non-finite value). Thread-safe.
+LdfStatus ldf_shape_distance(const struct LdfRecognizer *rec,
+                             const double *a,
+                             const double *b,
+                             size_t len,
+                             double *out);
+
+// Writes the recognizer to `path`: one safetensors file of kind `recognizer` (format
+// version 1; docs/recognition.md lists its tensors and metadata), atomically.
+// Errors: `LDF_ERR_NULL`, `LDF_ERR_INVALID_ARG` (path not UTF-8), `LDF_ERR_IO`.
+// Thread-safe.
+LdfStatus ldf_recognizer_save(const struct LdfRecognizer *rec, const char *path);
+
+// Reads a recognizer file written by `ldf_recognizer_save` into a new `*out`. Errors:
+// `LDF_ERR_NULL`; `LDF_ERR_IO`; `LDF_ERR_FORMAT` (truncated, corrupted, another kind
+// of libldf file, a field that fails validation); `LDF_ERR_UNSUPPORTED_VERSION`.
+// `*out` is written only on success.
+LdfStatus ldf_recognizer_load(const char *path, struct LdfRecognizer **out);
+
+// Releases a recognizer. NULL is a no-op; a second free is caught in the common case.
+void ldf_recognizer_free(struct LdfRecognizer *rec);
 
 // Fills `*out` with the defaults (k automatic, no progress callback).
 // NULL `out`: `LDF_ERR_NULL`.

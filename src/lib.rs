@@ -45,6 +45,8 @@ pub mod operators;
 #[deny(unsafe_code)]
 pub mod progress;
 #[deny(unsafe_code)]
+pub mod recognition;
+#[deny(unsafe_code)]
 pub mod shapes;
 #[deny(unsafe_code)]
 pub mod spectrum;
@@ -52,6 +54,7 @@ pub mod spectrum;
 pub use error::{Error, Result};
 pub use mesh::{Mesh, MeshReport, TriangleStatus, VertexStatus};
 pub use operators::{CsrMatrix, Operators};
+pub use recognition::{Recognizer, RecognizerParams};
 
 /// The library version, `major * 10000 + minor * 100 + patch`, from Cargo.toml.
 pub const VERSION: u32 = version_number();

@@ -147,3 +147,10 @@ fn shared_library_has_the_abi_soname() {
         "SONAME {want} missing from:\n{dynamic}"
     );
 }
+
+#[test]
+fn c_recognizer_test_against_the_shared_library() {
+    let dir = scratch("files-recognizer");
+    let out = build_and_run("tests/c/recognizer.c", false, false, &[&dir]);
+    assert!(out.contains(" 0 failed"));
+}
