@@ -15,7 +15,8 @@
 //! Options: `--out DIR` (default `eval/recognition/<folder name>`), `--model FILE` (the
 //! model that extracts the features; required), `--seeds N` (default 5: seeds 0..N),
 //! `--words N` (vocabulary size, default 64), `--sigma F` (soft-assignment width factor,
-//! default 1), `--kinds ldf,lgabof,sihks` (default all three), `--cache DIR` (the
+//! default 1), `--max-points N` (feature rows k-means sees, default 10,000),
+//! `--kinds ldf,lgabof,sihks` (default all three), `--cache DIR` (the
 //! extracted features, default `<out>/features`; reused across runs and seeds).
 //!
 //! Retrieval is scored over the whole collection (every shape a query against all
@@ -32,8 +33,8 @@ use ldf::extract::{ExtractParams, FeatureKind, Features};
 use ldf::model::Model;
 use ldf::progress::NoProgress;
 use ldf::recognition::{
-    retrieval_scores, ClassifierKind, HistogramDistance, Recognizer, RecognizerParams,
-    RetrievalScores,
+    retrieval_scores, ClassifierKind, HistogramDistance, LogisticParams, Recognizer,
+    RecognizerParams, RetrievalScores,
 };
 use ldf::Mesh;
 use plotters::prelude::*;
@@ -47,7 +48,7 @@ struct Shape {
 fn usage() -> ! {
     eprintln!(
         "usage: recognize FOLDER --model FILE [--out DIR] [--seeds N] [--words N] \
-         [--sigma F] [--kinds ldf,lgabof,sihks] [--cache DIR]"
+         [--sigma F] [--max-points N] [--kinds ldf,lgabof,sihks] [--cache DIR]"
     );
     std::process::exit(2)
 }
@@ -407,6 +408,7 @@ fn main() {
     let mut seeds = 5u64;
     let mut words = 64usize;
     let mut sigma = 1.0f64;
+    let mut max_points = 10_000usize;
     let mut cache = None;
     let mut kinds = vec![FeatureKind::Ldf, FeatureKind::LgaBof, FeatureKind::Sihks];
     while let Some(a) = args.next() {
@@ -418,6 +420,7 @@ fn main() {
             "--seeds" => seeds = value().parse().unwrap_or_else(|_| usage()),
             "--words" => words = value().parse().unwrap_or_else(|_| usage()),
             "--sigma" => sigma = value().parse().unwrap_or_else(|_| usage()),
+            "--max-points" => max_points = value().parse().unwrap_or_else(|_| usage()),
             "--kinds" => {
                 kinds = value()
                     .split(',')
@@ -576,6 +579,8 @@ fn main() {
     );
     for seed in 0..seeds {
         let (train, test) = split(&shapes, c, seed);
+        // One vocabulary per kind and seed, shared by the two classifiers.
+        let mut base: Option<(FeatureKind, Recognizer, f64)> = None;
         for run in runs.iter_mut() {
             bar.set_message(format!(
                 "seed {seed} {} {}",
@@ -583,23 +588,31 @@ fn main() {
                 run.classifier.name()
             ));
             let all = &feats[kind_name(run.kind)];
-            let tf: Vec<&Features> = train.iter().map(|&i| &all[i]).collect();
-            let tl: Vec<u32> = train.iter().map(|&i| labels[i]).collect();
-            let mut params = RecognizerParams {
-                classifier: run.classifier,
-                metric: HistogramDistance::ChiSquared,
-                ..RecognizerParams::default()
-            };
-            params.vocabulary.words = words;
-            params.vocabulary.sigma_factor = sigma;
-            params.vocabulary.seed = seed;
+            if base.as_ref().map(|b| b.0) != Some(run.kind) {
+                let tf: Vec<&Features> = train.iter().map(|&i| &all[i]).collect();
+                let tl: Vec<u32> = train.iter().map(|&i| labels[i]).collect();
+                let mut params = RecognizerParams {
+                    metric: HistogramDistance::ChiSquared,
+                    ..RecognizerParams::default()
+                };
+                params.vocabulary.words = words;
+                params.vocabulary.sigma_factor = sigma;
+                params.vocabulary.max_points = max_points;
+                params.vocabulary.seed = seed;
+                let t = Instant::now();
+                let rec =
+                    Recognizer::train(&tf, &tl, &names, &params, &NoProgress).unwrap_or_else(|e| {
+                        eprintln!("training ({} seed {seed}): {e}", kind_label(run.kind));
+                        std::process::exit(1)
+                    });
+                base = Some((run.kind, rec, t.elapsed().as_secs_f64()));
+            }
+            let (_, nearest, vocab_s) = base.as_ref().unwrap();
             let t = Instant::now();
-            let rec =
-                Recognizer::train(&tf, &tl, &names, &params, &NoProgress).unwrap_or_else(|e| {
-                    eprintln!("training ({} seed {seed}): {e}", kind_label(run.kind));
-                    std::process::exit(1)
-                });
-            let train_s = t.elapsed().as_secs_f64();
+            let rec = nearest
+                .with_classifier(run.classifier, &LogisticParams::default())
+                .expect("classifier");
+            let train_s = vocab_s + t.elapsed().as_secs_f64();
             let mut correct = 0;
             let t = Instant::now();
             for &i in &test {
@@ -644,7 +657,7 @@ fn main() {
     let mut md = format!(
         "# Recognition: {set}\n\n{} shapes, {} classes ({}); features by `{}`; {seeds} seeds \
          (50/50 per class, the odd shape to training); vocabulary {words} words, sigma \
-         factor {sigma}; nearest class by chi-squared, or logistic regression. Mean ± \
+         factor {sigma}, k-means on {max_points} feature rows; nearest class by chi-squared, or logistic regression. Mean ± \
          standard deviation over the seeds (min–max), in %.\n\n",
         shapes.len(),
         c,

@@ -538,3 +538,20 @@ fn histogram_distances_and_retrieval_metrics_on_worked_cases() {
     assert_eq!(s.precision_recall[0].0, 0.0);
     assert_eq!(s.precision_recall[20].0, 1.0);
 }
+
+#[test]
+fn switching_the_classifier_keeps_the_vocabulary_and_equals_training_with_it() {
+    let nearest = trained(FeatureKind::Ldf, ClassifierKind::NearestClass);
+    let logistic = trained(FeatureKind::Ldf, ClassifierKind::Logistic);
+    let switched = nearest
+        .with_classifier(
+            ClassifierKind::Logistic,
+            &params(ClassifierKind::Logistic).logistic,
+        )
+        .unwrap();
+    assert_eq!(switched, logistic);
+    let back = switched
+        .with_classifier(ClassifierKind::NearestClass, &Default::default())
+        .unwrap();
+    assert_eq!(back, nearest);
+}

@@ -241,6 +241,31 @@ impl Recognizer {
         })
     }
 
+    /// The same vocabulary, training descriptors and classes with another classifier
+    /// (no k-means rerun): what comparing the classifiers needs. Errors: the logistic
+    /// parameters' validation, [`Error::Numerical`] if the regression diverges.
+    pub fn with_classifier(
+        &self,
+        classifier: ClassifierKind,
+        logistic: &LogisticParams,
+    ) -> Result<Recognizer> {
+        let logistic = match classifier {
+            ClassifierKind::Logistic => Some(Logistic::train(
+                &self.descriptors,
+                &self.labels,
+                self.words(),
+                self.classes.len(),
+                logistic,
+            )?),
+            ClassifierKind::NearestClass => None,
+        };
+        Ok(Recognizer {
+            classifier,
+            logistic,
+            ..self.clone()
+        })
+    }
+
     pub fn class_count(&self) -> usize {
         self.classes.len()
     }
