@@ -397,7 +397,19 @@ struct Run {
     retrieval: Vec<RetrievalScores>,
     confusion: Vec<Vec<usize>>,
     classify_ms: Vec<f64>,
+    classify_cpu_ms: Vec<f64>,
     train_s: Vec<f64>,
+}
+
+/// CPU time of the whole process (every thread), in seconds.
+fn process_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a writable timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 fn main() {
@@ -564,6 +576,7 @@ fn main() {
                 retrieval: Vec::new(),
                 confusion: vec![vec![0; c]; c],
                 classify_ms: Vec::new(),
+                classify_cpu_ms: Vec::new(),
                 train_s: Vec::new(),
             });
         }
@@ -615,12 +628,14 @@ fn main() {
             let train_s = vocab_s + t.elapsed().as_secs_f64();
             let mut correct = 0;
             let t = Instant::now();
+            let cpu0 = process_cpu_seconds();
             for &i in &test {
                 let got = rec.classify(&all[i]).expect("classify").label;
                 run.confusion[labels[i] as usize][got] += 1;
                 correct += usize::from(got == labels[i] as usize);
             }
             let classify_ms = 1e3 * t.elapsed().as_secs_f64() / test.len().max(1) as f64;
+            let classify_cpu_ms = 1e3 * (process_cpu_seconds() - cpu0) / test.len().max(1) as f64;
             let accuracy = correct as f64 / test.len().max(1) as f64;
             // Retrieval over the whole collection with this split's vocabulary.
             let desc: Vec<Vec<f64>> = all.iter().map(|f| rec.descriptor(f).unwrap()).collect();
@@ -646,6 +661,7 @@ fn main() {
             run.accuracy.push(accuracy);
             run.retrieval.push(r);
             run.classify_ms.push(classify_ms);
+            run.classify_cpu_ms.push(classify_cpu_ms);
             run.train_s.push(train_s);
             bar.inc(1);
         }
@@ -664,15 +680,16 @@ fn main() {
         names.join(", "),
         model_path.display()
     );
-    md.push_str("## Classification (test half)\n\n| feature | classifier | accuracy | train (s) | classify one shape (ms) |\n|---|---|---|---|---|\n");
+    md.push_str("## Classification (test half)\n\n| feature | classifier | accuracy | train (s) | classify one shape: wall (ms) | CPU, all threads (ms) |\n|---|---|---|---|---|---|\n");
     for r in &runs {
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.2} |\n",
+            "| {} | {} | {} | {:.2} | {:.1} | {:.1} |\n",
             kind_label(r.kind),
             r.classifier.name(),
             pct(&r.accuracy),
             stats(&r.train_s).0,
-            stats(&r.classify_ms).0
+            stats(&r.classify_ms).0,
+            stats(&r.classify_cpu_ms).0
         ));
     }
     md.push_str("\n## Retrieval (whole collection, chi-squared distance)\n\n| feature | NN | first tier | second tier | e-measure | DCG |\n|---|---|---|---|---|---|\n");
