@@ -41,6 +41,8 @@ mod model;
 mod mutation;
 #[path = "operators.rs"]
 mod operators;
+#[path = "recognition.rs"]
+mod recognition;
 #[path = "signatures.rs"]
 mod signatures;
 #[path = "spectrum.rs"]
