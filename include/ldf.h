@@ -998,7 +998,7 @@ typedef struct LdfRecognizerParams {
    */
   uint64_t seed;
   /**
-   * `LDF_CLASSIFIER_NEAREST` (default) or `LDF_CLASSIFIER_LOGISTIC`.
+   * `LDF_CLASSIFIER_LOGISTIC` (default) or `LDF_CLASSIFIER_NEAREST`.
    */
   int32_t classifier;
   /**

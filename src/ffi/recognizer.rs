@@ -61,7 +61,7 @@ pub struct LdfRecognizerParams {
     pub max_iterations: usize,
     /// Seed of the draw and of the k-means++ seeding. Default 0.
     pub seed: u64,
-    /// `LDF_CLASSIFIER_NEAREST` (default) or `LDF_CLASSIFIER_LOGISTIC`.
+    /// `LDF_CLASSIFIER_LOGISTIC` (default) or `LDF_CLASSIFIER_NEAREST`.
     pub classifier: i32,
     /// `LDF_DISTANCE_CHI2` (default) or `LDF_DISTANCE_L1`: the nearest-class
     /// classifier's distance and `ldf_shape_distance`'s.
@@ -85,7 +85,7 @@ fn default_params() -> LdfRecognizerParams {
         sigma_factor: d.vocabulary.sigma_factor,
         max_iterations: d.vocabulary.max_iterations,
         seed: d.vocabulary.seed,
-        classifier: LDF_CLASSIFIER_NEAREST,
+        classifier: LDF_CLASSIFIER_LOGISTIC,
         metric: LDF_DISTANCE_CHI2,
         logistic_l2: d.logistic.l2,
         logistic_iterations: d.logistic.iterations,

@@ -12,10 +12,11 @@ use super::descriptor::HistogramDistance;
 /// Which classifier a recognizer uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ClassifierKind {
-    /// The class of the nearest training descriptor ([`HistogramDistance`]). The default.
-    #[default]
+    /// The class of the nearest training descriptor ([`HistogramDistance`]).
     NearestClass,
-    /// Multinomial logistic regression ([`LogisticParams`]).
+    /// Multinomial logistic regression ([`LogisticParams`]). The default: it measured
+    /// better than the nearest class in every row of `docs/recognition.md` but one.
+    #[default]
     Logistic,
 }
 

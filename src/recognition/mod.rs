@@ -34,7 +34,7 @@ use descriptor::{bag_of_words, check_features, kind_name};
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct RecognizerParams {
     pub vocabulary: VocabularyParams,
-    /// Default [`ClassifierKind::NearestClass`].
+    /// Default [`ClassifierKind::Logistic`].
     pub classifier: ClassifierKind,
     /// The distance of the nearest-class classifier and of [`Recognizer::distance`].
     /// Default chi-squared.
