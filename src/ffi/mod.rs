@@ -15,6 +15,7 @@ mod args;
 pub mod codebook;
 pub mod collection;
 pub mod dbn;
+pub mod dense;
 pub mod features;
 pub mod geodesic;
 pub mod matches;
@@ -31,6 +32,7 @@ pub mod version;
 
 pub use codebook::*;
 pub use dbn::*;
+pub use dense::*;
 pub use features::*;
 pub use geodesic::*;
 pub use matches::*;

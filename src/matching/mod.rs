@@ -14,6 +14,7 @@
 //! every parameter is scale-free (in units of `D`).
 
 pub mod cycle;
+pub mod dense;
 pub mod orient;
 pub mod raw;
 pub mod spectral;

@@ -47,11 +47,11 @@ pub struct Basis<'a> {
 }
 
 impl Basis<'_> {
-    fn n(&self) -> usize {
+    pub(crate) fn n(&self) -> usize {
         self.mass.len()
     }
 
-    fn validate(&self, what: &str, k: usize) -> Result<()> {
+    pub(crate) fn validate(&self, what: &str, k: usize) -> Result<()> {
         let n = self.n();
         if n == 0 || self.width == 0 || self.eigenvectors.len() != n * self.width {
             return Err(Error::InvalidArgument(format!(
@@ -80,7 +80,7 @@ impl Basis<'_> {
     }
 
     /// The first `k` columns of rows `rows`, packed `rows.len() x k`.
-    fn rows(&self, rows: &[u32], k: usize) -> Mat<f64> {
+    pub(crate) fn rows(&self, rows: &[u32], k: usize) -> Mat<f64> {
         Mat::from_fn(rows.len(), k, |i, j| {
             self.eigenvectors[rows[i] as usize * self.width + j]
         })
@@ -184,7 +184,7 @@ const QUERY_BLOCK: usize = 64;
 /// For each row of `queries` (`q x k`), the index of the nearest row of `targets`
 /// (`t x k`), ties to the lower index, with the squared distances to the nearest and the
 /// second nearest (infinite when there is one target).
-fn nearest_rows(queries: MatRef<'_, f64>, targets: MatRef<'_, f64>) -> Vec<(u32, f64, f64)> {
+pub(crate) fn nearest_rows(queries: MatRef<'_, f64>, targets: MatRef<'_, f64>) -> Vec<(u32, f64, f64)> {
     let (q, t) = (queries.nrows(), targets.nrows());
     let norms = |m: MatRef<'_, f64>| -> Vec<f64> {
         (0..m.nrows())
@@ -230,7 +230,7 @@ fn nearest_rows(queries: MatRef<'_, f64>, targets: MatRef<'_, f64>) -> Vec<(u32,
 /// `C` (`k x k`) minimizing `sum_p w_p |Phi_A[p] C - Phi_B[t_p]|^2`. A ridge of `1e-9` of
 /// the Gram's mean diagonal keeps it solvable when the points cannot tell two functions
 /// apart.
-fn fit(
+pub(crate) fn fit(
     a: &Basis,
     b: &Basis,
     points: &[u32],
@@ -260,7 +260,7 @@ fn fit(
 }
 
 /// `count` vertices of an `n`-vertex mesh spread by a stride (all when `count >= n`).
-fn stride_points(n: usize, count: usize) -> Vec<u32> {
+pub(crate) fn stride_points(n: usize, count: usize) -> Vec<u32> {
     if count >= n {
         return (0..n as u32).collect();
     }
@@ -379,7 +379,7 @@ fn map_on(a: &Basis, b: &Basis, c: &Mat<f64>, points: &[u32], candidates: &[u32]
 }
 
 impl FunctionalMap {
-    fn from_mat(c: &Mat<f64>) -> FunctionalMap {
+    pub(crate) fn from_mat(c: &Mat<f64>) -> FunctionalMap {
         let k = c.nrows();
         FunctionalMap {
             k,

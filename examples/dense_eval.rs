@@ -1,0 +1,526 @@
+//! The dense-map harness (issue 27): the test pairs of a data set (the evaluate
+//! harness's split and pair draw), each mapped densely by `ldf::matching::dense` with
+//! one or more parameter sets, and, side by side, maps made elsewhere (pyFM, by
+//! `scripts/pyfm_bench.py`) read from files; every map scored by the same code.
+//!
+//!     cargo run --release --example dense_eval -- ../shared/data/scape \
+//!         --model eval/scape/model-supervised-0.ldf --max-pairs 20
+//!
+//! Scoring: for every vertex of the source with a ground truth (SCAPE and TOSCA: every
+//! vertex, shared numbering; FAUST_r: the 5,000 template points), the geodesic distance
+//! on the target between the predicted and the true vertex, by the heat method from the
+//! true vertex (`HeatSolver`, one-way; 0 where the prediction is the truth), over the
+//! target's geodesic diameter (the FPS estimate the library uses) and over the square
+//! root of its area. `--score-vertices N` scores `N` of them spread by a stride instead
+//! (for TOSCA's 50k-vertex meshes). Per method: the share within the set's threshold
+//! (0.08 D; TOSCA 0.125 D) and the mean error, both averaged over pairs; the pairs
+//! whose mean error exceeds 0.2 D; the time per pair.
+//!
+//! Options: `--model FILE` (required), `--max-pairs N` (per class, the evaluate
+//! harness's seeded draw; default 20), `--variants a,b` (parameter sets, see
+//! `variant`; default `default`), `--threads N` (rayon threads; default all),
+//! `--external LABEL=DIR` (maps `DIR/<a>__<b>.txt`, one target vertex per source
+//! vertex in input numbering, and `DIR/times.csv` `a,b,seconds`; repeatable),
+//! `--write-pairs FILE` (write the pairs `a_path b_path a_name b_name` and stop),
+//! `--score-vertices N`, `--csv FILE` (per pair and method), `--table FILE` (the
+//! Markdown table, also printed), `--write-map DIR` (the first pair's dense map as a
+//! text file of target vertices and two coloured PLYs).
+
+#[path = "common/dataset.rs"]
+#[allow(dead_code)]
+mod dataset;
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use dataset::{shuffle, Dataset};
+use ldf::extract::{ExtractParams, FeatureKind, Features};
+use ldf::matching::dense::{dense_map, DenseMap, DenseParams, LEFT_OUT};
+use ldf::model::Model;
+use ldf::progress::NoProgress;
+use ldf::Mesh;
+
+/// The named parameter sets `--variants` takes.
+fn variant(name: &str) -> DenseParams {
+    let d = DenseParams::default();
+    match name {
+        "default" => d,
+        // The start map alone, no ZoomOut.
+        "fit" => DenseParams {
+            k_end: d.k_start,
+            vertex_rounds: 0,
+            ..d
+        },
+        // The ZoomOut the library had (k 6 -> 40 on 1000 samples), seeded the same way.
+        "zo40" => DenseParams {
+            k_start: 6,
+            k_end: 40,
+            samples: 1000,
+            trim: 0.0,
+            vertex_rounds: 0,
+            ..d
+        },
+        "notrim" => DenseParams { trim: 0.0, ..d },
+        "novr" => DenseParams {
+            vertex_rounds: 0,
+            ..d
+        },
+        "vr2" => DenseParams {
+            vertex_rounds: 2,
+            ..d
+        },
+        "ks10" => DenseParams { k_start: 10, ..d },
+        "ks30" => DenseParams { k_start: 30, ..d },
+        "ks40" => DenseParams { k_start: 40, ..d },
+        "k60" => DenseParams { k_end: 60, ..d },
+        "k150" => DenseParams { k_end: 150, ..d },
+        "k200" => DenseParams { k_end: 200, ..d },
+        "s1000" => DenseParams {
+            samples: 1000,
+            ..d
+        },
+        "s4000" => DenseParams {
+            samples: 4000,
+            ..d
+        },
+        "step2" => DenseParams { step: 2, ..d },
+        "step5" => DenseParams { step: 5, ..d },
+        "bary" => DenseParams {
+            barycentric: true,
+            ..d
+        },
+        other => panic!("unknown variant {other}"),
+    }
+}
+
+struct Shape {
+    name: String,
+    mesh: Mesh,
+    features: Features,
+    template: Option<Vec<u32>>,
+    extract_seconds: f64,
+}
+
+struct PairResult {
+    a: String,
+    b: String,
+    /// Per method: share within the threshold, mean error (D), mean error (sqrt A),
+    /// seconds.
+    scores: Vec<(String, f64, f64, f64, f64)>,
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), String> {
+    let usage = "usage: dense_eval DATASET_DIR --model FILE [--max-pairs N] [--variants a,b] \
+                 [--threads N] [--external LABEL=DIR]... [--write-pairs FILE] \
+                 [--score-vertices N] [--csv FILE] [--table FILE] [--write-map DIR]";
+    let mut args = std::env::args().skip(1);
+    let (mut dir, mut model_path, mut write_pairs, mut csv, mut table, mut write_map) =
+        (None, None, None, None, None, None);
+    let mut max_pairs = 20usize;
+    let mut variants = vec!["default".to_string()];
+    let mut threads = 0usize;
+    let mut external: Vec<(String, PathBuf)> = Vec::new();
+    let mut score_vertices = 0usize;
+    while let Some(a) = args.next() {
+        let mut value = |name: &str| {
+            args.next()
+                .ok_or_else(|| format!("{name} needs a value\n{usage}"))
+        };
+        match a.as_str() {
+            "--model" => model_path = Some(PathBuf::from(value("--model")?)),
+            "--max-pairs" => max_pairs = value("--max-pairs")?.parse().map_err(|_| usage)?,
+            "--variants" => {
+                variants = value("--variants")?
+                    .split(',')
+                    .map(str::to_string)
+                    .collect()
+            }
+            "--threads" => threads = value("--threads")?.parse().map_err(|_| usage)?,
+            "--external" => {
+                let v = value("--external")?;
+                let (l, d) = v.split_once('=').ok_or("--external LABEL=DIR")?;
+                external.push((l.to_string(), PathBuf::from(d)));
+            }
+            "--write-pairs" => write_pairs = Some(PathBuf::from(value("--write-pairs")?)),
+            "--score-vertices" => {
+                score_vertices = value("--score-vertices")?.parse().map_err(|_| usage)?
+            }
+            "--csv" => csv = Some(PathBuf::from(value("--csv")?)),
+            "--table" => table = Some(PathBuf::from(value("--table")?)),
+            "--write-map" => write_map = Some(PathBuf::from(value("--write-map")?)),
+            "-h" | "--help" => {
+                println!("{usage}");
+                return Ok(());
+            }
+            s if s.starts_with("--") => return Err(format!("unknown option {s}\n{usage}")),
+            s => dir = Some(PathBuf::from(s)),
+        }
+    }
+    for v in &variants {
+        variant(v).validate().map_err(|e| e.message().to_string())?;
+    }
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    let dir = dir.ok_or(usage)?;
+    let ds = Dataset::load(&dir)?;
+    let (_, test) = ds.split(ds.usual_split);
+    let mut pairs = Vec::new();
+    for (_, mut p) in ds.pairs(&test) {
+        shuffle(&mut p, 0);
+        if max_pairs > 0 {
+            p.truncate(max_pairs);
+        }
+        pairs.extend(p);
+    }
+    if let Some(path) = write_pairs {
+        let mut text = String::new();
+        for &(a, b) in &pairs {
+            let (sa, sb) = (&ds.shapes[a], &ds.shapes[b]);
+            writeln!(
+                text,
+                "{} {} {} {}",
+                sa.path.display(),
+                sb.path.display(),
+                sa.name,
+                sb.name
+            )
+            .unwrap();
+        }
+        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("{} pairs written to {}", pairs.len(), path.display());
+        return Ok(());
+    }
+    let model_path = model_path.ok_or("--model FILE is required")?;
+    let model = Model::load(&model_path).map_err(|e| e.message().to_string())?;
+    let threshold = ds.headline;
+    println!(
+        "{}: {} test pairs, threshold {threshold} D, model {}, {} threads",
+        ds.name,
+        pairs.len(),
+        model_path.display(),
+        rayon::current_num_threads()
+    );
+
+    // Shapes, read and extracted once each, in the order the pairs need them.
+    let mut needed: Vec<usize> = pairs.iter().flat_map(|&(a, b)| [a, b]).collect();
+    needed.sort_unstable();
+    needed.dedup();
+    let b = bar(needed.len() as u64, "extracting");
+    let mut shapes: BTreeMap<usize, Shape> = BTreeMap::new();
+    for &i in &needed {
+        let s = &ds.shapes[i];
+        let t = Instant::now();
+        let mesh = Mesh::read(&s.path).map_err(|e| format!("{}: {}", s.name, e.message()))?;
+        let features = model
+            .extract_with(
+                &mesh,
+                None,
+                &ExtractParams {
+                    kind: FeatureKind::Ldf,
+                    geometry: true,
+                    basis: false,
+                },
+                &NoProgress,
+            )
+            .map_err(|e| format!("{}: {}", s.name, e.message()))?;
+        shapes.insert(
+            i,
+            Shape {
+                name: s.name.clone(),
+                mesh,
+                features,
+                template: s.template.clone(),
+                extract_seconds: t.elapsed().as_secs_f64(),
+            },
+        );
+        b.inc(1);
+    }
+    b.finish();
+    let extract_mean =
+        shapes.values().map(|s| s.extract_seconds).sum::<f64>() / shapes.len().max(1) as f64;
+
+    let times: Vec<BTreeMap<(String, String), f64>> = external
+        .iter()
+        .map(|(_, d)| read_times(&d.join("times.csv")))
+        .collect();
+    let b = bar(pairs.len() as u64, "mapping + scoring");
+    let mut results = Vec::new();
+    for (p, &(ia, ib)) in pairs.iter().enumerate() {
+        let (sa, sb) = (&shapes[&ia], &shapes[&ib]);
+        let mut maps: Vec<(String, Vec<u32>, f64)> = Vec::new();
+        for v in &variants {
+            let params = variant(v);
+            let t = Instant::now();
+            let m = dense_map(
+                &sa.mesh,
+                &sa.features,
+                &sb.mesh,
+                &sb.features,
+                &params,
+                &NoProgress,
+            )
+            .map_err(|e| format!("{} -> {}: {}", sa.name, sb.name, e.message()))?;
+            let secs = t.elapsed().as_secs_f64();
+            if p == 0 {
+                if let Some(d) = &write_map {
+                    write_dense(d, sa, sb, &m)?;
+                }
+            }
+            maps.push((v.clone(), m.target, secs));
+        }
+        for ((label, d), times) in external.iter().zip(&times) {
+            let file = d.join(format!("{}__{}.txt", sa.name, sb.name));
+            let map = read_map(&file, sa.mesh.input_vertex_count())?;
+            let secs = times
+                .get(&(sa.name.clone(), sb.name.clone()))
+                .copied()
+                .unwrap_or(f64::NAN);
+            maps.push((label.clone(), map, secs));
+        }
+        let errors = score(sa, sb, &maps, score_vertices)?;
+        let diameter = sb
+            .mesh
+            .geodesic_diameter(&NoProgress)
+            .map_err(|e| e.message().to_string())?;
+        let root_area = sb.mesh.total_area().sqrt();
+        let scores = maps
+            .iter()
+            .zip(errors)
+            .map(|((label, _, secs), e)| {
+                let within = e.iter().filter(|&&x| x <= threshold * diameter).count() as f64
+                    / e.len().max(1) as f64;
+                let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
+                (label.clone(), within, mean / diameter, mean / root_area, *secs)
+            })
+            .collect();
+        results.push(PairResult {
+            a: sa.name.clone(),
+            b: sb.name.clone(),
+            scores,
+        });
+        b.inc(1);
+    }
+    b.finish();
+
+    let labels: Vec<String> = results
+        .first()
+        .map(|r| r.scores.iter().map(|s| s.0.clone()).collect())
+        .unwrap_or_default();
+    let n = results.len().max(1) as f64;
+    let mut md = format!(
+        "{}: {} pairs, {} threads, threshold {threshold} D, features extracted in {:.2} s \
+         per shape (not in the times)\n\n| method | within {threshold} D | mean error (D) | \
+         mean error (sqrt A) | pairs over 0.2 D | s per pair |\n|---|---|---|---|---|---|\n",
+        ds.name,
+        results.len(),
+        rayon::current_num_threads(),
+        extract_mean
+    );
+    for (m, label) in labels.iter().enumerate() {
+        let col = |f: fn(&(String, f64, f64, f64, f64)) -> f64| {
+            results.iter().map(|r| f(&r.scores[m])).sum::<f64>() / n
+        };
+        let over = results.iter().filter(|r| r.scores[m].2 > 0.2).count();
+        writeln!(
+            md,
+            "| {label} | {:.1}% | {:.4} | {:.4} | {over} | {:.3} |",
+            100.0 * col(|s| s.1),
+            col(|s| s.2),
+            col(|s| s.3),
+            col(|s| s.4)
+        )
+        .unwrap();
+    }
+    println!("\n{md}");
+    if let Some(t) = table {
+        std::fs::write(&t, &md).map_err(|e| format!("{}: {e}", t.display()))?;
+    }
+    if let Some(c) = csv {
+        let mut text = String::from("a,b,method,within,mean_d,mean_sqrt_area,seconds\n");
+        for r in &results {
+            for s in &r.scores {
+                writeln!(text, "{},{},{},{},{},{},{}", r.a, r.b, s.0, s.1, s.2, s.3, s.4).unwrap();
+            }
+        }
+        std::fs::write(&c, text).map_err(|e| format!("{}: {e}", c.display()))?;
+    }
+    Ok(())
+}
+
+/// Per map, the geodesic errors (mesh units) of the scored vertices of `a`.
+fn score(
+    a: &Shape,
+    b: &Shape,
+    maps: &[(String, Vec<u32>, f64)],
+    score_vertices: usize,
+) -> Result<Vec<Vec<f64>>, String> {
+    // (source input vertex, true target working vertex)
+    let mut cases: Vec<(u32, u32)> = match (&a.template, &b.template) {
+        (Some(ta), Some(tb)) => ta
+            .iter()
+            .zip(tb)
+            .filter_map(|(&x, &y)| Some((x, b.mesh.working_index(y as usize)?)))
+            .collect(),
+        _ => (0..a.mesh.input_vertex_count() as u32)
+            .filter(|&x| a.mesh.working_index(x as usize).is_some())
+            .filter_map(|x| Some((x, b.mesh.working_index(x as usize)?)))
+            .collect(),
+    };
+    if score_vertices > 0 && cases.len() > score_vertices {
+        let n = cases.len();
+        cases = (0..score_vertices)
+            .map(|i| cases[i * n / score_vertices])
+            .collect();
+    }
+    let predicted = |map: &[u32], x: u32| -> Option<u32> {
+        let y = *map.get(x as usize)?;
+        if y == LEFT_OUT {
+            return None;
+        }
+        b.mesh.working_index(y as usize)
+    };
+    let heat = b.mesh.heat_solver().map_err(|e| e.message().to_string())?;
+    let nb = b.mesh.vertex_count();
+    let mut errors = vec![Vec::with_capacity(cases.len()); maps.len()];
+    const CHUNK: usize = 32;
+    let mut buf = vec![0.0f64; CHUNK * nb];
+    for chunk in cases.chunks(CHUNK) {
+        let sources: Vec<u32> = chunk.iter().map(|c| c.1).collect();
+        let out = &mut buf[..chunk.len() * nb];
+        heat.distances_from_each_into(&sources, out)
+            .map_err(|e| e.message().to_string())?;
+        for (r, &(x, t)) in chunk.iter().enumerate() {
+            let field = &out[r * nb..(r + 1) * nb];
+            let far = field.iter().cloned().fold(0.0f64, f64::max);
+            for (e, (_, map, _)) in errors.iter_mut().zip(maps) {
+                e.push(match predicted(map, x) {
+                    Some(y) if y == t => 0.0,
+                    Some(y) => field[y as usize].max(0.0),
+                    // A vertex the method left without an image counts as the farthest.
+                    None => far,
+                });
+            }
+        }
+    }
+    Ok(errors)
+}
+
+fn read_map(path: &Path, n: usize) -> Result<Vec<u32>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let map: Vec<u32> = text
+        .split_whitespace()
+        .map(|s| s.parse::<u32>().map_err(|e| format!("{}: {e}", path.display())))
+        .collect::<Result<_, _>>()?;
+    if map.len() != n {
+        return Err(format!(
+            "{}: {} entries for {n} vertices",
+            path.display(),
+            map.len()
+        ));
+    }
+    Ok(map)
+}
+
+fn read_times(path: &Path) -> BTreeMap<(String, String), f64> {
+    let mut out = BTreeMap::new();
+    if let Ok(text) = std::fs::read_to_string(path) {
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() >= 3 {
+                if let Ok(s) = f[2].trim().parse() {
+                    out.insert((f[0].to_string(), f[1].to_string()), s);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The dense map as `DIR/<a>__<b>.txt` (line `i`: the target vertex of source vertex
+/// `i`, or -1) and two PLYs coloured so that matched points share a colour: the target
+/// by its position in its bounding box, the source by its image's colour.
+fn write_dense(dir: &Path, a: &Shape, b: &Shape, m: &DenseMap) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut text = String::new();
+    for &t in &m.target {
+        if t == LEFT_OUT {
+            text.push_str("-1\n");
+        } else {
+            writeln!(text, "{t}").unwrap();
+        }
+    }
+    let file = dir.join(format!("{}__{}.txt", a.name, b.name));
+    std::fs::write(&file, text).map_err(|e| format!("{}: {e}", file.display()))?;
+    let bbox = |mesh: &Mesh| {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in mesh.positions() {
+            for c in 0..3 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        (lo, hi)
+    };
+    let (lo, hi) = bbox(&b.mesh);
+    let colour_b: Vec<[u8; 3]> = b
+        .mesh
+        .positions()
+        .iter()
+        .map(|p| {
+            [0, 1, 2].map(|c| (255.0 * (p[c] - lo[c]) / (hi[c] - lo[c]).max(1e-12)) as u8)
+        })
+        .collect();
+    let colour_a: Vec<[u8; 3]> = (0..a.mesh.vertex_count())
+        .map(|w| {
+            let t = m.target[a.mesh.to_input()[w] as usize];
+            b.mesh
+                .working_index(t as usize)
+                .map_or([128; 3], |y| colour_b[y as usize])
+        })
+        .collect();
+    write_ply(&dir.join(format!("{}.ply", a.name)), &a.mesh, &colour_a)?;
+    write_ply(&dir.join(format!("{}.ply", b.name)), &b.mesh, &colour_b)
+}
+
+fn write_ply(path: &Path, mesh: &Mesh, colours: &[[u8; 3]]) -> Result<(), String> {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\n\
+         property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
+         element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.vertex_count(),
+        mesh.triangle_count()
+    );
+    for (p, c) in mesh.positions().iter().zip(colours) {
+        writeln!(s, "{} {} {} {} {} {}", p[0], p[1], p[2], c[0], c[1], c[2]).unwrap();
+    }
+    for t in mesh.triangles() {
+        writeln!(s, "3 {} {} {}", t[0], t[1], t[2]).unwrap();
+    }
+    std::fs::write(path, s).map_err(|e| format!("{}: {e}", path.display()))
+}

@@ -1,0 +1,633 @@
+//! Dense maps: every vertex of one mesh to a point of the other, seeded by the feature
+//! matches the library makes ([`super::match_points`]: raw LDF matching refined by the
+//! orientation test by default), refined through the shapes' spectral bases.
+//!
+//! The steps (docs/dense.md gives the figures that chose each parameter):
+//!
+//! 1. **Seeds**: the feature points' matches, as vertex pairs.
+//! 2. **Start map**: the functional map of size [`DenseParams::k_start`] fitted to the
+//!    seeds by least squares (`Phi_A[s] C ~ Phi_B[t]`, weighted by the seeds' vertex
+//!    areas); with [`DenseParams::trim`], the seeds the first fit explains worst are
+//!    dropped and the map fitted again (a few wrong seeds pull a small map off).
+//! 3. **ZoomOut** (Melzi et al. 2019) on [`DenseParams::samples`] vertices of each
+//!    shape, `k` raised by [`DenseParams::step`] a round up to [`DenseParams::k_end`]:
+//!    the pointwise map from `C` (nearest rows of `Phi_B C^T`), then `C` one size up
+//!    fitted to it.
+//! 4. **Every vertex**: [`DenseParams::vertex_rounds`] more rounds at `k_end` on all
+//!    vertices, then each vertex of `A` to its nearest vertex of `B` in the final map's
+//!    spectral embedding (a blocked brute-force GEMM search), and, with
+//!    [`DenseParams::barycentric`], to the nearest point of the triangles around that
+//!    vertex (the embedding interpolated linearly over a triangle).
+//!
+//! What it cannot do: choose the orientation. The seeds decide left from right (the
+//! orientation refinement of [`super::orient`] is on by default); a map seeded mostly
+//! mirrored stays mirrored.
+
+use faer::{Accum, Mat, MatRef};
+use rayon::prelude::*;
+
+use super::zoomout::{fit, nearest_rows, stride_points, Basis, FunctionalMap};
+use super::{check_same_source, match_points, MatchParams};
+use crate::error::{Error, Result};
+use crate::extract::Features;
+use crate::progress::{Progress, Span, Tracker};
+use crate::Mesh;
+
+/// The target of a vertex the library left out of the working mesh (unreferenced, or
+/// in a dropped component); its confidence is NaN.
+pub const LEFT_OUT: u32 = u32::MAX;
+
+/// The most basis functions [`DenseParams::k_end`] may ask for.
+pub const MAX_K: usize = 300;
+
+/// What [`dense_map`] does. The defaults were chosen on SCAPE and FAUST_r test pairs
+/// with `examples/dense_eval.rs` (docs/dense.md, "Parameters").
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseParams {
+    /// How the feature points are matched into seeds (default: raw matching with the
+    /// orientation refinement, [`MatchParams::default`]).
+    pub seeds: MatchParams,
+    /// The size of the start map fitted to the seeds. Default 20.
+    pub k_start: usize,
+    /// The final basis size (each mesh's spectrum is computed to this size, cached on
+    /// the mesh). Default 100.
+    pub k_end: usize,
+    /// Basis functions added per ZoomOut round. Default 1.
+    pub step: usize,
+    /// Vertices per shape in the ZoomOut rounds (spread by a stride over the vertex
+    /// order; all when the mesh has fewer). Default 2000.
+    pub samples: usize,
+    /// Fraction of the seeds, in `[0, 0.9]`, with the largest residual under the first
+    /// start fit that are dropped before it is fitted again. Default 0.2.
+    pub trim: f64,
+    /// ZoomOut rounds at `k_end` on every vertex after the sampled ones. Default 1.
+    pub vertex_rounds: usize,
+    /// Also give each vertex's image as a point of a triangle (its three corners and
+    /// barycentric weights). Default false.
+    pub barycentric: bool,
+}
+
+impl Default for DenseParams {
+    fn default() -> Self {
+        DenseParams {
+            seeds: MatchParams::default(),
+            k_start: 20,
+            k_end: 100,
+            step: 1,
+            samples: 2000,
+            trim: 0.2,
+            vertex_rounds: 1,
+            barycentric: false,
+        }
+    }
+}
+
+impl DenseParams {
+    pub fn validate(&self) -> Result<()> {
+        if self.k_start < 1 || self.k_end < self.k_start || self.k_end > MAX_K {
+            return Err(Error::InvalidArgument(format!(
+                "dense map k from {} to {}: need 1 <= k_start <= k_end <= {MAX_K}",
+                self.k_start, self.k_end
+            )));
+        }
+        if self.step == 0 || self.samples == 0 {
+            return Err(Error::InvalidArgument(format!(
+                "dense map step {} and samples {} must be at least 1",
+                self.step, self.samples
+            )));
+        }
+        if !(self.trim.is_finite() && (0.0..=0.9).contains(&self.trim)) {
+            return Err(Error::InvalidArgument(format!(
+                "dense map trim {} must lie in [0, 0.9]",
+                self.trim
+            )));
+        }
+        if self.vertex_rounds > 10 {
+            return Err(Error::InvalidArgument(format!(
+                "dense map vertex_rounds {} must be at most 10",
+                self.vertex_rounds
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A dense map from `A` to `B`, per vertex of `A` in the caller's numbering.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseMap {
+    /// Per input vertex of `A`: its image, a vertex of `B` (caller's numbering), or
+    /// [`LEFT_OUT`].
+    pub target: Vec<u32>,
+    /// Per input vertex of `A`: in `(0, 1]`, `1 / (1 + d / s)` with `d` the squared
+    /// spectral-embedding distance to its image and `s` the median `d` (at least
+    /// `1e-12` of the embedding's mean squared norm), so 1 is an exact fit and 0.5 a
+    /// typical one; NaN for a vertex left out.
+    pub confidence: Vec<f64>,
+    /// With [`DenseParams::barycentric`]: per input vertex of `A`, the corners (`B`'s
+    /// caller numbering) of the triangle its image lies on, `[LEFT_OUT; 3]` for a
+    /// vertex left out; else empty.
+    pub corners: Vec<[u32; 3]>,
+    /// With [`DenseParams::barycentric`]: the image's barycentric weights on
+    /// `corners` (non-negative, sum 1; NaN for a vertex left out); else empty.
+    pub weights: Vec<[f64; 3]>,
+    /// The final functional map (`k_end x k_end`, `Phi_A C ~ Phi_B[T]`).
+    pub map: FunctionalMap,
+    /// Seed matches the map started from (before trimming).
+    pub seeds: usize,
+}
+
+/// The dense map from `mesh_a` to `mesh_b`, seeded by matching their features `fa`
+/// and `fb` (extracted from these meshes, by one model, of one kind) with
+/// `params.seeds`. Progress: seeds to 10%, spectra to 40%, ZoomOut to 90%, then every
+/// vertex; a cancel returns `Error::Cancelled`. Deterministic whatever the thread count.
+pub fn dense_map(
+    mesh_a: &Mesh,
+    fa: &Features,
+    mesh_b: &Mesh,
+    fb: &Features,
+    params: &DenseParams,
+    progress: &dyn Progress,
+) -> Result<DenseMap> {
+    params.validate()?;
+    check_same_source(fa, fb)?;
+    features_of(mesh_a, fa, "first")?;
+    features_of(mesh_b, fb, "second")?;
+    if params.seeds.orient.is_some() || params.seeds.method == super::MatchMethod::Spectral {
+        for (f, what) in [(fa, "first"), (fb, "second")] {
+            if !f.has_geometry() {
+                return Err(Error::InvalidArgument(format!(
+                    "the {what} shape's features were extracted without geometry: the seed \
+                     matching (orientation test or spectral matching) needs it; extract \
+                     with geometry, or seed by raw matching without the orientation test"
+                )));
+            }
+        }
+    }
+    let tracker = Tracker::new(progress);
+    let matches = match_points(&fa.point_set(), &fb.point_set(), &params.seeds)?;
+    let seeds: Vec<(u32, u32)> = matches
+        .iter()
+        .map(|m| (fa.vertices[m.source as usize], fb.vertices[m.target as usize]))
+        .collect();
+    if !tracker.report(0.1) {
+        return Err(cancelled());
+    }
+    dense_from_working_seeds(mesh_a, mesh_b, &seeds, params, &tracker, 0.1)
+}
+
+/// The dense map from `mesh_a` to `mesh_b` seeded by the caller's correspondences
+/// `seeds` (vertex of `A`, vertex of `B`, both in the caller's numbering); seeds on
+/// vertices the library left out are skipped. `params.seeds` is not used.
+pub fn dense_map_from_seeds(
+    mesh_a: &Mesh,
+    mesh_b: &Mesh,
+    seeds: &[(u32, u32)],
+    params: &DenseParams,
+    progress: &dyn Progress,
+) -> Result<DenseMap> {
+    params.validate()?;
+    let (na, nb) = (mesh_a.input_vertex_count(), mesh_b.input_vertex_count());
+    if let Some(&(x, y)) = seeds
+        .iter()
+        .find(|&&(x, y)| x as usize >= na || y as usize >= nb)
+    {
+        return Err(Error::InvalidArgument(format!(
+            "seed {x} -> {y} is out of range (the meshes have {na} and {nb} vertices)"
+        )));
+    }
+    let working: Vec<(u32, u32)> = seeds
+        .iter()
+        .filter_map(|&(x, y)| {
+            Some((
+                mesh_a.working_index(x as usize)?,
+                mesh_b.working_index(y as usize)?,
+            ))
+        })
+        .collect();
+    let tracker = Tracker::new(progress);
+    dense_from_working_seeds(mesh_a, mesh_b, &working, params, &tracker, 0.0)
+}
+
+fn cancelled() -> Error {
+    Error::Cancelled("the dense map was cancelled by the progress callback".into())
+}
+
+/// `Ok` when `f` can have been extracted from `mesh`: its points are vertices of it
+/// (and, with geometry, at their positions), its basis of its size.
+fn features_of(mesh: &Mesh, f: &Features, what: &str) -> Result<()> {
+    let n = mesh.vertex_count();
+    let wrong = || {
+        Error::InvalidArgument(format!(
+            "the {what} shape's features were not extracted from the {what} mesh (their \
+             points are not its vertices)"
+        ))
+    };
+    if f.is_empty() || f.vertices.iter().any(|&v| v as usize >= n) {
+        return Err(wrong());
+    }
+    if f.has_geometry()
+        && (f.positions.len() != f.len()
+            || f
+                .vertices
+                .iter()
+                .zip(&f.positions)
+                .any(|(&v, p)| mesh.positions()[v as usize] != *p))
+    {
+        return Err(wrong());
+    }
+    if let Some(b) = &f.basis {
+        if b.mass.len() != n {
+            return Err(wrong());
+        }
+    }
+    Ok(())
+}
+
+/// Steps 2-4 from working-id seeds, progress from `from` to 1 on `tracker`.
+fn dense_from_working_seeds(
+    mesh_a: &Mesh,
+    mesh_b: &Mesh,
+    seeds: &[(u32, u32)],
+    params: &DenseParams,
+    tracker: &Tracker,
+    from: f64,
+) -> Result<DenseMap> {
+    if seeds.is_empty() {
+        return Err(Error::InvalidArgument(
+            "the dense map needs at least one seed match".into(),
+        ));
+    }
+    let rest = 1.0 - from;
+    let spectrum = |mesh: &Mesh, start: f64| {
+        let k = params.k_end.min(mesh.vertex_count());
+        let span = Span::new(tracker, from + start * rest, 0.15 * rest / 0.9);
+        mesh.spectrum_with_progress(k, &span)
+    };
+    let (sa, sb) = (spectrum(mesh_a, 0.0)?, spectrum(mesh_b, 0.15 / 0.9)?);
+    tracker.check("the dense map")?;
+    let k_end = params
+        .k_end
+        .min(sa.eigenvalues.len())
+        .min(sb.eigenvalues.len());
+    let ba = Basis {
+        eigenvectors: &sa.eigenvectors,
+        width: sa.eigenvalues.len(),
+        mass: &mesh_a.operators().mass,
+    };
+    let bb = Basis {
+        eigenvectors: &sb.eigenvectors,
+        width: sb.eigenvalues.len(),
+        mass: &mesh_b.operators().mass,
+    };
+    let mut p = params.clone();
+    p.k_end = k_end;
+    p.k_start = p.k_start.min(k_end);
+    let zoom_from = from + rest / 3.0;
+    let working = refine(&ba, &bb, seeds, &p, tracker, zoom_from, 0.9 - zoom_from)?;
+    if !tracker.report(0.95) {
+        return Err(cancelled());
+    }
+    let out = to_caller(mesh_a, mesh_b, &ba, &bb, working, &p);
+    if !tracker.report(1.0) {
+        return Err(cancelled());
+    }
+    Ok(out)
+}
+
+/// What [`refine`] ends with, in working ids.
+pub(crate) struct WorkingMap {
+    /// `k x k`.
+    pub c: Mat<f64>,
+    /// Per vertex of `A`: the nearest vertex of `B` and the squared embedding distance.
+    pub nearest: Vec<(u32, f64)>,
+    pub seeds: usize,
+}
+
+/// Steps 2-4 on the bases (valid to `params.k_end`), progress on `tracker` from
+/// `from` over `span`.
+pub(crate) fn refine(
+    a: &Basis,
+    b: &Basis,
+    seeds: &[(u32, u32)],
+    params: &DenseParams,
+    tracker: &Tracker,
+    from: f64,
+    span: f64,
+) -> Result<WorkingMap> {
+    a.validate("first shape", params.k_end)?;
+    b.validate("second shape", params.k_end)?;
+    if let Some(&(x, y)) = seeds
+        .iter()
+        .find(|&&(x, y)| x as usize >= a.n() || y as usize >= b.n())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "seed {x} -> {y} is out of range ({} and {} vertices)",
+            a.n(),
+            b.n()
+        )));
+    }
+    let mut c = start_map(a, b, seeds, params.k_start, params.trim)?;
+    let points = stride_points(a.n(), params.samples);
+    let weights: Vec<f64> = points.iter().map(|&p| a.mass[p as usize]).collect();
+    let candidates = stride_points(b.n(), params.samples);
+    let mut k = c.nrows();
+    let rounds = (params.k_end - k).div_ceil(params.step) + params.vertex_rounds;
+    let mut round = 0usize;
+    let report = |round: usize| {
+        if tracker.report(from + span * round as f64 / rounds.max(1) as f64) {
+            Ok(())
+        } else {
+            Err(cancelled())
+        }
+    };
+    while k < params.k_end {
+        let targets: Vec<u32> = image(a, b, &c, &points, &candidates)
+            .into_iter()
+            .map(|(j, _, _)| candidates[j as usize])
+            .collect();
+        k = (k + params.step).min(params.k_end);
+        c = fit(a, b, &points, &targets, &weights, k)?;
+        round += 1;
+        report(round)?;
+    }
+    let all_a: Vec<u32> = (0..a.n() as u32).collect();
+    let all_b: Vec<u32> = (0..b.n() as u32).collect();
+    for _ in 0..params.vertex_rounds {
+        let targets: Vec<u32> = image(a, b, &c, &all_a, &all_b)
+            .into_iter()
+            .map(|(j, _, _)| j)
+            .collect();
+        c = fit(a, b, &all_a, &targets, a.mass, k)?;
+        round += 1;
+        report(round)?;
+    }
+    let nearest = image(a, b, &c, &all_a, &all_b)
+        .into_iter()
+        .map(|(j, d1, _)| (j, d1))
+        .collect();
+    Ok(WorkingMap {
+        c,
+        nearest,
+        seeds: seeds.len(),
+    })
+}
+
+/// The start map of size `k` fitted to `seeds`, weighted by the seeds' vertex areas on
+/// `A`; with `trim > 0`, fitted again without that fraction of the seeds it explains
+/// worst.
+fn start_map(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize, trim: f64) -> Result<Mat<f64>> {
+    let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
+    let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
+    let c = fit(a, b, &sa, &sb, &weights, k)?;
+    let drop = (trim * seeds.len() as f64).floor() as usize;
+    if drop == 0 || seeds.len() - drop < k {
+        return Ok(c);
+    }
+    let pa = a.rows(&sa, k);
+    let pb = b.rows(&sb, k);
+    let mut fitted = Mat::<f64>::zeros(sa.len(), k);
+    crate::linalg::gemm(
+        fitted.as_mut(),
+        Accum::Replace,
+        pa.as_ref(),
+        c.as_ref(),
+        1.0,
+    );
+    let mut residual: Vec<(f64, usize)> = (0..sa.len())
+        .map(|i| {
+            let r: f64 = (0..k).map(|j| (fitted[(i, j)] - pb[(i, j)]).powi(2)).sum();
+            (r, i)
+        })
+        .collect();
+    residual.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    let mut keep: Vec<usize> = residual[..seeds.len() - drop]
+        .iter()
+        .map(|r| r.1)
+        .collect();
+    keep.sort_unstable();
+    let (ka, kb): (Vec<u32>, Vec<u32>) = keep.iter().map(|&i| (sa[i], sb[i])).unzip();
+    let kw: Vec<f64> = keep.iter().map(|&i| weights[i]).collect();
+    fit(a, b, &ka, &kb, &kw, k)
+}
+
+/// The images of `points` of `A` among `candidates` of `B` under `c`: per point the
+/// index into `candidates` of the nearest row of `Phi_B C^T` to `Phi_A[x]`, with the
+/// squared distances to the nearest and the second nearest.
+fn image(
+    a: &Basis,
+    b: &Basis,
+    c: &Mat<f64>,
+    points: &[u32],
+    candidates: &[u32],
+) -> Vec<(u32, f64, f64)> {
+    let queries = a.rows(points, c.nrows());
+    let targets = embedding(b, c, candidates);
+    nearest_rows(queries.as_ref(), targets.as_ref())
+}
+
+/// `Phi_B[rows] C^T`: `B`'s vertices in `A`'s spectral coordinates.
+fn embedding(b: &Basis, c: &Mat<f64>, rows: &[u32]) -> Mat<f64> {
+    let k = c.nrows();
+    let pb = b.rows(rows, k);
+    let mut out = Mat::<f64>::zeros(rows.len(), k);
+    crate::linalg::gemm(
+        out.as_mut(),
+        Accum::Replace,
+        pb.as_ref(),
+        c.transpose(),
+        1.0,
+    );
+    out
+}
+
+/// The working map in the callers' numbering, with confidences and, when asked,
+/// barycentric images.
+fn to_caller(
+    mesh_a: &Mesh,
+    mesh_b: &Mesh,
+    a: &Basis,
+    b: &Basis,
+    w: WorkingMap,
+    params: &DenseParams,
+) -> DenseMap {
+    let n_in = mesh_a.input_vertex_count();
+    let to_b = mesh_b.to_input();
+    let mut d: Vec<f64> = w.nearest.iter().map(|x| x.1).collect();
+    d.sort_by(f64::total_cmp);
+    // The scale: the median fit, but no less than 1e-12 of a row's mean squared norm
+    // (an exact map's residuals are rounding noise, and stay at confidence 1).
+    let k = w.c.nrows();
+    let mean_sq = a
+        .eigenvectors
+        .chunks_exact(a.width)
+        .map(|r| r[..k].iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        / a.n().max(1) as f64;
+    let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+    let scale = median.max(1e-12 * mean_sq).max(f64::MIN_POSITIVE);
+    let confidence_of = |d1: f64| -> f64 { 1.0 / (1.0 + d1.max(0.0) / scale) };
+    let mut target = vec![LEFT_OUT; n_in];
+    let mut confidence = vec![f64::NAN; n_in];
+    for (x, &(y, d1)) in w.nearest.iter().enumerate() {
+        let i = mesh_a.to_input()[x] as usize;
+        target[i] = to_b[y as usize];
+        confidence[i] = confidence_of(d1);
+    }
+    let (mut corners, mut weights) = (Vec::new(), Vec::new());
+    if params.barycentric {
+        corners = vec![[LEFT_OUT; 3]; n_in];
+        weights = vec![[f64::NAN; 3]; n_in];
+        let points = barycentric(mesh_b, a, b, &w);
+        for (x, (t, bw)) in points.into_iter().enumerate() {
+            let i = mesh_a.to_input()[x] as usize;
+            corners[i] = t.map(|v| to_b[v as usize]);
+            weights[i] = bw;
+        }
+    }
+    DenseMap {
+        target,
+        confidence,
+        corners,
+        weights,
+        map: FunctionalMap::from_mat(&w.c),
+        seeds: w.seeds,
+    }
+}
+
+/// Per vertex of `A`, the point of the triangles around its nearest vertex of `B`
+/// nearest in the spectral embedding (linear over each triangle): corners (working
+/// ids) and weights.
+fn barycentric(mesh_b: &Mesh, a: &Basis, b: &Basis, w: &WorkingMap) -> Vec<([u32; 3], [f64; 3])> {
+    let nb = b.n();
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); nb];
+    for (t, tri) in mesh_b.triangles().iter().enumerate() {
+        for &v in tri {
+            around[v as usize].push(t as u32);
+        }
+    }
+    let all_b: Vec<u32> = (0..nb as u32).collect();
+    let e = embedding(b, &w.c, &all_b);
+    let k = w.c.nrows();
+    let all_a: Vec<u32> = (0..a.n() as u32).collect();
+    let q = a.rows(&all_a, k);
+    w.nearest
+        .par_iter()
+        .enumerate()
+        .map(|(x, &(y, _))| {
+            let query: Vec<f64> = (0..k).map(|j| q[(x, j)]).collect();
+            let mut best = (f64::INFINITY, [y, y, y], [1.0, 0.0, 0.0]);
+            for &t in &around[y as usize] {
+                let tri = mesh_b.triangles()[t as usize];
+                let (d, bw) = closest_on_triangle(e.as_ref(), tri, &query);
+                if d < best.0 {
+                    best = (d, tri, bw);
+                }
+            }
+            (best.1, best.2)
+        })
+        .collect()
+}
+
+/// The squared distance from `q` to the triangle of rows `tri` of `e` and the nearest
+/// point's barycentric weights.
+fn closest_on_triangle(e: MatRef<'_, f64>, tri: [u32; 3], q: &[f64]) -> (f64, [f64; 3]) {
+    let k = q.len();
+    let row = |v: u32, j: usize| e[(v as usize, j)];
+    let (p0, p1, p2) = (tri[0], tri[1], tri[2]);
+    // p = p0 + s e1 + t e2.
+    let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for j in 0..k {
+        let (e1, e2, r) = (
+            row(p1, j) - row(p0, j),
+            row(p2, j) - row(p0, j),
+            q[j] - row(p0, j),
+        );
+        a11 += e1 * e1;
+        a12 += e1 * e2;
+        a22 += e2 * e2;
+        b1 += e1 * r;
+        b2 += e2 * r;
+    }
+    let dist = |w: [f64; 3]| -> f64 {
+        (0..k)
+            .map(|j| {
+                let p = w[0] * row(p0, j) + w[1] * row(p1, j) + w[2] * row(p2, j);
+                (p - q[j]).powi(2)
+            })
+            .sum()
+    };
+    let det = a11 * a22 - a12 * a12;
+    if det > 1e-300 {
+        let s = (b1 * a22 - b2 * a12) / det;
+        let t = (a11 * b2 - a12 * b1) / det;
+        if s >= 0.0 && t >= 0.0 && s + t <= 1.0 {
+            let w = [1.0 - s - t, s, t];
+            return (dist(w), w);
+        }
+    }
+    // The minimum of a convex quadratic outside the triangle lies on its boundary:
+    // the best of the three edges' clamped projections.
+    let mut best = (f64::INFINITY, [1.0, 0.0, 0.0]);
+    for (i, j) in [(0usize, 1usize), (1, 2), (2, 0)] {
+        let (vi, vj) = (tri[i], tri[j]);
+        let (mut num, mut den) = (0.0, 0.0);
+        for c in 0..k {
+            let d = row(vj, c) - row(vi, c);
+            num += d * (q[c] - row(vi, c));
+            den += d * d;
+        }
+        let u = if den > 0.0 {
+            (num / den).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let mut w = [0.0; 3];
+        w[i] = 1.0 - u;
+        w[j] = u;
+        let d = dist(w);
+        if d < best.0 {
+            best = (d, w);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_point_on_a_triangle_inside_and_outside() {
+        // Rows: (0,0), (1,0), (0,1) in 2-D.
+        let e = Mat::from_fn(3, 2, |i, j| match (i, j) {
+            (1, 0) | (2, 1) => 1.0,
+            _ => 0.0,
+        });
+        let (d, w) = closest_on_triangle(e.as_ref(), [0, 1, 2], &[0.25, 0.25]);
+        assert!(d < 1e-20);
+        assert!((w[0] - 0.5).abs() < 1e-12 && (w[1] - 0.25).abs() < 1e-12);
+        let (d, w) = closest_on_triangle(e.as_ref(), [0, 1, 2], &[1.0, 1.0]);
+        assert!((d - 0.5).abs() < 1e-12, "{d}");
+        assert!((w[1] - 0.5).abs() < 1e-12 && (w[2] - 0.5).abs() < 1e-12);
+        let (_, w) = closest_on_triangle(e.as_ref(), [0, 1, 2], &[-1.0, -2.0]);
+        assert_eq!(w, [1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn parameters_out_of_their_domain_are_refused() {
+        let ok = DenseParams::default();
+        assert!(ok.validate().is_ok());
+        for bad in [
+            DenseParams { k_start: 0, ..ok.clone() },
+            DenseParams { k_end: 10, k_start: 20, ..ok.clone() },
+            DenseParams { k_end: MAX_K + 1, ..ok.clone() },
+            DenseParams { step: 0, ..ok.clone() },
+            DenseParams { samples: 0, ..ok.clone() },
+            DenseParams { trim: f64::NAN, ..ok.clone() },
+            DenseParams { trim: 0.95, ..ok.clone() },
+            DenseParams { vertex_rounds: 11, ..ok.clone() },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+}

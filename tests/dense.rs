@@ -1,0 +1,323 @@
+//! Dense maps (`ldf::matching::dense`) on generated tubes with known correspondence:
+//! a mesh maps exactly to itself, and to a vertex-permuted copy within a vertex; a
+//! left-right symmetric tube maps to a posed copy of itself, not to its mirror twin;
+//! posed tubes map within 0.05 D on at least 95% of the vertices; the map is in the
+//! caller's numbering with NaN-free confidences and left-out vertices marked; bad input
+//! and cancelled runs give errors; the result is the same on 1 and 3 threads.
+
+use std::sync::OnceLock;
+
+use ldf::extract::{ExtractParams, FeatureKind, Features};
+use ldf::matching::dense::{dense_map, dense_map_from_seeds, DenseMap, DenseParams, LEFT_OUT};
+use ldf::model::{Model, ModelParams};
+use ldf::progress::NoProgress;
+use ldf::shapes::{
+    articulated_tube_mirror, articulated_tube_with, TubeBump, ASYMMETRIC_BUMPS, SYMMETRIC_BUMPS,
+};
+use ldf::{Error, Mesh};
+
+const RINGS: usize = 40;
+const AROUND: usize = 24;
+
+fn arrays(degrees: [f64; 3], bumps: &[TubeBump]) -> (Vec<f64>, Vec<u32>) {
+    articulated_tube_with(degrees.map(f64::to_radians), RINGS, AROUND, bumps)
+}
+
+fn tube(degrees: [f64; 3], bumps: &[TubeBump]) -> Mesh {
+    let (p, t) = arrays(degrees, bumps);
+    Mesh::new(&p, &t).unwrap()
+}
+
+fn small_params() -> ModelParams {
+    let mut p = ModelParams::default();
+    p.codebook.clustering.k = 24;
+    p.codebook.descriptor.spectrum_k = 40;
+    p.codebook.descriptor.agd_samples = 100;
+    p.dbn.hidden = vec![64, 32];
+    p.dbn.epochs = 4;
+    p.samples = 120;
+    p.lgabof.radius = 0.1;
+    p
+}
+
+/// One small model for every test, trained on the straight asymmetric tube.
+fn model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+        Model::train(&[&a], &small_params(), &NoProgress).unwrap()
+    })
+}
+
+fn features(mesh: &Mesh, kind: FeatureKind) -> Features {
+    model()
+        .extract_with(
+            mesh,
+            None,
+            &ExtractParams {
+                kind,
+                geometry: true,
+                basis: false,
+            },
+            &NoProgress,
+        )
+        .unwrap()
+}
+
+fn map(a: &Mesh, b: &Mesh, kind: FeatureKind) -> DenseMap {
+    let (fa, fb) = (features(a, kind), features(b, kind));
+    dense_map(a, &fa, b, &fb, &DenseParams::default(), &NoProgress).unwrap()
+}
+
+/// Per source vertex, the geodesic error on `b` (units of its diameter) of `m` against
+/// the true image `truth(v)` (both numberings the working ones: the meshes here are
+/// untouched by cleaning).
+fn errors(m: &DenseMap, b: &Mesh, truth: impl Fn(u32) -> u32) -> Vec<f64> {
+    let heat = b.heat_solver().unwrap();
+    let d = b.geodesic_diameter(&NoProgress).unwrap();
+    let n = b.vertex_count();
+    let sources: Vec<u32> = (0..m.target.len() as u32).map(&truth).collect();
+    let mut out = vec![0.0; sources.len() * n];
+    heat.distances_from_each_into(&sources, &mut out).unwrap();
+    m.target
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            if t == sources[i] {
+                0.0
+            } else {
+                out[i * n + t as usize].max(0.0) / d
+            }
+        })
+        .collect()
+}
+
+fn share(e: &[f64], r: f64) -> f64 {
+    e.iter().filter(|&&x| x <= r).count() as f64 / e.len() as f64
+}
+
+#[test]
+fn a_mesh_maps_exactly_to_itself() {
+    let a = tube([20.0, -10.0, 15.0], &ASYMMETRIC_BUMPS);
+    let m = map(&a, &a, FeatureKind::Ldf);
+    let wrong = m
+        .target
+        .iter()
+        .enumerate()
+        .filter(|&(i, &t)| t as usize != i)
+        .count();
+    assert_eq!(wrong, 0, "{wrong} vertices not mapped to themselves");
+    assert!(m.confidence.iter().all(|c| c.is_finite() && *c > 0.0 && *c <= 1.0));
+}
+
+#[test]
+fn a_vertex_permuted_copy_maps_onto_its_copy_in_the_callers_numbering() {
+    let (p, t) = arrays([20.0, -10.0, 15.0], &ASYMMETRIC_BUMPS);
+    let n = p.len() / 3;
+    // new index of old vertex v: perm[v]; a fixed shuffle.
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    for i in (1..n).rev() {
+        state = ldf::geodesic::sampling::splitmix64(state);
+        perm.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    let mut q = vec![0.0; p.len()];
+    for v in 0..n {
+        let w = perm[v] as usize;
+        q[3 * w..3 * w + 3].copy_from_slice(&p[3 * v..3 * v + 3]);
+    }
+    let s: Vec<u32> = t.iter().map(|&v| perm[v as usize]).collect();
+    let (a, b) = (Mesh::new(&p, &t).unwrap(), Mesh::new(&q, &s).unwrap());
+    let m = map(&a, &b, FeatureKind::Sihks);
+    // The meshes are untouched by cleaning: working ids are the caller's.
+    let inverse = {
+        let mut inv = vec![0u32; n];
+        for (v, &w) in perm.iter().enumerate() {
+            inv[w as usize] = v as u32;
+        }
+        inv
+    };
+    // Scored on `a` (the copy's errors pulled back through the permutation).
+    let pulled = DenseMap {
+        target: m.target.iter().map(|&t| inverse[t as usize]).collect(),
+        ..m.clone()
+    };
+    let e = errors(&pulled, &a, |v| v);
+    let exact = (0..n).filter(|&v| m.target[v] == perm[v]).count();
+    let worst = e.iter().cloned().fold(0.0, f64::max);
+    println!("{exact} of {n} exact, worst error {worst:.4} D");
+    // Not exact: each image lands on the copy or a vertex next to it (the two meshes'
+    // eigenvectors are solved apart; see docs/dense.md, "Limits").
+    assert!(worst <= 0.03, "worst error {worst} D");
+}
+
+#[test]
+fn posed_tubes_map_within_five_hundredths_of_the_diameter() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    for degrees in [[35.0, -25.0, 30.0], [-30.0, 40.0, -20.0]] {
+        let b = tube(degrees, &ASYMMETRIC_BUMPS);
+        // SI-HKS seeds: the tiny test model's network matches only 1 in 120 feature
+        // points within 0.05 D on these poses (its LDF seeds are noise), SI-HKS 97.
+        for kind in [FeatureKind::Sihks] {
+            let e = errors(&map(&a, &b, kind), &b, |v| v);
+            let s = share(&e, 0.05);
+            println!("{degrees:?} {kind:?}: {:.1}% within 0.05 D", 100.0 * s);
+            assert!(s >= 0.95, "{degrees:?} {kind:?}: {s} within 0.05 D");
+        }
+    }
+}
+
+#[test]
+fn a_symmetric_tube_maps_to_itself_not_to_its_mirror_image() {
+    let a = tube([0.0; 3], &SYMMETRIC_BUMPS);
+    let b = tube([30.0, -30.0, 25.0], &SYMMETRIC_BUMPS);
+    let mirror = articulated_tube_mirror(RINGS, AROUND);
+    let m = map(&a, &b, FeatureKind::Sihks);
+    let strict = errors(&m, &b, |v| v);
+    let mirrored = errors(&m, &b, |v| mirror[v as usize]);
+    let right = share(&strict, 0.05);
+    // Right only as the mirror image (vertices near the symmetry plane, right both
+    // ways, do not count).
+    let mirror_only = strict
+        .iter()
+        .zip(&mirrored)
+        .filter(|&(&s, &r)| r <= 0.05 && s > 0.05)
+        .count() as f64
+        / strict.len() as f64;
+    println!("strict {right:.3}, mirror only {mirror_only:.3}");
+    assert!(right >= 0.95, "strict {right}");
+    assert!(mirror_only < 0.02, "mirrored {mirror_only}");
+}
+
+#[test]
+fn left_out_vertices_are_marked_and_the_rest_are_in_the_callers_numbering() {
+    // Vertex 0 of the caller's arrays is unreferenced: the library leaves it out.
+    let (p, t) = arrays([10.0, 0.0, -10.0], &ASYMMETRIC_BUMPS);
+    let mut q = vec![9.0, 9.0, 9.0];
+    q.extend_from_slice(&p);
+    let s: Vec<u32> = t.iter().map(|&v| v + 1).collect();
+    let a = Mesh::new(&q, &s).unwrap();
+    let b = tube([10.0, 0.0, -10.0], &ASYMMETRIC_BUMPS);
+    assert_eq!(a.input_vertex_count(), b.vertex_count() + 1);
+    let (fa, fb) = (features(&a, FeatureKind::Sihks), features(&b, FeatureKind::Sihks));
+    let params = DenseParams {
+        barycentric: true,
+        ..DenseParams::default()
+    };
+    let m = dense_map(&a, &fa, &b, &fb, &params, &NoProgress).unwrap();
+    assert_eq!(m.target.len(), a.input_vertex_count());
+    assert_eq!(m.target[0], LEFT_OUT);
+    assert!(m.confidence[0].is_nan());
+    assert_eq!(m.corners[0], [LEFT_OUT; 3]);
+    let right = (1..m.target.len())
+        .filter(|&i| m.target[i] == i as u32 - 1)
+        .count() as f64
+        / (m.target.len() - 1) as f64;
+    assert!(right > 0.99, "{right} of the vertices mapped to their copies");
+    for i in 1..m.target.len() {
+        assert!(m.confidence[i].is_finite() && m.confidence[i] > 0.0 && m.confidence[i] <= 1.0);
+        assert!(m.corners[i].contains(&m.target[i]) || m.weights[i].iter().all(|w| *w < 1.0));
+        let w = m.weights[i];
+        assert!(w.iter().all(|x| *x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn bad_input_is_refused_and_a_cancelled_run_makes_nothing() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let b = tube([35.0, -25.0, 30.0], &ASYMMETRIC_BUMPS);
+    let (fa, fb) = (features(&a, FeatureKind::Ldf), features(&b, FeatureKind::Ldf));
+    let d = DenseParams::default();
+    let invalid = |r: ldf::Result<DenseMap>, what: &str| match r {
+        Err(Error::InvalidArgument(m)) => println!("{what}: {m}"),
+        other => panic!("{what}: {:?}", other.map(|m| m.seeds)),
+    };
+    // Features of the other mesh.
+    invalid(
+        dense_map(&a, &fb, &b, &fa, &d, &NoProgress),
+        "features swapped",
+    );
+    // Features of two kinds.
+    let sb = features(&b, FeatureKind::Sihks);
+    invalid(dense_map(&a, &fa, &b, &sb, &d, &NoProgress), "two kinds");
+    // Features of another model (same width).
+    let other = Model::train(&[&b], &small_params(), &NoProgress).unwrap();
+    let ob = other.extract(&b, None, &NoProgress).unwrap();
+    invalid(dense_map(&a, &fa, &b, &ob, &d, &NoProgress), "two models");
+    // Without geometry, the orientation test cannot run.
+    let bare = model()
+        .extract_with(
+            &b,
+            None,
+            &ExtractParams {
+                geometry: false,
+                ..ExtractParams::default()
+            },
+            &NoProgress,
+        )
+        .unwrap();
+    invalid(
+        dense_map(&a, &fa, &b, &bare, &d, &NoProgress),
+        "no geometry",
+    );
+    invalid(
+        dense_map(
+            &a,
+            &fa,
+            &b,
+            &fb,
+            &DenseParams {
+                k_start: 0,
+                ..d.clone()
+            },
+            &NoProgress,
+        ),
+        "k_start 0",
+    );
+    invalid(
+        dense_map_from_seeds(&a, &b, &[(0, b.vertex_count() as u32)], &d, &NoProgress),
+        "seed out of range",
+    );
+    invalid(
+        dense_map_from_seeds(&a, &b, &[], &d, &NoProgress),
+        "no seeds",
+    );
+    // Cancelled at every stage: an error, never a map.
+    for stop in [0.05, 0.2, 0.5, 0.95] {
+        let cancel = move |f: f64| f < stop;
+        match dense_map(&a, &fa, &b, &fb, &d, &cancel) {
+            Err(Error::Cancelled(_)) => {}
+            other => panic!("cancel at {stop}: {:?}", other.map(|m| m.seeds)),
+        }
+    }
+}
+
+#[test]
+fn the_map_is_the_same_on_one_and_three_threads() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let b = tube([-30.0, 40.0, -20.0], &ASYMMETRIC_BUMPS);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| map(&a, &b, FeatureKind::Ldf))
+    };
+    let (one, three) = (run(1), run(3));
+    assert!(one == three, "the maps differ between 1 and 3 threads");
+}
+
+#[test]
+fn caller_seeds_alone_make_a_map() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let b = tube([35.0, -25.0, 30.0], &ASYMMETRIC_BUMPS);
+    // Every 7th vertex with its true image.
+    let seeds: Vec<(u32, u32)> = (0..a.vertex_count() as u32)
+        .step_by(7)
+        .map(|v| (v, v))
+        .collect();
+    let m = dense_map_from_seeds(&a, &b, &seeds, &DenseParams::default(), &NoProgress).unwrap();
+    let s = share(&errors(&m, &b, |v| v), 0.05);
+    assert!(s >= 0.95, "{s} within 0.05 D");
+}
+
