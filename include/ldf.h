@@ -74,6 +74,11 @@
 // First-layer visible units: real values of unit variance (standardize the columns).
 #define LDF_DBN_GAUSSIAN 1
 
+// The target of a source vertex the library left out of its working mesh
+// (unreferenced, or in a dropped component) in `ldf_dense_map_get`; its confidence is
+// NaN.
+#define LDF_DENSE_LEFT_OUT 4294967295
+
 // Features: the network's output on each point's LGA-BoF (`ldf_model_feature_dim`
 // values), the local deep features. The default.
 #define LDF_FEATURE_LDF 0
@@ -145,6 +150,13 @@
 // Fine-tuned on the library's own confident maps among the training shapes.
 #define LDF_TRAINING_SELF 2
 
+// The target of a vertex the library left out of the working mesh (unreferenced, or
+// in a dropped component); its confidence is NaN.
+#define LEFT_OUT UINT32_MAX
+
+// The most basis functions [`DenseParams::k_end`] may ask for.
+#define MAX_K 300
+
 // A trained vocabulary of geometric words: descriptor parameters, scaling, words and
 // their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
 // `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by
@@ -155,6 +167,12 @@ typedef struct LdfCodebook LdfCodebook;
 // number of threads may run `ldf_dbn_forward`, `ldf_dbn_save` and the queries on one
 // network at once; only `ldf_dbn_free` must not race with them.
 typedef struct LdfDbn LdfDbn;
+
+// A dense map from a source mesh to a target mesh: per source vertex (the caller's
+// numbering, the caller's vertex count) a target vertex, a confidence and, when asked
+// for, a triangle point. Made by `ldf_match_dense`, released by
+// `ldf_dense_map_free`. Immutable and self-contained.
+typedef struct LdfDenseMap LdfDenseMap;
 
 // The features of some vertices of one mesh, with the vertices (in the caller's
 // numbering) and, when extracted with geometry, their geodesic distances, the mesh's
@@ -461,6 +479,38 @@ typedef struct LdfDbnParams {
   // Passed back to `on_epoch` unchanged.
   void *on_epoch_user_data;
 } LdfDbnParams;
+
+// How `ldf_match_dense` works. Fill with `ldf_dense_params_default`; `params == NULL`
+// means the defaults.
+typedef struct LdfDenseParams {
+  // How the feature points are matched into the seeds (default: `LDF_MATCH_RAW`
+  // with the orientation refinement, `ldf_match_params_default`).
+  struct LdfMatchParams seeds;
+  // The size of the functional map fitted to the seeds; >= 1. Default 20.
+  size_t k_start;
+  // The final basis size, `k_start` to 300 (each mesh's spectrum is computed to this
+  // size and cached on the mesh). Default 100.
+  size_t k_end;
+  // Basis functions added per ZoomOut round; >= 1. Default 1.
+  size_t step;
+  // Vertices per shape in the ZoomOut rounds; >= 1. Default 2000.
+  size_t samples;
+  // Fraction of the seeds, in [0, 0.9], that the first fit explains worst and that
+  // are dropped before the start map is fitted again. Default 0.2.
+  double trim;
+  // ZoomOut rounds at `k_end` on every vertex after the sampled ones, 0 to 10.
+  // Default 1.
+  size_t vertex_rounds;
+  // 1: also give each image as a point of a triangle (`ldf_dense_map_barycentric`).
+  // Default 0.
+  int32_t barycentric;
+  // Called with the fraction done (seeds to 10%, spectra to 40%, ZoomOut to 90%),
+  // from a libldf worker thread; NULL = no reports. Return nonzero to cancel:
+  // `LDF_ERR_CANCELLED`, no map made.
+  LdfProgressFn progress;
+  // Passed back to `progress` unchanged.
+  void *progress_user_data;
+} LdfDenseParams;
 
 // How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`
 // means the defaults.
@@ -876,6 +926,63 @@ LdfStatus ldf_dbn_load(const char *path, struct LdfDbn **out);
 // Releases a network; NULL is a no-op; a second free is caught in the common case (what
 // is and is not detected: `LDF_ERR_INVALID_ARG`).
 void ldf_dbn_free(struct LdfDbn *dbn);
+
+// Fills `*out` with the defaults (each field's comment gives today's value). NULL
+// `out`: `LDF_ERR_NULL`.
+LdfStatus ldf_dense_params_default(struct LdfDenseParams *out);
+
+// Maps every vertex of mesh `a` to a point of mesh `b` into a new `*out`: the feature
+// points of `fa` (extracted from `a`) are matched to those of `fb` (extracted from
+// `b`, by the same model, of the same kind) by `params->seeds`, a functional map is
+// fitted to those seeds and grown by ZoomOut in the meshes' spectral bases, and each
+// vertex of `a` goes to its nearest vertex of `b` in the final map's embedding.
+// The features need geometry when the seeds use the orientation test (the default)
+// or spectral matching; they need no basis (the meshes' spectra are computed here, to
+// `k_end`, and cached on the meshes). Cost on 12.5k-vertex meshes, 2 threads: about a
+// second once the features are extracted (docs/dense.md). Thread-safe.
+// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, features not of these
+// meshes, features of different models or kinds, features without geometry where the
+// seeds need it, a parameter outside its domain); `LDF_ERR_NUMERICAL` (an eigen-solve
+// or fit failed); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+LdfStatus ldf_match_dense(const struct LdfMesh *a,
+                          const struct LdfFeatures *fa,
+                          const struct LdfMesh *b,
+                          const struct LdfFeatures *fb,
+                          const struct LdfDenseParams *params,
+                          struct LdfDenseMap **out);
+
+// Releases a dense map. NULL is a no-op; a second free is caught in the common case.
+void ldf_dense_map_free(struct LdfDenseMap *map);
+
+// The number of source vertices (the caller's vertex count of mesh `a`), the length
+// of every output; 0 for NULL or a dead handle. Thread-safe.
+size_t ldf_dense_map_count(const struct LdfDenseMap *map);
+
+// Copies the map: per source vertex `i` (the caller's numbering of `a`), its target
+// vertex (the caller's numbering of `b`; `LDF_DENSE_LEFT_OUT` for a vertex left out)
+// into `targets[i]`, and its confidence in (0, 1] (`1 / (1 + d / median d)`, `d` the
+// squared spectral-embedding distance to its image; NaN for a vertex left out) into
+// `confidence[i]`. Either may be NULL (not written); each non-NULL one holds
+// `capacity` values, at least `ldf_dense_map_count` (else
+// `LDF_ERR_BUFFER_TOO_SMALL`, nothing written). Errors: `LDF_ERR_NULL` (map),
+// `LDF_ERR_INVALID_ARG` (dead handle). Thread-safe.
+LdfStatus ldf_dense_map_get(const struct LdfDenseMap *map,
+                            uint32_t *targets,
+                            double *confidence,
+                            size_t capacity_values);
+
+// Copies the images as triangle points (the map made with `barycentric = 1`): per
+// source vertex `i`, the three corners of the target triangle (the caller's
+// numbering of `b`) into `corners[3i..3i+3]` and the point's barycentric weights
+// (non-negative, sum 1) into `weights[3i..3i+3]`; `LDF_DENSE_LEFT_OUT` and NaN for a
+// vertex left out. Either may be NULL; each non-NULL one holds `3 x capacity`
+// values, `capacity` at least `ldf_dense_map_count`. Errors: `LDF_ERR_NULL` (map),
+// `LDF_ERR_INVALID_ARG` (dead handle, a map made without `barycentric`),
+// `LDF_ERR_BUFFER_TOO_SMALL`. Thread-safe.
+LdfStatus ldf_dense_map_barycentric(const struct LdfDenseMap *map,
+                                    uint32_t *corners,
+                                    double *weights,
+                                    size_t capacity_vertices);
 
 // Fills `*out` with the defaults: `LDF_FEATURE_LDF` at the model's own samples
 // (`vertices` NULL, `n_vertices` 0), with geometry, no callback. NULL `out`:

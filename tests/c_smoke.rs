@@ -147,3 +147,9 @@ fn shared_library_has_the_abi_soname() {
         "SONAME {want} missing from:\n{dynamic}"
     );
 }
+
+#[test]
+fn c_dense_map_test_against_the_shared_library() {
+    let out = build_and_run("tests/c/dense.c", false, false, &[]);
+    assert!(out.contains(" 0 failed"));
+}
