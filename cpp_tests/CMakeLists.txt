@@ -99,6 +99,12 @@ target_link_libraries(test_model PRIVATE OpenMeshCore Threads::Threads)
 target_compile_options(test_model PRIVATE ${ldf_openmesh_quiet})
 add_test(NAME openmesh_model COMMAND test_model)
 
+# The dense map of an OpenMesh-loaded (and warped) torus to itself and to a shuffled copy.
+ldf_add_test_exe(test_dense ldf::ldf test_dense.cpp)
+target_link_libraries(test_dense PRIVATE OpenMeshCore)
+target_compile_options(test_dense PRIVATE ${ldf_openmesh_quiet})
+add_test(NAME openmesh_dense COMMAND test_dense)
+
 # ---- cleaning of degenerate input (built in memory around an OpenMesh mesh) ----------
 ldf_add_test_exe(test_degenerate ldf::ldf test_degenerate.cpp)
 target_link_libraries(test_degenerate PRIVATE OpenMeshCore)
