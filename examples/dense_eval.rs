@@ -79,16 +79,14 @@ fn variant(name: &str) -> DenseParams {
         "k60" => DenseParams { k_end: 60, ..d },
         "k150" => DenseParams { k_end: 150, ..d },
         "k200" => DenseParams { k_end: 200, ..d },
-        "s1000" => DenseParams {
-            samples: 1000,
-            ..d
-        },
-        "s4000" => DenseParams {
-            samples: 4000,
-            ..d
-        },
-        "step2" => DenseParams { step: 2, ..d },
+        "s1000" => DenseParams { samples: 1000, ..d },
+        "s4000" => DenseParams { samples: 4000, ..d },
+        "step1" => DenseParams { step: 1, ..d },
         "step5" => DenseParams { step: 5, ..d },
+        "exact" => DenseParams {
+            exact_search: true,
+            ..d
+        },
         "bary" => DenseParams {
             barycentric: true,
             ..d
@@ -116,9 +114,11 @@ struct PairResult {
 fn bar(len: u64, what: &str) -> ProgressBar {
     let b = ProgressBar::new(len);
     b.set_style(
-        ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
-            .unwrap()
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{msg:>18} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})",
+        )
+        .unwrap()
+        .progress_chars("=> "),
     );
     b.set_message(what.to_string());
     b
@@ -309,16 +309,32 @@ fn run() -> Result<(), String> {
             .geodesic_diameter(&NoProgress)
             .map_err(|e| e.message().to_string())?;
         let root_area = sb.mesh.total_area().sqrt();
-        let scores = maps
+        let scores: Vec<(String, f64, f64, f64, f64)> = maps
             .iter()
             .zip(errors)
             .map(|((label, _, secs), e)| {
                 let within = e.iter().filter(|&&x| x <= threshold * diameter).count() as f64
                     / e.len().max(1) as f64;
                 let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
-                (label.clone(), within, mean / diameter, mean / root_area, *secs)
+                (
+                    label.clone(),
+                    within,
+                    mean / diameter,
+                    mean / root_area,
+                    *secs,
+                )
             })
             .collect();
+        let line: Vec<String> = scores
+            .iter()
+            .map(|s: &(String, f64, f64, f64, f64)| {
+                format!("{} {:.1}% {:.4} D {:.2} s", s.0, 100.0 * s.1, s.2, s.4)
+            })
+            .collect();
+        b.println(format!("{} -> {}: {}", sa.name, sb.name, line.join(", ")));
+        if b.is_hidden() {
+            eprintln!("{} -> {}: {}", sa.name, sb.name, line.join(", "));
+        }
         results.push(PairResult {
             a: sa.name.clone(),
             b: sb.name.clone(),
@@ -365,7 +381,12 @@ fn run() -> Result<(), String> {
         let mut text = String::from("a,b,method,within,mean_d,mean_sqrt_area,seconds\n");
         for r in &results {
             for s in &r.scores {
-                writeln!(text, "{},{},{},{},{},{},{}", r.a, r.b, s.0, s.1, s.2, s.3, s.4).unwrap();
+                writeln!(
+                    text,
+                    "{},{},{},{},{},{},{}",
+                    r.a, r.b, s.0, s.1, s.2, s.3, s.4
+                )
+                .unwrap();
             }
         }
         std::fs::write(&c, text).map_err(|e| format!("{}: {e}", c.display()))?;
@@ -435,7 +456,10 @@ fn read_map(path: &Path, n: usize) -> Result<Vec<u32>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let map: Vec<u32> = text
         .split_whitespace()
-        .map(|s| s.parse::<u32>().map_err(|e| format!("{}: {e}", path.display())))
+        .map(|s| {
+            s.parse::<u32>()
+                .map_err(|e| format!("{}: {e}", path.display()))
+        })
         .collect::<Result<_, _>>()?;
     if map.len() != n {
         return Err(format!(
@@ -492,9 +516,7 @@ fn write_dense(dir: &Path, a: &Shape, b: &Shape, m: &DenseMap) -> Result<(), Str
         .mesh
         .positions()
         .iter()
-        .map(|p| {
-            [0, 1, 2].map(|c| (255.0 * (p[c] - lo[c]) / (hi[c] - lo[c]).max(1e-12)) as u8)
-        })
+        .map(|p| [0, 1, 2].map(|c| (255.0 * (p[c] - lo[c]) / (hi[c] - lo[c]).max(1e-12)) as u8))
         .collect();
     let colour_a: Vec<[u8; 3]> = (0..a.mesh.vertex_count())
         .map(|w| {

@@ -491,7 +491,7 @@ typedef struct LdfDenseParams {
   // The final basis size, `k_start` to 300 (each mesh's spectrum is computed to this
   // size and cached on the mesh). Default 100.
   size_t k_end;
-  // Basis functions added per ZoomOut round; >= 1. Default 1.
+  // Basis functions added per ZoomOut round; >= 1. Default 2.
   size_t step;
   // Vertices per shape in the ZoomOut rounds; >= 1. Default 2000.
   size_t samples;
@@ -510,6 +510,10 @@ typedef struct LdfDenseParams {
   LdfProgressFn progress;
   // Passed back to `progress` unchanged.
   void *progress_user_data;
+  // 1: find each image by an exhaustive search over `b`'s vertices (an
+  // `n_a x n_b x k_end` product); 0 (the default): by descent on `b`'s mesh graph
+  // from the images of the ZoomOut samples.
+  int32_t exact_search;
 } LdfDenseParams;
 
 // How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`

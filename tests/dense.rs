@@ -107,7 +107,10 @@ fn a_mesh_maps_exactly_to_itself() {
         .filter(|&(i, &t)| t as usize != i)
         .count();
     assert_eq!(wrong, 0, "{wrong} vertices not mapped to themselves");
-    assert!(m.confidence.iter().all(|c| c.is_finite() && *c > 0.0 && *c <= 1.0));
+    assert!(m
+        .confidence
+        .iter()
+        .all(|c| c.is_finite() && *c > 0.0 && *c <= 1.0));
 }
 
 #[test]
@@ -199,7 +202,10 @@ fn left_out_vertices_are_marked_and_the_rest_are_in_the_callers_numbering() {
     let a = Mesh::new(&q, &s).unwrap();
     let b = tube([10.0, 0.0, -10.0], &ASYMMETRIC_BUMPS);
     assert_eq!(a.input_vertex_count(), b.vertex_count() + 1);
-    let (fa, fb) = (features(&a, FeatureKind::Sihks), features(&b, FeatureKind::Sihks));
+    let (fa, fb) = (
+        features(&a, FeatureKind::Sihks),
+        features(&b, FeatureKind::Sihks),
+    );
     let params = DenseParams {
         barycentric: true,
         ..DenseParams::default()
@@ -213,7 +219,10 @@ fn left_out_vertices_are_marked_and_the_rest_are_in_the_callers_numbering() {
         .filter(|&i| m.target[i] == i as u32 - 1)
         .count() as f64
         / (m.target.len() - 1) as f64;
-    assert!(right > 0.99, "{right} of the vertices mapped to their copies");
+    assert!(
+        right > 0.99,
+        "{right} of the vertices mapped to their copies"
+    );
     for i in 1..m.target.len() {
         assert!(m.confidence[i].is_finite() && m.confidence[i] > 0.0 && m.confidence[i] <= 1.0);
         assert!(m.corners[i].contains(&m.target[i]) || m.weights[i].iter().all(|w| *w < 1.0));
@@ -226,7 +235,10 @@ fn left_out_vertices_are_marked_and_the_rest_are_in_the_callers_numbering() {
 fn bad_input_is_refused_and_a_cancelled_run_makes_nothing() {
     let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
     let b = tube([35.0, -25.0, 30.0], &ASYMMETRIC_BUMPS);
-    let (fa, fb) = (features(&a, FeatureKind::Ldf), features(&b, FeatureKind::Ldf));
+    let (fa, fb) = (
+        features(&a, FeatureKind::Ldf),
+        features(&b, FeatureKind::Ldf),
+    );
     let d = DenseParams::default();
     let invalid = |r: ldf::Result<DenseMap>, what: &str| match r {
         Err(Error::InvalidArgument(m)) => println!("{what}: {m}"),
@@ -320,4 +332,3 @@ fn caller_seeds_alone_make_a_map() {
     let s = share(&errors(&m, &b, |v| v), 0.05);
     assert!(s >= 0.95, "{s} within 0.05 D");
 }
-

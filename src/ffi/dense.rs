@@ -31,7 +31,7 @@ pub struct LdfDenseParams {
     /// The final basis size, `k_start` to 300 (each mesh's spectrum is computed to this
     /// size and cached on the mesh). Default 100.
     pub k_end: usize,
-    /// Basis functions added per ZoomOut round; >= 1. Default 1.
+    /// Basis functions added per ZoomOut round; >= 1. Default 2.
     pub step: usize,
     /// Vertices per shape in the ZoomOut rounds; >= 1. Default 2000.
     pub samples: usize,
@@ -50,6 +50,10 @@ pub struct LdfDenseParams {
     pub progress: LdfProgressFn,
     /// Passed back to `progress` unchanged.
     pub progress_user_data: *mut c_void,
+    /// 1: find each image by an exhaustive search over `b`'s vertices (an
+    /// `n_a x n_b x k_end` product); 0 (the default): by descent on `b`'s mesh graph
+    /// from the images of the ZoomOut samples.
+    pub exact_search: i32,
 }
 
 fn default_params() -> LdfDenseParams {
@@ -65,6 +69,7 @@ fn default_params() -> LdfDenseParams {
         barycentric: i32::from(d.barycentric),
         progress: None,
         progress_user_data: std::ptr::null_mut(),
+        exact_search: i32::from(d.exact_search),
     }
 }
 
@@ -78,6 +83,7 @@ fn dense_params(p: &LdfDenseParams) -> Result<DenseParams> {
         trim: p.trim,
         vertex_rounds: p.vertex_rounds,
         barycentric: flag(p.barycentric, "barycentric")?,
+        exact_search: flag(p.exact_search, "exact_search")?,
     };
     d.validate()?;
     Ok(d)

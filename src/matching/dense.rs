@@ -52,7 +52,7 @@ pub struct DenseParams {
     /// The final basis size (each mesh's spectrum is computed to this size, cached on
     /// the mesh). Default 100.
     pub k_end: usize,
-    /// Basis functions added per ZoomOut round. Default 1.
+    /// Basis functions added per ZoomOut round. Default 2.
     pub step: usize,
     /// Vertices per shape in the ZoomOut rounds (spread by a stride over the vertex
     /// order; all when the mesh has fewer). Default 2000.
@@ -65,6 +65,10 @@ pub struct DenseParams {
     /// Also give each vertex's image as a point of a triangle (its three corners and
     /// barycentric weights). Default false.
     pub barycentric: bool,
+    /// Find each vertex's image by an exhaustive search over `B` (an `n_A x n_B x k`
+    /// product) instead of the descent on `B`'s mesh graph of
+    /// [`super::dense_search`]. Default false.
+    pub exact_search: bool,
 }
 
 impl Default for DenseParams {
@@ -73,11 +77,12 @@ impl Default for DenseParams {
             seeds: MatchParams::default(),
             k_start: 20,
             k_end: 100,
-            step: 1,
+            step: 2,
             samples: 2000,
             trim: 0.2,
             vertex_rounds: 1,
             barycentric: false,
+            exact_search: false,
         }
     }
 }
@@ -167,7 +172,12 @@ pub fn dense_map(
     let matches = match_points(&fa.point_set(), &fb.point_set(), &params.seeds)?;
     let seeds: Vec<(u32, u32)> = matches
         .iter()
-        .map(|m| (fa.vertices[m.source as usize], fb.vertices[m.target as usize]))
+        .map(|m| {
+            (
+                fa.vertices[m.source as usize],
+                fb.vertices[m.target as usize],
+            )
+        })
         .collect();
     if !tracker.report(0.1) {
         return Err(cancelled());
@@ -227,8 +237,7 @@ fn features_of(mesh: &Mesh, f: &Features, what: &str) -> Result<()> {
     }
     if f.has_geometry()
         && (f.positions.len() != f.len()
-            || f
-                .vertices
+            || f.vertices
                 .iter()
                 .zip(&f.positions)
                 .any(|(&v, p)| mesh.positions()[v as usize] != *p))
@@ -283,7 +292,23 @@ fn dense_from_working_seeds(
     p.k_end = k_end;
     p.k_start = p.k_start.min(k_end);
     let zoom_from = from + rest / 3.0;
-    let working = refine(&ba, &bb, seeds, &p, tracker, zoom_from, 0.9 - zoom_from)?;
+    let graphs = (!p.exact_search).then(|| {
+        super::dense_search::Graphs::new(
+            mesh_a,
+            mesh_b,
+            &stride_points(mesh_a.vertex_count(), p.samples),
+        )
+    });
+    let working = refine(
+        &ba,
+        &bb,
+        seeds,
+        &p,
+        graphs.as_ref(),
+        tracker,
+        zoom_from,
+        0.9 - zoom_from,
+    )?;
     if !tracker.report(0.95) {
         return Err(cancelled());
     }
@@ -305,11 +330,13 @@ pub(crate) struct WorkingMap {
 
 /// Steps 2-4 on the bases (valid to `params.k_end`), progress on `tracker` from
 /// `from` over `span`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn refine(
     a: &Basis,
     b: &Basis,
     seeds: &[(u32, u32)],
     params: &DenseParams,
+    graphs: Option<&super::dense_search::Graphs>,
     tracker: &Tracker,
     from: f64,
     span: f64,
@@ -352,19 +379,30 @@ pub(crate) fn refine(
     }
     let all_a: Vec<u32> = (0..a.n() as u32).collect();
     let all_b: Vec<u32> = (0..b.n() as u32).collect();
+    // Every vertex's image under `c`: exhaustively, or by descent from the images of
+    // the samples (found exhaustively among `B`'s samples).
+    let every = |c: &Mat<f64>| -> Vec<(u32, f64)> {
+        match graphs {
+            Some(g) => {
+                let starts: Vec<u32> = image(a, b, c, &points, &candidates)
+                    .into_iter()
+                    .map(|(j, _, _)| candidates[j as usize])
+                    .collect();
+                super::dense_search::descend(a, b, c, g, &starts)
+            }
+            None => image(a, b, c, &all_a, &all_b)
+                .into_iter()
+                .map(|(j, d1, _)| (j, d1))
+                .collect(),
+        }
+    };
     for _ in 0..params.vertex_rounds {
-        let targets: Vec<u32> = image(a, b, &c, &all_a, &all_b)
-            .into_iter()
-            .map(|(j, _, _)| j)
-            .collect();
+        let targets: Vec<u32> = every(&c).into_iter().map(|(j, _)| j).collect();
         c = fit(a, b, &all_a, &targets, a.mass, k)?;
         round += 1;
         report(round)?;
     }
-    let nearest = image(a, b, &c, &all_a, &all_b)
-        .into_iter()
-        .map(|(j, d1, _)| (j, d1))
-        .collect();
+    let nearest = every(&c);
     Ok(WorkingMap {
         c,
         nearest,
@@ -400,10 +438,7 @@ fn start_map(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize, trim: f64) ->
         })
         .collect();
     residual.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    let mut keep: Vec<usize> = residual[..seeds.len() - drop]
-        .iter()
-        .map(|r| r.1)
-        .collect();
+    let mut keep: Vec<usize> = residual[..seeds.len() - drop].iter().map(|r| r.1).collect();
     keep.sort_unstable();
     let (ka, kb): (Vec<u32>, Vec<u32>) = keep.iter().map(|&i| (sa[i], sb[i])).unzip();
     let kw: Vec<f64> = keep.iter().map(|&i| weights[i]).collect();
@@ -618,14 +653,39 @@ mod tests {
         let ok = DenseParams::default();
         assert!(ok.validate().is_ok());
         for bad in [
-            DenseParams { k_start: 0, ..ok.clone() },
-            DenseParams { k_end: 10, k_start: 20, ..ok.clone() },
-            DenseParams { k_end: MAX_K + 1, ..ok.clone() },
-            DenseParams { step: 0, ..ok.clone() },
-            DenseParams { samples: 0, ..ok.clone() },
-            DenseParams { trim: f64::NAN, ..ok.clone() },
-            DenseParams { trim: 0.95, ..ok.clone() },
-            DenseParams { vertex_rounds: 11, ..ok.clone() },
+            DenseParams {
+                k_start: 0,
+                ..ok.clone()
+            },
+            DenseParams {
+                k_end: 10,
+                k_start: 20,
+                ..ok.clone()
+            },
+            DenseParams {
+                k_end: MAX_K + 1,
+                ..ok.clone()
+            },
+            DenseParams {
+                step: 0,
+                ..ok.clone()
+            },
+            DenseParams {
+                samples: 0,
+                ..ok.clone()
+            },
+            DenseParams {
+                trim: f64::NAN,
+                ..ok.clone()
+            },
+            DenseParams {
+                trim: 0.95,
+                ..ok.clone()
+            },
+            DenseParams {
+                vertex_rounds: 11,
+                ..ok.clone()
+            },
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");
         }

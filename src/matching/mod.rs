@@ -15,6 +15,7 @@
 
 pub mod cycle;
 pub mod dense;
+mod dense_search;
 pub mod orient;
 pub mod raw;
 pub mod spectral;

@@ -184,7 +184,10 @@ const QUERY_BLOCK: usize = 64;
 /// For each row of `queries` (`q x k`), the index of the nearest row of `targets`
 /// (`t x k`), ties to the lower index, with the squared distances to the nearest and the
 /// second nearest (infinite when there is one target).
-pub(crate) fn nearest_rows(queries: MatRef<'_, f64>, targets: MatRef<'_, f64>) -> Vec<(u32, f64, f64)> {
+pub(crate) fn nearest_rows(
+    queries: MatRef<'_, f64>,
+    targets: MatRef<'_, f64>,
+) -> Vec<(u32, f64, f64)> {
     let (q, t) = (queries.nrows(), targets.nrows());
     let norms = |m: MatRef<'_, f64>| -> Vec<f64> {
         (0..m.nrows())

@@ -103,7 +103,7 @@ int main(void) {
     /* Defaults: raw seeds with the orientation test, k 20 -> 100. */
     CHECK(ldf_dense_params_default(&dp) == LDF_OK);
     CHECK(dp.seeds.method == LDF_MATCH_RAW && dp.seeds.orient == 1);
-    CHECK(dp.k_start == 20 && dp.k_end == 100 && dp.step == 1 && dp.vertex_rounds == 1);
+    CHECK(dp.k_start == 20 && dp.k_end == 100 && dp.step == 2 && dp.vertex_rounds == 1);
     CHECK(dp.barycentric == 0 && dp.progress == NULL && dp.progress_user_data == NULL);
     EXPECT_ERR(ldf_dense_params_default(NULL), LDF_ERR_NULL, "out");
 
