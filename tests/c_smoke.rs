@@ -154,3 +154,9 @@ fn c_recognizer_test_against_the_shared_library() {
     let out = build_and_run("tests/c/recognizer.c", false, false, &[&dir]);
     assert!(out.contains(" 0 failed"));
 }
+
+#[test]
+fn c_dense_map_test_against_the_shared_library() {
+    let out = build_and_run("tests/c/dense.c", false, false, &[]);
+    assert!(out.contains(" 0 failed"));
+}

@@ -7,6 +7,8 @@
 mod c_smoke;
 #[path = "dbn.rs"]
 mod dbn;
+#[path = "dense.rs"]
+mod dense;
 #[path = "end_to_end.rs"]
 mod end_to_end;
 #[path = "ffi_boundary.rs"]

@@ -14,6 +14,8 @@
 //! every parameter is scale-free (in units of `D`).
 
 pub mod cycle;
+pub mod dense;
+mod dense_search;
 pub mod orient;
 pub mod raw;
 pub mod spectral;
