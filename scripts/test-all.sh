@@ -13,13 +13,15 @@
 #  5. cpp_tests        C++ tests (OpenMesh, CGAL) against the installed package, via ctest
 #  6. examples         examples/c and examples/openmesh built with find_package(ldf), run
 #  7. pkg-config       examples/c built through pkg-config, shared and static, run
+#  8. python           python/run-tests.sh: a virtual environment, the package built with
+#                      maturin in the same target/, pytest
 #
 # Works from any directory and can be rerun (the install prefix is recreated each run;
 # build directories are reused). Everything goes under build/ (git-ignored), and the
 # Rust build under cargo's target/ (CARGO_TARGET_DIR, when set, is honoured by both
 # cargo test and the CMake build, so nothing is compiled twice). JOBS=N sets parallelism.
 # TEST_ALL_SKIP="cargo header" skips steps by key (packages cargo memcheck header cmake
-# cpp_tests examples pkgconfig), reported as skipped: for local use while a step is known broken.
+# cpp_tests examples pkgconfig python), reported as skipped: for local use while a step is known broken.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -29,7 +31,8 @@ PREFIX="$BUILD/test-prefix"
 JOBS=${JOBS:-$(nproc 2>/dev/null || echo 2)}
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 export CMAKE_BUILD_PARALLEL_LEVEL="$JOBS"
-PACKAGES=(cmake make gcc g++ binutils pkg-config valgrind libopenmesh-dev libcgal-dev fonts-dejavu-core)
+PACKAGES=(cmake make gcc g++ binutils pkg-config valgrind libopenmesh-dev libcgal-dev fonts-dejavu-core
+          python3 python3-venv python3-pip)
 
 # ---- step bookkeeping ------------------------------------------------------------------
 LINES=()     # summary lines, in order
@@ -275,6 +278,11 @@ step_pkgconfig() {
   check_needed "$out/mesh_info_static" 0
 }
 
+# ---- 8. python ---------------------------------------------------------------------------
+step_python() {
+  python/run-tests.sh
+}
+
 # ---- run -----------------------------------------------------------------------------------
 run_step packages  "system packages"
 run_step cargo     "cargo test"
@@ -284,3 +292,4 @@ run_step cmake     "cmake install"
 run_step cpp_tests "cpp_tests"
 run_step examples  "examples"
 run_step pkgconfig "pkg-config"
+run_step python    "python"
