@@ -31,6 +31,7 @@ pub enum FeatureKind {
 /// How [`Model::extract_with`] works.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExtractParams {
+    /// Which vector describes each point. Default [`FeatureKind::Ldf`].
     pub kind: FeatureKind,
     /// Also compute the points' pairwise geodesic distances, positions and normals
     /// (needed by spectral matching, symmetry and the orientation test). Default true.
@@ -67,6 +68,7 @@ const SOURCE_CHUNK: usize = 32;
 pub struct Features {
     /// The feature points (working vertex ids).
     pub vertices: Vec<u32>,
+    /// Values per feature point (the width of a row of `data`).
     pub dim: usize,
     /// `vertices.len() x dim`, row-major.
     pub data: Vec<f32>,
@@ -80,6 +82,7 @@ pub struct Features {
     /// with boundary, so meshes to be matched must then share their orientation;
     /// empty without geometry.
     pub positions: Vec<[f64; 3]>,
+    /// Per point, its unit normal (see `positions`); empty without geometry.
     pub normals: Vec<[f64; 3]>,
     /// The mesh's spectrum and lumped vertex areas (working ids), when extraction was
     /// asked for them ([`ExtractParams::basis`]).
@@ -96,11 +99,14 @@ pub struct Features {
 /// mesh) and the lumped vertex areas.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpectralBasis {
+    /// The mesh's cached eigenpairs (shared with the mesh, not copied).
     pub spectrum: Arc<Eigenpairs>,
+    /// Lumped vertex areas, one per working vertex.
     pub mass: Arc<Vec<f64>>,
 }
 
 impl SpectralBasis {
+    /// The basis as ZoomOut reads it (borrowing the eigenvectors and areas).
     pub fn basis(&self) -> Basis<'_> {
         Basis {
             eigenvectors: &self.spectrum.eigenvectors,
@@ -111,14 +117,17 @@ impl SpectralBasis {
 }
 
 impl Features {
+    /// Number of feature points.
     pub fn len(&self) -> usize {
         self.vertices.len()
     }
 
+    /// Whether there is no feature point.
     pub fn is_empty(&self) -> bool {
         self.vertices.is_empty()
     }
 
+    /// Whether the pairwise distances (and so the geometry) were computed.
     pub fn has_geometry(&self) -> bool {
         !self.distances.is_empty()
     }

@@ -64,6 +64,7 @@ pub struct LgaBofParams {
     pub radius: f64,
     /// Kernel sharpness `k_gd`, with `sigma_gd = D`. Default 10.
     pub k_gd: f64,
+    /// How the vertices' terms are weighted. Default [`BofWeighting::Area`].
     pub weighting: BofWeighting,
     /// Anchors per ball, on average (see the module notes): the mesh gets
     /// `ceil(nodes_per_ball * area / (pi r^2))` anchors. `None`: every vertex is an
@@ -88,6 +89,7 @@ impl Default for LgaBofParams {
 }
 
 impl LgaBofParams {
+    /// Checks every parameter's range; an out-of-range one gives `Error::InvalidArgument`.
     pub fn validate(&self) -> Result<()> {
         if !(self.radius.is_finite() && self.radius > 0.0 && self.radius <= 1.0) {
             return Err(Error::InvalidArgument(format!(

@@ -40,9 +40,13 @@ impl Mesh {
 /// A sparse matrix in compressed sparse row form, in the caller's vertex numbering.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CsrMatrix {
+    /// Rows and columns (the matrix is square).
     pub n: usize,
+    /// `n + 1` offsets: row `i`'s entries are `row_ptr[i]..row_ptr[i + 1]`.
     pub row_ptr: Vec<usize>,
+    /// Column index of each stored entry.
     pub col_idx: Vec<u32>,
+    /// Value of each stored entry.
     pub values: Vec<f64>,
 }
 

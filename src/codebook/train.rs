@@ -27,6 +27,7 @@ pub struct CodebookParams {
     /// every vertex. Default 0 (all, as the paper: SCAPE's half is 0.44 M points);
     /// set it to bound the clustering's cost on large sets such as TOSCA's 1.5 M.
     pub max_points_per_shape: usize,
+    /// Seed of the per-shape row draw when `max_points_per_shape` is set. Default 0.
     pub sample_seed: u64,
     /// Width of the soft quantization, `theta ~ exp(-|x - c|^2 / (k_BoF sigma_min^2))`.
     /// Default [`DEFAULT_K_BOF`].
@@ -48,28 +49,40 @@ impl Default for CodebookParams {
 /// How a codebook was trained (kept in its file, for the record).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingRecord {
+    /// Training shapes (meshes or descriptor blocks).
     pub shapes: usize,
     /// Descriptor rows the words were clustered from.
     pub points: usize,
+    /// [`CodebookParams::max_points_per_shape`] as trained (0: every row).
     pub max_points_per_shape: usize,
+    /// [`CodebookParams::sample_seed`] as trained.
     pub sample_seed: u64,
+    /// The clustering parameters (without any caller-given initial centres).
     pub clustering: ClusterParams,
+    /// Assignment passes the clustering made.
     pub iterations: usize,
+    /// Whether the clustering's labels were stable before its iteration limit.
     pub converged: bool,
+    /// The clustering's final criterion (see `ClusterResult::criterion`).
     pub criterion: f64,
 }
 
 /// A trained vocabulary of geometric words.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Codebook {
+    /// The per-vertex descriptor the words describe.
     pub descriptor: DescriptorParams,
+    /// The per-dimension min-max scaling fitted on the training descriptors.
     pub scaling: Scaling,
     /// `k x dim`, row-major, in the scaled space.
     pub words: Vec<f64>,
     /// `k x dim` per-word feature weights of the clustering (rows sum to 1).
     pub weights: Vec<f64>,
+    /// The smallest Euclidean distance between two words (the quantization's unit).
     pub sigma_min: f64,
+    /// Width of the soft quantization ([`CodebookParams::k_bof`]).
     pub k_bof: f64,
+    /// How the codebook was trained.
     pub training: TrainingRecord,
 }
 

@@ -88,6 +88,7 @@ impl Default for DenseParams {
 }
 
 impl DenseParams {
+    /// Checks every parameter's range; an out-of-range one gives `Error::InvalidArgument`.
     pub fn validate(&self) -> Result<()> {
         if self.k_start < 1 || self.k_end < self.k_start || self.k_end > MAX_K {
             return Err(Error::InvalidArgument(format!(

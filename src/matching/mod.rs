@@ -32,8 +32,11 @@ pub use zoomout::ZoomOutParams;
 /// points) to `target` of the second, with a confidence in `[0, 1]` (see each method).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Match {
+    /// Index of the point in the first shape's points.
     pub source: u32,
+    /// Index of the matched point in the second shape's points.
     pub target: u32,
+    /// Confidence in `[0, 1]`; higher is surer.
     pub confidence: f64,
 }
 
@@ -42,6 +45,7 @@ pub struct Match {
 pub struct PointSet<'a> {
     /// `n x dim`, row-major.
     pub features: &'a [f32],
+    /// Values per point (the width of a row of `features`).
     pub dim: usize,
     /// `n x n` geodesic distances between the points (symmetric), or empty when only
     /// feature-space methods are used.
@@ -51,6 +55,7 @@ pub struct PointSet<'a> {
     /// The points' positions and unit outward normals, or empty when the orientation
     /// test is not used.
     pub positions: &'a [[f64; 3]],
+    /// Per point, its unit outward normal (see `positions`).
     pub normals: &'a [[f64; 3]],
     /// The shape's spectral basis and the points' vertices, for the ZoomOut refinement;
     /// `None` when it is not used.
@@ -60,6 +65,7 @@ pub struct PointSet<'a> {
 /// What the ZoomOut refinement needs of a shape besides its points.
 #[derive(Clone, Copy, Debug)]
 pub struct Surface<'a> {
+    /// The shape's eigenvectors and vertex areas.
     pub basis: zoomout::Basis<'a>,
     /// Per point, its vertex (a row of the basis).
     pub vertices: &'a [u32],
@@ -105,10 +111,12 @@ impl<'a> PointSet<'a> {
         }
     }
 
+    /// Number of points (`features.len() / dim`).
     pub fn len(&self) -> usize {
         self.features.len() / self.dim.max(1)
     }
 
+    /// Whether there is no point.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -206,6 +214,7 @@ pub enum MatchMethod {
 pub struct MatchParams {
     /// Default [`MatchMethod::Raw`] (with the refinement on).
     pub method: MatchMethod,
+    /// The parameters of [`MatchMethod::Spectral`] (unused by the other methods).
     pub spectral: SpectralParams,
     /// Refine the method's matches with the orientation test ([`orient::refine`]);
     /// `None` leaves them as they are. Needs the points' geometry. Default: on, with

@@ -41,6 +41,7 @@ pub struct Basis<'a> {
     /// `n x width`, row-major: row `i` holds `phi_0(i) .. phi_{width-1}(i)`,
     /// `M`-orthonormal columns, eigenvalues ascending.
     pub eigenvectors: &'a [f64],
+    /// Eigenvectors per vertex (the number of columns of `eigenvectors`).
     pub width: usize,
     /// Lumped vertex areas (`n`), the least-squares weights.
     pub mass: &'a [f64],
@@ -142,6 +143,7 @@ impl Default for ZoomOutParams {
 }
 
 impl ZoomOutParams {
+    /// Checks every parameter's range; an out-of-range one gives `Error::InvalidArgument`.
     pub fn validate(&self) -> Result<()> {
         if self.k_start == 0 || self.k_end < self.k_start {
             return Err(Error::InvalidArgument(format!(
@@ -173,6 +175,7 @@ impl ZoomOutParams {
 /// The result of [`zoomout`]: the functional map at the final size.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FunctionalMap {
+    /// Size of the functional map (the basis size it ends at).
     pub k: usize,
     /// `k x k`, row-major, with `Phi_A C ~ Phi_B[T]`.
     pub c: Vec<f64>,

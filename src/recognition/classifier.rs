@@ -21,12 +21,14 @@ pub enum ClassifierKind {
 }
 
 impl ClassifierKind {
+    /// The classifier's name in files and messages (`nearest`, `logistic`).
     pub fn name(self) -> &'static str {
         match self {
             ClassifierKind::NearestClass => "nearest",
             ClassifierKind::Logistic => "logistic",
         }
     }
+    /// The classifier of a name as [`ClassifierKind::name`] gives it; `None` if unknown.
     pub fn from_name(name: &str) -> Option<ClassifierKind> {
         match name {
             "nearest" => Some(ClassifierKind::NearestClass),
@@ -58,6 +60,8 @@ impl Default for LogisticParams {
 }
 
 impl LogisticParams {
+    /// Checks `l2` (finite, `>= 0`) and `iterations` (1 to 1,000,000);
+    /// `Error::InvalidArgument` otherwise.
     pub fn validate(&self) -> Result<()> {
         if !(self.l2 >= 0.0 && self.l2.is_finite()) {
             return Err(Error::InvalidArgument(format!(
@@ -79,11 +83,14 @@ impl LogisticParams {
 /// square-rooted descriptor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Logistic {
+    /// Number of classes (rows of `weights`).
     pub classes: usize,
+    /// Words per descriptor (the input width).
     pub words: usize,
     /// Per-word mean of the training descriptors' square roots, and their scale (one
     /// value, the root mean variance over the words, repeated per word).
     pub mean: Vec<f64>,
+    /// The scale dividing the centred square roots, per word.
     pub scale: Vec<f64>,
     /// `classes x (words + 1)`, row-major, the bias last.
     pub weights: Vec<f64>,

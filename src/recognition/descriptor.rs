@@ -20,6 +20,7 @@ pub enum HistogramDistance {
 }
 
 impl HistogramDistance {
+    /// The distance's name in files and messages (`chi2`, `l1`).
     pub fn name(self) -> &'static str {
         match self {
             HistogramDistance::ChiSquared => "chi2",
@@ -27,6 +28,7 @@ impl HistogramDistance {
         }
     }
 
+    /// The distance of a name as [`HistogramDistance::name`] gives it; `None` if unknown.
     pub fn from_name(name: &str) -> Option<HistogramDistance> {
         match name {
             "chi2" => Some(HistogramDistance::ChiSquared),

@@ -28,7 +28,9 @@ use super::descriptor::HistogramDistance;
 use super::vocabulary::Vocabulary;
 use super::{check_labels, Recognizer};
 
+/// The container kind of a recognizer file.
 pub const RECOGNIZER_KIND: &str = "recognizer";
+/// The recognizer file's format version written (and the newest read).
 pub const RECOGNIZER_FORMAT_VERSION: u32 = 1;
 
 /// The most words, values per feature and classes a file may claim (far above any use;
@@ -57,6 +59,7 @@ fn finite(name: &str, v: &[f64]) -> Result<()> {
 }
 
 impl Recognizer {
+    /// The recognizer as a container file (tensors and metadata, see the module notes).
     pub fn to_file(&self) -> TensorFile {
         let v = &self.vocabulary;
         let words = v.words();
@@ -108,6 +111,8 @@ impl Recognizer {
         f
     }
 
+    /// The recognizer of a parsed container file, every field validated
+    /// ([`Error::Format`] otherwise).
     pub fn from_file(f: &TensorFile) -> Result<Recognizer> {
         let kind = match f.meta("feature_kind")? {
             "ldf" => FeatureKind::Ldf,
@@ -233,6 +238,8 @@ impl Recognizer {
         )?)
     }
 
+    /// Parses a recognizer file's bytes, with the errors of [`Recognizer::load`] but
+    /// [`Error::Io`].
     pub fn from_bytes(bytes: &[u8]) -> Result<Recognizer> {
         Recognizer::from_file(&TensorFile::from_bytes(
             bytes,
@@ -241,6 +248,7 @@ impl Recognizer {
         )?)
     }
 
+    /// The recognizer file's bytes, as [`Recognizer::save`] writes them.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         self.to_file().to_bytes()
     }

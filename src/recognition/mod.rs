@@ -33,12 +33,14 @@ use descriptor::{bag_of_words, check_features, kind_name};
 /// How [`Recognizer::train`] works. [`Default`] gives the documented defaults.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct RecognizerParams {
+    /// How the vocabulary is learned.
     pub vocabulary: VocabularyParams,
     /// Default [`ClassifierKind::Logistic`].
     pub classifier: ClassifierKind,
     /// The distance of the nearest-class classifier and of [`Recognizer::distance`].
     /// Default chi-squared.
     pub metric: HistogramDistance,
+    /// How the logistic regression is trained (for [`ClassifierKind::Logistic`]).
     pub logistic: LogisticParams,
 }
 
@@ -56,13 +58,17 @@ pub struct Classification {
 /// A trained recognizer. Immutable; shareable across threads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Recognizer {
+    /// The vocabulary the shapes' features are quantized by.
     pub vocabulary: Vocabulary,
     /// Class names, indexed by label.
     pub classes: Vec<String>,
     /// The training shapes' descriptors, `n x words`, row-major, and their labels.
     pub descriptors: Vec<f64>,
+    /// Per training shape, its label (an index into `classes`).
     pub labels: Vec<u32>,
+    /// The classifier [`Recognizer::classify`] uses.
     pub classifier: ClassifierKind,
+    /// The distance of the nearest-class classifier and of [`Recognizer::distance`].
     pub metric: HistogramDistance,
     /// The nearest-class scores' temperature: the median distance of a training
     /// descriptor to the nearest other one of its class.
@@ -266,6 +272,7 @@ impl Recognizer {
         })
     }
 
+    /// Number of classes.
     pub fn class_count(&self) -> usize {
         self.classes.len()
     }

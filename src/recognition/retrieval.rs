@@ -25,10 +25,15 @@ pub const E_MEASURE_DEPTH: usize = 32;
 /// Mean retrieval scores over the queries.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RetrievalScores {
+    /// Fraction of queries whose first result is of their class, in `[0, 1]`.
     pub nearest_neighbour: f64,
+    /// Mean recall in the first `C - 1` results, in `[0, 1]`.
     pub first_tier: f64,
+    /// Mean recall in the first `2 (C - 1)` results, in `[0, 1]`.
     pub second_tier: f64,
+    /// Mean e-measure over the first [`E_MEASURE_DEPTH`] results, in `[0, 1]`.
     pub e_measure: f64,
+    /// Mean normalized discounted cumulative gain, in `[0, 1]`.
     pub dcg: f64,
     /// `(recall, interpolated precision)` at [`RECALL_LEVELS`] levels.
     pub precision_recall: Vec<(f64, f64)>,

@@ -44,6 +44,8 @@ impl Default for VocabularyParams {
 }
 
 impl VocabularyParams {
+    /// Checks `words` (2 to 4096), `sigma_factor` (positive, finite) and
+    /// `max_iterations` (1 to 100,000); `Error::InvalidArgument` otherwise.
     pub fn validate(&self) -> Result<()> {
         if self.words < 2 || self.words > 4096 {
             return Err(Error::InvalidArgument(format!(
@@ -78,6 +80,7 @@ pub struct Vocabulary {
     pub dim: usize,
     /// Per-column mean and (floored) standard deviation of the training features.
     pub mean: Vec<f64>,
+    /// Per-column standard deviation (floored), dividing the centred features.
     pub scale: Vec<f64>,
     /// `words x dim` word centres, in standardized units, row-major.
     pub centres: Vec<f64>,
@@ -219,6 +222,7 @@ impl Vocabulary {
         })
     }
 
+    /// Number of words.
     pub fn words(&self) -> usize {
         self.centres.len() / self.dim.max(1)
     }
