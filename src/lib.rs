@@ -102,19 +102,12 @@ mod identity;
 pub mod lgabof;
 #[deny(unsafe_code)]
 pub mod linalg;
-// TODO(issue 26): document the public items of matching/mod.rs and matching/zoomout.rs (its other
-// submodules are documented) (being changed on another branch;
-// the lint then applies here too).
-#[allow(missing_docs)]
 #[deny(unsafe_code)]
 pub mod matching;
 #[deny(unsafe_code)]
 pub mod mesh;
 #[deny(unsafe_code)]
 pub mod model;
-// TODO(issue 26): document the public items of operators.rs (being changed on another branch;
-// the lint then applies here too).
-#[allow(missing_docs)]
 #[deny(unsafe_code)]
 pub mod operators;
 #[deny(unsafe_code)]

@@ -67,7 +67,7 @@ pub struct DenseParams {
     pub barycentric: bool,
     /// Find each vertex's image by an exhaustive search over `B` (an `n_A x n_B x k`
     /// product) instead of the descent on `B`'s mesh graph of
-    /// [`super::dense_search`]. Default false.
+    /// `matching::dense_search`. Default false.
     pub exact_search: bool,
 }
 

@@ -4,7 +4,7 @@
 //! ([`descriptor::bag_of_words`]), and a [`Recognizer`] (the vocabulary, the training
 //! shapes' descriptors and labels, the class names, and a classifier: the nearest class
 //! by a histogram distance, or multinomial logistic regression), saved and loaded as a
-//! file of kind `recognizer` ([`file`]). [`retrieval`] scores a collection as the shape
+//! file of kind `recognizer` ([`mod@file`]). [`retrieval`] scores a collection as the shape
 //! retrieval benchmarks do.
 //!
 //! Works on any feature kind the library extracts ([`FeatureKind`]): LDF, LGA-BoF,
