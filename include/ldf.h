@@ -246,17 +246,6 @@
 #define LDF_TRAINING_SELF 2
 
 /**
- * The target of a vertex the library left out of the working mesh (unreferenced, or
- * in a dropped component); its confidence is NaN.
- */
-#define LEFT_OUT UINT32_MAX
-
-/**
- * The most basis functions [`DenseParams::k_end`] may ask for.
- */
-#define MAX_K 300
-
-/**
  * A trained vocabulary of geometric words: descriptor parameters, scaling, words and
  * their feature weights, `sigma_min`, `k_BoF`. Made by `ldf_codebook_train`,
  * `ldf_codebook_train_descriptors` or `ldf_codebook_load`; released by

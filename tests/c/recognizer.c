@@ -116,7 +116,7 @@ int main(int argc, char **argv) {
 
     /* Defaults, then training on phases 0 and 1 of each class. */
     CHECK(ldf_recognizer_params_default(&rp) == LDF_OK);
-    CHECK(rp.words == 64 && rp.classifier == LDF_CLASSIFIER_NEAREST && rp.metric == LDF_DISTANCE_CHI2);
+    CHECK(rp.words == 64 && rp.classifier == LDF_CLASSIFIER_LOGISTIC && rp.metric == LDF_DISTANCE_CHI2);
     rp.words = 8;
     train[0] = feats[0]; train[1] = feats[1];
     train[2] = feats[PHASES]; train[3] = feats[PHASES + 1];
