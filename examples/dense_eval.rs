@@ -1,4 +1,4 @@
-//! The dense-map harness (issue 27): the test pairs of a data set (the evaluate
+//! The dense-map harness: the test pairs of a data set (the evaluate
 //! harness's split and pair draw), each mapped densely by `ldf::matching::dense` with
 //! one or more parameter sets, and, side by side, maps made elsewhere (pyFM, by
 //! `scripts/pyfm_bench.py`) read from files; every map scored by the same code.

@@ -1,4 +1,4 @@
-//! The recognition harness (issue 24; the paper's section 4.3): a folder of labelled
+//! The recognition harness (the paper's section 4.3): a folder of labelled
 //! shapes, split 50/50 per class by seed, several seeds; for LDF, LGA-BoF and SI-HKS a
 //! recognizer trained on one half classifies the other. Writes to the output folder
 //! `report.md` (the tables, mean ± standard deviation over seeds, and min–max),
@@ -22,6 +22,10 @@
 //! Retrieval is scored over the whole collection (every shape a query against all
 //! others) with the descriptors of each seed's vocabulary, which is learned without
 //! labels from that seed's training half.
+
+#[path = "common/plot.rs"]
+#[allow(dead_code)]
+mod plot;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -243,23 +247,9 @@ fn split(shapes: &[Shape], classes: usize, seed: u64) -> (Vec<usize>, Vec<usize>
     (train, test)
 }
 
-const FONT_PATHS: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-];
-
+/// Registers the system font once (the harness's plot module); false when none exists.
 fn font() -> bool {
-    static FOUND: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *FOUND.get_or_init(|| {
-        FONT_PATHS.iter().any(|p| {
-            std::fs::read(p).is_ok_and(|bytes| {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-            })
-        })
-    })
+    plot::has_font()
 }
 
 /// The confusion matrix (rows: true class, columns: predicted) as a PNG heat map.
