@@ -17,7 +17,7 @@ use ldf::model::Model;
 use ldf::progress::NoProgress;
 use ldf::Mesh;
 
-const STAGES: [&str; 10] = [
+const STAGES: [&str; 11] = [
     "read + clean",
     "operators + spectrum",
     "SI-HKS",
@@ -28,6 +28,7 @@ const STAGES: [&str; 10] = [
     "network",
     "sum of stages",
     "extract (end to end)",
+    "  of the balls: soft assignment",
 ];
 
 fn stats(v: &mut [f64]) -> (f64, f64) {
@@ -51,6 +52,7 @@ fn main() {
         let mut times: Vec<Vec<f64>> = vec![Vec::new(); STAGES.len()];
         let mut vertices = 0;
         let mut checksum = 0.0f64;
+        let mut marched = (0, 0);
         for _ in 0..repeats {
             let mut t = Instant::now();
             let mut lap = |i: usize, times: &mut Vec<Vec<f64>>| {
@@ -79,9 +81,11 @@ fn main() {
             lap(4, &mut times);
             let points = fps.samples.clone();
             let anchors = anchor_count(&mesh, &model.lgabof, diameter);
-            mesh.anchor_marches(anchors, &points, model.lgabof.radius * diameter)
+            let marches = mesh
+                .anchor_marches(anchors, &points, model.lgabof.radius * diameter)
                 .unwrap();
             lap(5, &mut times);
+            marched = marches.marched();
             let bags = model
                 .codebook
                 .lgabof(&mesh, &points, &model.lgabof, &NoProgress)
@@ -92,6 +96,12 @@ fn main() {
             lap(7, &mut times);
             let sum: f64 = (0..8).map(|i| *times[i].last().unwrap()).sum();
             times[8].push(sum);
+            // The part of the balls' time that is the soft assignment of the
+            // descriptors to the words (cached descriptors, so this is the assignment).
+            let t1 = Instant::now();
+            let descriptors = d.compute(&mesh, &NoProgress).unwrap();
+            let _theta = model.codebook.assign(&descriptors).unwrap();
+            times[10].push(t1.elapsed().as_secs_f64());
             let fresh = Mesh::read(path).expect("mesh");
             let t0 = Instant::now();
             let e = model.extract(&fresh, None, &NoProgress).unwrap();
@@ -100,6 +110,12 @@ fn main() {
             checksum = f.iter().map(|&x| x as f64).sum();
         }
         println!("{path}: {vertices} vertices, {repeats} repeats, checksum {checksum:.9e}");
+        println!(
+            "  {} anchors marched, {} values in all ({:.0} per march)",
+            marched.0,
+            marched.1,
+            marched.1 as f64 / marched.0.max(1) as f64
+        );
         for (name, v) in STAGES.iter().zip(times.iter_mut()) {
             let (min, med) = stats(v);
             println!("  {name:<30} min {min:7.3} s  median {med:7.3} s");
