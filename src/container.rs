@@ -24,7 +24,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use safetensors::tensor::{Dtype, SafeTensors};
 
-use crate::error::{Error, Result};
+use crate::error::{try_copy, Error, Result};
 
 const FORMAT: &str = "libldf";
 const KEY_FORMAT: &str = "format";
@@ -68,28 +68,36 @@ impl TensorData {
         }
     }
 
-    fn from_le_bytes(dtype: Dtype, bytes: &[u8]) -> Option<TensorData> {
-        Some(match dtype {
-            Dtype::F32 => TensorData::F32(
+    /// The values of a stored tensor, or `None` for a type libldf never writes. The
+    /// values are allocated fallibly: a file that fits in memory as bytes but not twice
+    /// over (its bytes and its values) gives [`Error::TooLarge`], not an abort.
+    fn from_le_bytes(dtype: Dtype, bytes: &[u8], name: &str) -> Result<Option<TensorData>> {
+        fn decode<T, const N: usize>(
+            bytes: &[u8],
+            name: &str,
+            from: fn([u8; N]) -> T,
+        ) -> Result<Vec<T>> {
+            let len = bytes.len() / N;
+            let mut v = Vec::new();
+            v.try_reserve_exact(len).map_err(|_| {
+                Error::TooLarge(format!(
+                    "tensor '{name}': {len} values ({} bytes) do not fit in memory",
+                    bytes.len()
+                ))
+            })?;
+            v.extend(
                 bytes
-                    .chunks_exact(4)
-                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-            ),
-            Dtype::F64 => TensorData::F64(
-                bytes
-                    .chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-            ),
-            Dtype::U32 => TensorData::U32(
-                bytes
-                    .chunks_exact(4)
-                    .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-            ),
-            _ => return None,
-        })
+                    .chunks_exact(N)
+                    .map(|c| from(c.try_into().expect("chunks of N bytes"))),
+            );
+            Ok(v)
+        }
+        Ok(Some(match dtype {
+            Dtype::F32 => TensorData::F32(decode(bytes, name, f32::from_le_bytes)?),
+            Dtype::F64 => TensorData::F64(decode(bytes, name, f64::from_le_bytes)?),
+            Dtype::U32 => TensorData::U32(decode(bytes, name, u32::from_le_bytes)?),
+            _ => return Ok(None),
+        }))
     }
 }
 
@@ -270,11 +278,20 @@ impl TensorFile {
             max_version,
             &format!("{} file's '{prefix}' part", self.kind),
         )?;
-        let tensors = self
-            .tensors
-            .iter()
-            .filter_map(|(k, t)| strip(k).map(|k| (k, t.clone())))
-            .collect();
+        // The part's tensors are copies, as large as that part of the file: allocated
+        // fallibly, a status and not an abort when they do not fit.
+        let mut tensors = BTreeMap::new();
+        for (k, t) in &self.tensors {
+            if let Some(k) = strip(k) {
+                let data = match &t.data {
+                    TensorData::F32(v) => TensorData::F32(try_copy(v)?),
+                    TensorData::F64(v) => TensorData::F64(try_copy(v)?),
+                    TensorData::U32(v) => TensorData::U32(try_copy(v)?),
+                };
+                let shape = t.shape.clone();
+                tensors.insert(k, Tensor { shape, data });
+            }
+        }
         Ok(TensorFile {
             kind: kind.to_string(),
             version,
@@ -425,12 +442,13 @@ impl TensorFile {
             .ok_or_else(|| bad("no checksum in the metadata".into()))?;
         let mut tensors = BTreeMap::new();
         for (name, view) in st.iter() {
-            let data = TensorData::from_le_bytes(view.dtype(), view.data()).ok_or_else(|| {
-                bad(format!(
-                    "tensor '{name}' has type {:?}, which libldf never writes",
-                    view.dtype()
-                ))
-            })?;
+            let data =
+                TensorData::from_le_bytes(view.dtype(), view.data(), name)?.ok_or_else(|| {
+                    bad(format!(
+                        "tensor '{name}' has type {:?}, which libldf never writes",
+                        view.dtype()
+                    ))
+                })?;
             tensors.insert(
                 name.to_string(),
                 Tensor {

@@ -69,3 +69,18 @@ pub(crate) fn try_zeroed<T: Clone + Default>(len: usize, what: &str) -> Result<V
     v.resize(len, T::default());
     Ok(v)
 }
+
+/// A copy of `values`, or [`Error::TooLarge`] when the memory cannot be had: what the
+/// loaders copy out of a parsed file is as large as the file, and must fail as a status.
+pub(crate) fn try_copy<T: Clone>(values: &[T]) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(values.len()).map_err(|_| {
+        Error::TooLarge(format!(
+            "{} stored values ({} bytes) do not fit in memory",
+            values.len(),
+            std::mem::size_of_val(values)
+        ))
+    })?;
+    v.extend_from_slice(values);
+    Ok(v)
+}

@@ -13,7 +13,7 @@ use crate::codebook::{Codebook, CodebookParams};
 use crate::container::{TensorData, TensorFile};
 use crate::dbn::encoder::{Activation, Dense, Encoder};
 use crate::dbn::{Dbn, DbnObserver, DbnParams};
-use crate::error::{Error, Result};
+use crate::error::{try_copy, Error, Result};
 use crate::finetune::{
     check_supervision, fine_tune, templates_of, ShapePoints, Supervision, TrainingMode, Tuned,
     TuningParams,
@@ -429,7 +429,7 @@ impl Model {
             rounds: f.meta_parse("training_rounds")?,
             pairs: f.meta_parse("training_pairs")?,
             losses: match f.shape("training.losses") {
-                Ok(&[n]) => f.f64("training.losses", &[n])?.to_vec(),
+                Ok(&[n]) => try_copy(f.f64("training.losses", &[n])?)?,
                 Ok(shape) => {
                     return Err(Error::Format(format!(
                         "model file: training.losses has shape {shape:?}, not one axis"
@@ -481,10 +481,8 @@ impl Model {
             dense.push(Dense {
                 n_in,
                 n_out,
-                weights: f
-                    .f32(&format!("encoder.{l}.weight"), &[n_in, n_out])?
-                    .to_vec(),
-                bias: f.f32(&format!("encoder.{l}.bias"), &[n_out])?.to_vec(),
+                weights: try_copy(f.f32(&format!("encoder.{l}.weight"), &[n_in, n_out])?)?,
+                bias: try_copy(f.f32(&format!("encoder.{l}.bias"), &[n_out])?)?,
                 activation,
             });
             n_in = n_out;

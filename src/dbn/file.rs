@@ -17,7 +17,7 @@ use std::path::Path;
 
 use super::{Dbn, DbnParams, Rbm, VisibleUnits};
 use crate::container::{TensorData, TensorFile};
-use crate::error::{Error, Result};
+use crate::error::{try_copy, Error, Result};
 
 /// The kind in the container's metadata.
 pub const KIND: &str = "dbn";
@@ -141,9 +141,9 @@ impl Dbn {
                     "dbn file: layer {l} size {v} x {h} overflows"
                 )));
             }
-            let weights = f.f32(&format!("layer{l}.weights"), &[v, h])?.to_vec();
-            let a = f.f32(&format!("layer{l}.visible_bias"), &[v])?.to_vec();
-            let c = f.f32(&format!("layer{l}.hidden_bias"), &[h])?.to_vec();
+            let weights = try_copy(f.f32(&format!("layer{l}.weights"), &[v, h])?)?;
+            let a = try_copy(f.f32(&format!("layer{l}.visible_bias"), &[v])?)?;
+            let c = try_copy(f.f32(&format!("layer{l}.hidden_bias"), &[h])?)?;
             let units = if l == 0 {
                 visible
             } else {

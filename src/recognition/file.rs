@@ -20,7 +20,7 @@
 use std::path::Path;
 
 use crate::container::{TensorData, TensorFile};
-use crate::error::{Error, Result};
+use crate::error::{try_copy, Error, Result};
 use crate::extract::FeatureKind;
 
 use super::classifier::{ClassifierKind, Logistic};
@@ -155,9 +155,9 @@ impl Recognizer {
         if !(2..=MAX_WORDS).contains(&words) || !(1..=MAX_DIM).contains(&dim) {
             return Err(bad(format!("{words} words of {dim} values")));
         }
-        let centres = f.f64("vocabulary.centres", &[words, dim])?.to_vec();
-        let mean = f.f64("vocabulary.mean", &[dim])?.to_vec();
-        let scale = f.f64("vocabulary.scale", &[dim])?.to_vec();
+        let centres = try_copy(f.f64("vocabulary.centres", &[words, dim])?)?;
+        let mean = try_copy(f.f64("vocabulary.mean", &[dim])?)?;
+        let scale = try_copy(f.f64("vocabulary.scale", &[dim])?)?;
         finite("vocabulary.centres", &centres)?;
         finite("vocabulary.mean", &mean)?;
         if let Some(i) = scale.iter().position(|s| !(*s > 0.0 && s.is_finite())) {
@@ -169,8 +169,8 @@ impl Recognizer {
         let [n] = label_shape[..] else {
             return Err(bad("train.labels is not a vector".into()));
         };
-        let labels = f.u32("train.labels", &[n])?.to_vec();
-        let descriptors = f.f64("train.descriptors", &[n, words])?.to_vec();
+        let labels = try_copy(f.u32("train.labels", &[n])?)?;
+        let descriptors = try_copy(f.f64("train.descriptors", &[n, words])?)?;
         check_labels(n, &labels, &classes).map_err(|e| bad(e.message().to_string()))?;
         for (i, d) in descriptors.chunks_exact(words).enumerate() {
             let sum: f64 = d.iter().sum();
@@ -183,11 +183,9 @@ impl Recognizer {
         let logistic = match classifier {
             ClassifierKind::NearestClass => None,
             ClassifierKind::Logistic => {
-                let lmean = f.f64("logistic.mean", &[words])?.to_vec();
-                let lscale = f.f64("logistic.scale", &[words])?.to_vec();
-                let weights = f
-                    .f64("logistic.weights", &[class_count, words + 1])?
-                    .to_vec();
+                let lmean = try_copy(f.f64("logistic.mean", &[words])?)?;
+                let lscale = try_copy(f.f64("logistic.scale", &[words])?)?;
+                let weights = try_copy(f.f64("logistic.weights", &[class_count, words + 1])?)?;
                 finite("logistic.mean", &lmean)?;
                 finite("logistic.weights", &weights)?;
                 if let Some(i) = lscale.iter().position(|s| !(*s > 0.0 && s.is_finite())) {
