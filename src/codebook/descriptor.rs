@@ -18,6 +18,11 @@ pub const MAX_SPECTRUM_K: usize = 1000;
 /// 100,000 vertices at this bound.
 pub const MAX_AGD_SAMPLES: usize = 4000;
 
+/// The most WKS energies a descriptor may ask for (`wks_energies`; default 6): the
+/// descriptor is `n x (energies + 1)` doubles per mesh, and the words, the scaling and
+/// every clustering pass are as wide (8 MB per 1000 vertices at this bound).
+pub const MAX_WKS_ENERGIES: usize = 1000;
+
 /// Which descriptor the codebook's words describe.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DescriptorKind {
@@ -125,6 +130,14 @@ impl DescriptorParams {
             return Err(Error::InvalidArgument(format!(
                 "agd_samples = {} is out of range (1 ..= {MAX_AGD_SAMPLES})",
                 self.agd_samples
+            )));
+        }
+        if matches!(self.kind, DescriptorKind::WksAgd | DescriptorKind::Wks)
+            && !(1..=MAX_WKS_ENERGIES).contains(&self.wks_energies)
+        {
+            return Err(Error::InvalidArgument(format!(
+                "wks_energies = {} is out of range (1 ..= {MAX_WKS_ENERGIES})",
+                self.wks_energies
             )));
         }
         if matches!(self.kind, DescriptorKind::SihksAgd | DescriptorKind::Sihks) {

@@ -19,13 +19,19 @@ use super::kmeans::{ClusterMethod, ClusterParams};
 use super::scaling::Scaling;
 use super::train::{method_name, Codebook, TrainingRecord};
 use crate::container::{TensorData, TensorFile};
-use crate::error::{Error, Result};
+use crate::error::{try_copy, Error, Result};
 use crate::spectrum::signatures::{SihksDerivative, SihksParams};
 
 /// The kind a codebook file names in its metadata.
 pub const KIND: &str = "codebook";
 /// The codebook format this build writes and the newest it reads.
 pub const CODEBOOK_FORMAT_VERSION: u32 = 1;
+/// The most words K a codebook may have, at the C API's training calls and in a file.
+/// Each LGA-BoF holds `K (K + 1) / 2` values (8.4 MB of `f32` per feature point at the
+/// cap) and is built in a `K x K` double matrix per thread (33.6 MB), so K is what
+/// sizes every bag; a file's K is backed by only `16 K dim` bytes of words and weights,
+/// so without a cap a small file could ask for bags of any size (docs/limits.md).
+pub const MAX_WORDS: usize = 2048;
 
 fn derivative_name(d: SihksDerivative) -> &'static str {
     match d {
@@ -104,10 +110,16 @@ impl Codebook {
         if k < 2 || dim == 0 || k.checked_mul(dim).is_none() {
             return Err(bad(format!("{k} words of dimension {dim}")));
         }
-        let words = f.f64("words", &[k, dim])?.to_vec();
-        let weights = f.f64("weights", &[k, dim])?.to_vec();
-        let min = f.f64("scaling_min", &[dim])?.to_vec();
-        let max = f.f64("scaling_max", &[dim])?.to_vec();
+        if k > MAX_WORDS {
+            return Err(bad(format!(
+                "k = {k} words: at most {MAX_WORDS} (each LGA-BoF would hold {} values)",
+                crate::lgabof::bof_len(k)
+            )));
+        }
+        let words = try_copy(f.f64("words", &[k, dim])?)?;
+        let weights = try_copy(f.f64("weights", &[k, dim])?)?;
+        let min = try_copy(f.f64("scaling_min", &[dim])?)?;
+        let max = try_copy(f.f64("scaling_max", &[dim])?)?;
         if words
             .iter()
             .chain(&weights)
