@@ -39,6 +39,22 @@
 
 
 /**
+ * The most WKS energies a descriptor may ask for (`wks_energies`; default 6): the
+ * descriptor is `n x (energies + 1)` doubles per mesh, and the words, the scaling and
+ * every clustering pass are as wide (8 MB per 1000 vertices at this bound).
+ */
+#define MAX_WKS_ENERGIES 1000
+
+/**
+ * The most words K a codebook may have, at the C API's training calls and in a file.
+ * Each LGA-BoF holds `K (K + 1) / 2` values (8.4 MB of `f32` per feature point at the
+ * cap) and is built in a `K x K` double matrix per thread (33.6 MB), so K is what
+ * sizes every bag; a file's K is backed by only `16 K dim` bytes of words and weights,
+ * so without a cap a small file could ask for bags of any size (docs/limits.md).
+ */
+#define MAX_WORDS 2048
+
+/**
  * Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
  */
 #define LDF_DESCRIPTOR_SIHKS_AGD 0
@@ -73,6 +89,12 @@
  * Words by Euclidean k-means++ and Lloyd iterations (for comparison).
  */
 #define LDF_CLUSTER_KMEANS_PP 1
+
+/**
+ * The most words K of a codebook (`LdfCodebookParams.n_words`, and a loaded file's):
+ * each LGA-BoF holds `K (K + 1) / 2` floats, 8.4 MB per feature point at the cap.
+ */
+#define LDF_MAX_CODEBOOK_WORDS 2048
 
 /**
  * LGA-BoF terms weighted by the vertices' areas (stable under remeshing).
@@ -400,7 +422,7 @@ typedef struct LdfSihksParams {
  */
 typedef struct LdfCodebookParams {
   /**
-   * Number of words K, at least 2. Default 100 (the paper's).
+   * Number of words K, 2 to `LDF_MAX_CODEBOOK_WORDS`. Default 100 (the paper's).
    */
   size_t n_words;
   /**
@@ -414,7 +436,7 @@ typedef struct LdfCodebookParams {
    */
   struct LdfSihksParams sihks;
   /**
-   * WKS energies, for the WKS descriptors. Default 6.
+   * WKS energies, for the WKS descriptors, 1 to 1000. Default 6.
    */
   size_t wks_energies;
   /**
@@ -1443,8 +1465,9 @@ LdfStatus ldf_dbn_params_default(struct LdfDbnParams *out);
  * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows or columns, a NaN or
  * infinite value, a value outside `[0, 1]` for Bernoulli units, a layer size 0,
  * parameters outside their domains); `LDF_ERR_TOO_LARGE` (sizes that overflow,
- * memory that cannot be had); `LDF_ERR_NUMERICAL` (training diverged: lower the
- * learning rate); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+ * memory that cannot be had: refused before any work, with the figure);
+ * `LDF_ERR_NUMERICAL` (training diverged: lower the learning rate);
+ * `LDF_ERR_CANCELLED`. `*out` is written only on success.
  */
 LdfStatus ldf_dbn_train(const float *data,
                         size_t n_rows,

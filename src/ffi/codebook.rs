@@ -34,6 +34,11 @@ pub const LDF_CLUSTER_IMWK: i32 = 0;
 /// Words by Euclidean k-means++ and Lloyd iterations (for comparison).
 pub const LDF_CLUSTER_KMEANS_PP: i32 = 1;
 
+/// The most words K of a codebook (`LdfCodebookParams.n_words`, and a loaded file's):
+/// each LGA-BoF holds `K (K + 1) / 2` floats, 8.4 MB per feature point at the cap.
+// A literal, so cbindgen can emit it; a test ties it to the Rust constant.
+pub const LDF_MAX_CODEBOOK_WORDS: usize = 2048;
+
 /// LGA-BoF terms weighted by the vertices' areas (stable under remeshing).
 pub const LDF_BOF_AREA: i32 = 0;
 /// LGA-BoF terms weighted 1 each, as the paper.
@@ -55,7 +60,7 @@ const FREED: u64 = 0x4652_4545_4421_2121; // "FREED!!!"
 #[repr(C)]
 #[derive(Clone, Copy)]
 pub struct LdfCodebookParams {
-    /// Number of words K, at least 2. Default 100 (the paper's).
+    /// Number of words K, 2 to `LDF_MAX_CODEBOOK_WORDS`. Default 100 (the paper's).
     pub n_words: usize,
     /// `LDF_DESCRIPTOR_SIHKS_AGD` (default), `_SIHKS`, `_WKS_AGD` or `_WKS`.
     pub descriptor: i32,
@@ -63,7 +68,7 @@ pub struct LdfCodebookParams {
     /// or fewer on small meshes; at most 1000); `sihks.spectrum.progress` is not called
     /// (use `progress` below).
     pub sihks: LdfSihksParams,
-    /// WKS energies, for the WKS descriptors. Default 6.
+    /// WKS energies, for the WKS descriptors, 1 to 1000. Default 6.
     pub wks_energies: usize,
     /// Farthest point samples of the AGD estimate (1 to 4000), and their seed. Default
     /// 400 and 0 (the mesh caches that sampling; the LGA-BoF's geodesic diameter comes
@@ -191,6 +196,13 @@ pub(crate) fn codebook_params(
             )))
         }
     };
+    if p.n_words > LDF_MAX_CODEBOOK_WORDS {
+        return Err(Error::InvalidArgument(format!(
+            "n_words is {}: at most LDF_MAX_CODEBOOK_WORDS = {LDF_MAX_CODEBOOK_WORDS} (each \
+             LGA-BoF holds K (K + 1) / 2 values)",
+            p.n_words
+        )));
+    }
     Ok(CodebookParams {
         descriptor: DescriptorParams {
             kind,
@@ -568,6 +580,8 @@ unsafe fn bag_request<'a>(
     };
     let lgabof = lgabof_params(&params)?;
     let len = bof_out_len(n_points, cb)?;
+    check_lgabof_memory(n_points, mesh, cb, 0, "the LGA-BoFs")?;
+    // SAFETY: the caller promises n_points * bof_len writable floats at `out`.
     let out = unsafe { slice_mut(out, len, "out")? };
     Ok(BagRequest {
         mesh,
@@ -579,8 +593,65 @@ unsafe fn bag_request<'a>(
     })
 }
 
+/// What the LGA-BoFs of `n_points` points of a mesh of `n` kept vertices hold at their
+/// peak, in bytes, beside what is made of them: the bags (`n_points x K (K + 1) / 2`
+/// floats, built before any is copied out), the soft assignments of every vertex
+/// (`n x K` doubles) and each worker's `K x K` double matrix and its upper triangle
+/// (`12 K^2` bytes per thread). Saturating.
+pub(crate) fn lgabof_bytes(n_points: usize, n: usize, k: usize) -> u128 {
+    let k = k as u128;
+    let bags = (n_points as u128)
+        .saturating_mul(bof_len_u128(k))
+        .saturating_mul(4);
+    let theta = (n as u128).saturating_mul(k).saturating_mul(8);
+    let threads = rayon::current_num_threads() as u128;
+    let scratch = threads
+        .saturating_mul(k)
+        .saturating_mul(k)
+        .saturating_mul(12);
+    bags.saturating_add(theta).saturating_add(scratch)
+}
+
+fn bof_len_u128(k: u128) -> u128 {
+    k.saturating_mul(k + 1) / 2
+}
+
+/// Refuses, before any work, LGA-BoFs of `n_points` points whose memory
+/// ([`lgabof_bytes`] plus `beside` bytes) cannot be had: `LDF_ERR_TOO_LARGE` with the
+/// figure, not an allocation failure after the balls are computed.
+pub(crate) fn check_lgabof_memory(
+    n_points: usize,
+    mesh: &crate::Mesh,
+    cb: &Codebook,
+    beside: u128,
+    what: &str,
+) -> Result<()> {
+    let bytes = lgabof_bytes(n_points, mesh.vertex_count(), cb.size()).saturating_add(beside);
+    if super::dbn::can_allocate(bytes) {
+        return Ok(());
+    }
+    Err(Error::TooLarge(format!(
+        "{what} of {n_points} feature points with a codebook of K = {} words ({} values \
+         each): about {:.1} GB, which cannot be allocated; ask for fewer points",
+        cb.size(),
+        bof_len(cb.size()),
+        bytes as f64 / 1e9
+    )))
+}
+
 fn bof_out_len(n_points: usize, cb: &Codebook) -> Result<usize> {
     n_points
         .checked_mul(bof_len(cb.size()))
         .ok_or_else(|| Error::TooLarge(format!("{n_points} bags overflow")))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_word_cap_is_the_loaders() {
+        assert_eq!(
+            super::LDF_MAX_CODEBOOK_WORDS,
+            crate::codebook::file::MAX_WORDS
+        );
+    }
 }

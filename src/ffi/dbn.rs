@@ -245,6 +245,88 @@ fn values(n_rows: usize, n_cols: usize) -> Result<usize> {
     })
 }
 
+/// What training a network of `n_cols` inputs and `hidden` layers on `n_rows` rows
+/// holds at its peak, in bytes, and the layer where it peaks: the layers trained so
+/// far, three `v x h` float arrays of the layer in training (its weights, their
+/// increments and the best weights of the early stopping), its input rows (the
+/// caller's data for the first layer, not counted) and its output rows. Saturating:
+/// an absurd size gives a huge figure, never an overflow.
+pub(crate) fn training_peak(n_rows: usize, n_cols: usize, hidden: &[usize]) -> (u128, usize) {
+    let rows = n_rows as u128;
+    let (mut kept, mut peak, mut at) = (0u128, 0u128, 0);
+    let mut v = n_cols as u128;
+    for (l, &h) in hidden.iter().enumerate() {
+        let h = h as u128;
+        let weights = v.saturating_mul(h).saturating_mul(4);
+        let input = if l == 0 {
+            0
+        } else {
+            rows.saturating_mul(v).saturating_mul(4)
+        };
+        let need = kept
+            .saturating_add(weights.saturating_mul(3))
+            .saturating_add(input)
+            .saturating_add(rows.saturating_mul(h).saturating_mul(4));
+        if need > peak {
+            (peak, at) = (need, l);
+        }
+        kept = kept.saturating_add(weights);
+        v = h;
+    }
+    (peak, at)
+}
+
+/// Whether `bytes` of address space can be had now: reserved and freed at once, no
+/// page touched (as the eigen-solve's own check), so it fails where the allocations
+/// would (an address-space limit, memory and swap too small to overcommit).
+pub(crate) fn can_allocate(bytes: u128) -> bool {
+    usize::try_from(bytes)
+        .ok()
+        .filter(|&b| b <= isize::MAX as usize)
+        .is_some_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok())
+}
+
+/// Refuses, before any work, a network whose training cannot have its memory:
+/// `extra` bytes held beside it (the model's bags; 0 for the caller's own data) plus
+/// [`training_peak`]. `LDF_ERR_TOO_LARGE` with the figure, not a failure layers later.
+pub(crate) fn check_training_memory(
+    n_rows: usize,
+    n_cols: usize,
+    hidden: &[usize],
+    extra: u128,
+) -> Result<()> {
+    let (peak, l) = training_peak(n_rows, n_cols, hidden);
+    let bytes = peak.saturating_add(extra);
+    if can_allocate(bytes) {
+        return Ok(());
+    }
+    let v = if l == 0 { n_cols } else { hidden[l - 1] };
+    let beside = if extra > 0 {
+        format!(", {} of it the training bags", size_text(extra))
+    } else {
+        String::new()
+    };
+    Err(Error::TooLarge(format!(
+        "training a network of {n_cols} inputs and hidden layers {hidden:?} on {n_rows} \
+         rows needs about {} (at layer {l}, {v} x {} weights{beside}), which cannot be \
+         allocated; use smaller layers",
+        size_text(bytes),
+        hidden[l]
+    )))
+}
+
+/// A byte count for a message: "1.2 GB", "340.0 MB".
+fn size_text(bytes: u128) -> String {
+    let b = bytes as f64;
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{bytes} bytes")
+    }
+}
+
 /// Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;
 /// learning rate 0.1; momentum 0.5 for 5 epochs, then 0.9; weight decay 2e-4; initial
 /// weights 0.01 N(0, 1); batches of 100; 30 epochs per layer; CD-1; 5% held out for
@@ -267,8 +349,9 @@ pub unsafe extern "C" fn ldf_dbn_params_default(out: *mut LdfDbnParams) -> LdfSt
 /// Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (zero rows or columns, a NaN or
 /// infinite value, a value outside `[0, 1]` for Bernoulli units, a layer size 0,
 /// parameters outside their domains); `LDF_ERR_TOO_LARGE` (sizes that overflow,
-/// memory that cannot be had); `LDF_ERR_NUMERICAL` (training diverged: lower the
-/// learning rate); `LDF_ERR_CANCELLED`. `*out` is written only on success.
+/// memory that cannot be had: refused before any work, with the figure);
+/// `LDF_ERR_NUMERICAL` (training diverged: lower the learning rate);
+/// `LDF_ERR_CANCELLED`. `*out` is written only on success.
 #[no_mangle]
 pub unsafe extern "C" fn ldf_dbn_train(
     data: *const f32,
@@ -285,6 +368,7 @@ pub unsafe extern "C" fn ldf_dbn_train(
         let n = values(n_rows, n_cols)?;
         // SAFETY: the caller promises n_rows * n_cols floats at `data`.
         let data = unsafe { slice(data, n, "data")? };
+        check_training_memory(n_rows, n_cols, &rust.hidden, 0)?;
         let callbacks = Callbacks {
             progress: p.progress,
             progress_user_data: p.progress_user_data,

@@ -184,6 +184,7 @@ pub unsafe extern "C" fn ldf_extract(
                 working_ids(mesh, p.vertices, p.n_vertices, "vertices", "feature point")?
             })
         };
+        check_extract_memory(model, mesh, points.as_ref().map(Vec::len), &ep)?;
         let watch = Watched::new(p.progress, p.progress_user_data);
         let features = watch.finish(
             model.extract_with(mesh, points.as_deref(), &ep, &watch),
@@ -205,6 +206,52 @@ pub unsafe extern "C" fn ldf_extract(
         unsafe { *out = Box::into_raw(boxed) };
         Ok(())
     })
+}
+
+/// Refuses, before any work, an extraction whose memory cannot be had: the points'
+/// LGA-BoFs ([`super::codebook::lgabof_bytes`]; for local deep features also their
+/// `n_points x ldf_model_feature_dim` floats) and, with geometry, their `n_points^2`
+/// doubles of distances. `points`: the caller's count, or `None` for the model's own
+/// samples (`min(samples, n)`).
+fn check_extract_memory(
+    model: &crate::model::Model,
+    mesh: &crate::Mesh,
+    points: Option<usize>,
+    params: &ExtractParams,
+) -> Result<()> {
+    let n_points = points.unwrap_or_else(|| model.samples.min(mesh.vertex_count()));
+    if params.geometry && n_points > crate::extract::MAX_GEOMETRY_POINTS {
+        // Refused by the extraction itself, before any work, with its own message.
+        return Ok(());
+    }
+    let rows = n_points as u128;
+    let geometry = if params.geometry {
+        rows.saturating_mul(rows).saturating_mul(8)
+    } else {
+        0
+    };
+    match params.kind {
+        FeatureKind::Sihks => Ok(()),
+        FeatureKind::LgaBof => super::codebook::check_lgabof_memory(
+            n_points,
+            mesh,
+            &model.codebook,
+            geometry,
+            "extraction",
+        ),
+        FeatureKind::Ldf => {
+            let out = rows
+                .saturating_mul(model.feature_dim() as u128)
+                .saturating_mul(4);
+            super::codebook::check_lgabof_memory(
+                n_points,
+                mesh,
+                &model.codebook,
+                geometry.saturating_add(out),
+                "extraction",
+            )
+        }
+    }
 }
 
 /// Releases features. NULL is a no-op; a second free is caught in the common case (what

@@ -9,13 +9,16 @@ use super::codebook::{
     LdfCodebook, LdfCodebookParams, LdfLgaBofParams,
 };
 use super::dbn::{
-    dbn_ref, default_params as default_dbn_params, rust_params, LdfDbn, LdfDbnParams,
+    check_training_memory, dbn_ref, default_params as default_dbn_params, rust_params, LdfDbn,
+    LdfDbnParams,
 };
 use super::mesh::{mesh_ref, LdfMesh};
 use super::progress::{LdfProgressFn, Watched};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
+use crate::lgabof::bof_len;
 use crate::model::{Model, ModelParams};
+use crate::Mesh;
 
 /// A trained model: a codebook (descriptor, scaling, words), a deep belief network that
 /// runs on the codebook's LGA-BoFs, and the extraction parameters (feature points per
@@ -84,6 +87,19 @@ pub(crate) fn model_params(p: &LdfModelParams) -> Result<ModelParams> {
         lgabof: lgabof_params(&p.lgabof)?,
         tuning: crate::finetune::TuningParams::default(),
     })
+}
+
+/// Refuses, before any work, a model whose training cannot have its memory: the
+/// training bags (`sum over meshes of min(samples, n)` rows of `K (K + 1) / 2` floats,
+/// counted twice: they grow by doubling, and fine-tuning keeps a copy per shape) beside
+/// the network's training peak ([`super::dbn::training_peak`]).
+pub(crate) fn check_model_memory(meshes: &[&Mesh], p: &ModelParams) -> Result<()> {
+    let cols = bof_len(p.codebook.clustering.k);
+    let rows: usize = meshes.iter().map(|m| p.samples.min(m.vertex_count())).sum();
+    let bags = (rows as u128)
+        .saturating_mul(cols as u128)
+        .saturating_mul(4);
+    check_training_memory(rows, cols, &p.dbn.hidden, bags.saturating_mul(2))
 }
 
 pub(crate) fn model_ref<'a>(model: *const LdfModel, name: &str) -> Result<&'a Model> {
@@ -160,6 +176,7 @@ pub unsafe extern "C" fn ldf_model_train(
             ));
         }
         let mp = model_params(&p)?;
+        check_model_memory(&meshes, &mp)?;
         let watch = Watched::new(p.progress, p.progress_user_data);
         let model = watch.finish(Model::train(&meshes, &mp, &watch), "model training")?;
         hand_out(model, out);

@@ -234,6 +234,7 @@ pub unsafe extern "C" fn ldf_model_train_tuned(
         };
         let mut mp = model_params(&p)?;
         mp.tuning = tuning_params(&t)?;
+        super::model::check_model_memory(&meshes, &mp)?;
         let watch = Watched::new(p.progress, p.progress_user_data);
         let model = watch.finish(
             Model::train_with(&meshes, &sup, &mp, &watch),
