@@ -45,6 +45,8 @@ mod mutation;
 mod operators;
 #[path = "recognition.rs"]
 mod recognition;
+#[path = "resource_bounds.rs"]
+mod resource_bounds;
 #[path = "signatures.rs"]
 mod signatures;
 #[path = "spectrum.rs"]
