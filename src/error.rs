@@ -84,3 +84,13 @@ pub(crate) fn try_copy<T: Clone>(values: &[T]) -> Result<Vec<T>> {
     v.extend_from_slice(values);
     Ok(v)
 }
+
+/// Whether `bytes` of address space can be had now: reserved and freed at once, no
+/// page touched (as the eigen-solve's own check), so it fails where the allocations
+/// would (an address-space limit, memory and swap too small to overcommit).
+pub(crate) fn can_allocate(bytes: u128) -> bool {
+    usize::try_from(bytes)
+        .ok()
+        .filter(|&b| b <= isize::MAX as usize)
+        .is_some_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok())
+}

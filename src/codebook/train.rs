@@ -174,6 +174,18 @@ impl Codebook {
                 "descriptor value {x} is not finite"
             )));
         }
+        // The scaled copy and the `n x K` shares, checked before either is made: both
+        // grow with the caller's row count.
+        let rows_n = (descriptors.len() / dim) as u128;
+        let bytes = rows_n * (dim as u128 + self.size() as u128) * 8;
+        if !crate::error::can_allocate(bytes) {
+            return Err(Error::TooLarge(format!(
+                "soft assignments of {rows_n} rows to {} words: about {:.1} GB, which cannot \
+                 be allocated",
+                self.size(),
+                bytes as f64 / 1e9
+            )));
+        }
         let mut rows = descriptors.to_vec();
         self.scaling.apply(&mut rows);
         Ok(soft_assign(

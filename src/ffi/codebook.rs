@@ -627,7 +627,7 @@ pub(crate) fn check_lgabof_memory(
     what: &str,
 ) -> Result<()> {
     let bytes = lgabof_bytes(n_points, mesh.vertex_count(), cb.size()).saturating_add(beside);
-    if super::dbn::can_allocate(bytes) {
+    if crate::error::can_allocate(bytes) {
         return Ok(());
     }
     Err(Error::TooLarge(format!(

@@ -276,16 +276,6 @@ pub(crate) fn training_peak(n_rows: usize, n_cols: usize, hidden: &[usize]) -> (
     (peak, at)
 }
 
-/// Whether `bytes` of address space can be had now: reserved and freed at once, no
-/// page touched (as the eigen-solve's own check), so it fails where the allocations
-/// would (an address-space limit, memory and swap too small to overcommit).
-pub(crate) fn can_allocate(bytes: u128) -> bool {
-    usize::try_from(bytes)
-        .ok()
-        .filter(|&b| b <= isize::MAX as usize)
-        .is_some_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok())
-}
-
 /// Refuses, before any work, a network whose training cannot have its memory:
 /// `extra` bytes held beside it (the model's bags; 0 for the caller's own data) plus
 /// [`training_peak`]. `LDF_ERR_TOO_LARGE` with the figure, not a failure layers later.
@@ -297,7 +287,7 @@ pub(crate) fn check_training_memory(
 ) -> Result<()> {
     let (peak, l) = training_peak(n_rows, n_cols, hidden);
     let bytes = peak.saturating_add(extra);
-    if can_allocate(bytes) {
+    if crate::error::can_allocate(bytes) {
         return Ok(());
     }
     let v = if l == 0 { n_cols } else { hidden[l - 1] };

@@ -138,6 +138,18 @@ fn needed(mesh: &Mesh, fps: &Fps, centres: &[u32], radius: f64) -> Result<Vec<u3
 
 /// The marches of anchors `set` (ascending) for balls of `radius`.
 fn march_set(mesh: &Mesh, fps: Fps, set: &[u32], radius: f64) -> Result<AnchorMarches> {
+    // Each march holds at most every vertex (the exact sum, `nodes_per_ball = None`,
+    // marches every vertex): refuse what cannot be had before any march, as a status.
+    let n = mesh.vertex_count();
+    let bound = (set.len() as u128) * (n as u128) * std::mem::size_of::<(u32, f32)>() as u128;
+    if !crate::error::can_allocate(bound) {
+        return Err(Error::TooLarge(format!(
+            "the marches of {} anchors over a mesh of {n} vertices may hold {:.1} GB, which \
+             cannot be allocated; use fewer anchors per ball",
+            set.len(),
+            bound as f64 / 1e9
+        )));
+    }
     let geo = mesh.local_geodesics();
     let mut slot = vec![NOT_MARCHED; fps.samples.len()];
     for (row, &a) in set.iter().enumerate() {
