@@ -533,6 +533,26 @@ fn cases() -> Vec<Case> {
             },
         },
         Case {
+            name: "lgabof exact sum (every vertex an anchor), 41k vertices",
+            expect: Refused("anchors over a mesh of 40962 vertices"),
+            run: || {
+                let small = mesh(2);
+                let (s, cb) = train_codebook(&[small], &codebook_params());
+                assert_eq!(s, LDF_OK, "{}", last_error());
+                let m = mesh(6);
+                let mut p = std::mem::MaybeUninit::uninit();
+                // SAFETY: filled before read; out holds 400 bags.
+                unsafe {
+                    assert_eq!(ldf_lgabof_params_default(p.as_mut_ptr()), LDF_OK);
+                    let mut p = p.assume_init();
+                    p.nodes_per_ball = 0;
+                    let points: Vec<u32> = (0..400).map(|i| i * 100).collect();
+                    let mut out = vec![0f32; points.len() * ldf_codebook_bof_len(cb)];
+                    ldf_mesh_lgabof(m, cb, points.as_ptr(), points.len(), &p, out.as_mut_ptr())
+                }
+            },
+        },
+        Case {
             name: "extract LGA-BoFs at 10^6 caller points",
             expect: Refused("1000000 feature points"),
             run: || {
