@@ -1,6 +1,7 @@
 //! The Python extension `ldf._ldf`: PyO3 over the `ldf` rlib, so Python calls the very
 //! Rust functions the C ABI calls (`Mesh::new`, `Model::extract_with`, `match_points`,
-//! `symmetric_pairs`, `match_collection`): no second implementation of anything.
+//! `symmetric_pairs`, `match_collection`, `dense_map`, `Recognizer`): no second
+//! implementation of anything.
 //!
 //! Every computation runs with the GIL released, on this module's own rayon pool (its
 //! size set by `set_num_threads`), from a helper thread while the calling thread waits
@@ -31,6 +32,9 @@ use ldf::matching::{
 use ldf::model::{Model as RsModel, ModelParams};
 use ldf::progress::Progress;
 use ldf::{Error, Mesh as RsMesh};
+
+mod dense;
+mod recognition;
 
 // ---------------------------------------------------------------------------------------
 // Errors: the library's status codes (the C ABI's LDF_ERR_*), one Python class each,
@@ -1250,6 +1254,10 @@ fn _ldf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Features>()?;
     m.add_class::<Model>()?;
     m.add_class::<Matches>()?;
+    m.add_class::<dense::DenseMap>()?;
+    m.add_class::<recognition::Recognizer>()?;
+    m.add_function(wrap_pyfunction!(dense::match_dense, m)?)?;
+    m.add("LEFT_OUT", ldf::matching::dense::LEFT_OUT)?;
     m.add_function(wrap_pyfunction!(match_, m)?)?;
     m.add_function(wrap_pyfunction!(symmetry, m)?)?;
     m.add_function(wrap_pyfunction!(match_collection, m)?)?;
