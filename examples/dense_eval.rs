@@ -82,6 +82,8 @@ fn variant(name: &str) -> DenseParams {
         "s1000" => DenseParams { samples: 1000, ..d },
         "s4000" => DenseParams { samples: 4000, ..d },
         "step1" => DenseParams { step: 1, ..d },
+        "step3" => DenseParams { step: 3, ..d },
+        "step4" => DenseParams { step: 4, ..d },
         "step5" => DenseParams { step: 5, ..d },
         "exact" => DenseParams {
             exact_search: true,
@@ -103,12 +105,35 @@ struct Shape {
     extract_seconds: f64,
 }
 
+type Score = (String, f64, f64, f64, f64, f64);
+
+/// The process's CPU time so far (user + system, all threads), in seconds, from
+/// `/proc/self/stat` (clock ticks of 1/100 s); NaN where that cannot be read.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // The fields after the command name (which may hold spaces) in parentheses.
+    let Some(rest) = stat.rsplit_once(')').map(|r| r.1) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name.
+    match (
+        f.get(11).and_then(|x| x.parse::<f64>().ok()),
+        f.get(12).and_then(|x| x.parse::<f64>().ok()),
+    ) {
+        (Some(u), Some(s)) => (u + s) / 100.0,
+        _ => f64::NAN,
+    }
+}
+
 struct PairResult {
     a: String,
     b: String,
     /// Per method: share within the threshold, mean error (D), mean error (sqrt A),
-    /// seconds.
-    scores: Vec<(String, f64, f64, f64, f64)>,
+    /// seconds (wall), CPU seconds (user + system, all threads; NaN for external maps).
+    scores: Vec<Score>,
 }
 
 fn bar(len: u64, what: &str) -> ProgressBar {
@@ -274,9 +299,11 @@ fn run() -> Result<(), String> {
     for (p, &(ia, ib)) in pairs.iter().enumerate() {
         let (sa, sb) = (&shapes[&ia], &shapes[&ib]);
         let mut maps: Vec<(String, Vec<u32>, f64)> = Vec::new();
+        let mut cpu: Vec<f64> = Vec::new();
         for v in &variants {
             let params = variant(v);
             let t = Instant::now();
+            let c0 = cpu_seconds();
             let m = dense_map(
                 &sa.mesh,
                 &sa.features,
@@ -287,6 +314,7 @@ fn run() -> Result<(), String> {
             )
             .map_err(|e| format!("{} -> {}: {}", sa.name, sb.name, e.message()))?;
             let secs = t.elapsed().as_secs_f64();
+            cpu.push(cpu_seconds() - c0);
             if p == 0 {
                 if let Some(d) = &write_map {
                     write_dense(d, sa, sb, &m)?;
@@ -302,6 +330,7 @@ fn run() -> Result<(), String> {
                 .copied()
                 .unwrap_or(f64::NAN);
             maps.push((label.clone(), map, secs));
+            cpu.push(f64::NAN);
         }
         let errors = score(sa, sb, &maps, score_vertices)?;
         let diameter = sb
@@ -309,10 +338,11 @@ fn run() -> Result<(), String> {
             .geodesic_diameter(&NoProgress)
             .map_err(|e| e.message().to_string())?;
         let root_area = sb.mesh.total_area().sqrt();
-        let scores: Vec<(String, f64, f64, f64, f64)> = maps
+        let scores: Vec<Score> = maps
             .iter()
             .zip(errors)
-            .map(|((label, _, secs), e)| {
+            .zip(&cpu)
+            .map(|(((label, _, secs), e), &cpu)| {
                 let within = e.iter().filter(|&&x| x <= threshold * diameter).count() as f64
                     / e.len().max(1) as f64;
                 let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
@@ -322,13 +352,21 @@ fn run() -> Result<(), String> {
                     mean / diameter,
                     mean / root_area,
                     *secs,
+                    cpu,
                 )
             })
             .collect();
         let line: Vec<String> = scores
             .iter()
-            .map(|s: &(String, f64, f64, f64, f64)| {
-                format!("{} {:.1}% {:.4} D {:.2} s", s.0, 100.0 * s.1, s.2, s.4)
+            .map(|s: &Score| {
+                format!(
+                    "{} {:.1}% {:.4} D {:.2} s ({:.2} s CPU)",
+                    s.0,
+                    100.0 * s.1,
+                    s.2,
+                    s.4,
+                    s.5
+                )
             })
             .collect();
         b.println(format!("{} -> {}: {}", sa.name, sb.name, line.join(", ")));
@@ -352,24 +390,24 @@ fn run() -> Result<(), String> {
     let mut md = format!(
         "{}: {} pairs, {} threads, threshold {threshold} D, features extracted in {:.2} s \
          per shape (not in the times)\n\n| method | within {threshold} D | mean error (D) | \
-         mean error (sqrt A) | pairs over 0.2 D | s per pair |\n|---|---|---|---|---|---|\n",
+         mean error (sqrt A) | pairs over 0.2 D | s per pair | CPU s per pair |\n\
+         |---|---|---|---|---|---|---|\n",
         ds.name,
         results.len(),
         rayon::current_num_threads(),
         extract_mean
     );
     for (m, label) in labels.iter().enumerate() {
-        let col = |f: fn(&(String, f64, f64, f64, f64)) -> f64| {
-            results.iter().map(|r| f(&r.scores[m])).sum::<f64>() / n
-        };
+        let col = |f: fn(&Score) -> f64| results.iter().map(|r| f(&r.scores[m])).sum::<f64>() / n;
         let over = results.iter().filter(|r| r.scores[m].2 > 0.2).count();
         writeln!(
             md,
-            "| {label} | {:.1}% | {:.4} | {:.4} | {over} | {:.3} |",
+            "| {label} | {:.1}% | {:.4} | {:.4} | {over} | {:.3} | {:.3} |",
             100.0 * col(|s| s.1),
             col(|s| s.2),
             col(|s| s.3),
-            col(|s| s.4)
+            col(|s| s.4),
+            col(|s| s.5)
         )
         .unwrap();
     }
@@ -378,13 +416,14 @@ fn run() -> Result<(), String> {
         std::fs::write(&t, &md).map_err(|e| format!("{}: {e}", t.display()))?;
     }
     if let Some(c) = csv {
-        let mut text = String::from("a,b,method,within,mean_d,mean_sqrt_area,seconds\n");
+        let mut text =
+            String::from("a,b,method,within,mean_d,mean_sqrt_area,seconds,cpu_seconds\n");
         for r in &results {
             for s in &r.scores {
                 writeln!(
                     text,
-                    "{},{},{},{},{},{},{}",
-                    r.a, r.b, s.0, s.1, s.2, s.3, s.4
+                    "{},{},{},{},{},{},{},{}",
+                    r.a, r.b, s.0, s.1, s.2, s.3, s.4, s.5
                 )
                 .unwrap();
             }
