@@ -11,11 +11,14 @@
 //!    dropped and the map fitted again (a few wrong seeds pull a small map off).
 //! 3. **ZoomOut** (Melzi et al. 2019) on [`DenseParams::samples`] vertices of each
 //!    shape, `k` raised by [`DenseParams::step`] a round up to [`DenseParams::k_end`]:
-//!    the pointwise map from `C` (nearest rows of `Phi_B C^T`), then `C` one size up
-//!    fitted to it.
+//!    the pointwise map from `C` (nearest rows of `Phi_B C^T` among `B`'s samples, an
+//!    exhaustive search in single precision, [`super::dense_search::nearest_f32`]),
+//!    then `C` one size up fitted to it.
 //! 4. **Every vertex**: [`DenseParams::vertex_rounds`] more rounds at `k_end` on all
 //!    vertices, then each vertex of `A` to its nearest vertex of `B` in the final map's
-//!    spectral embedding (a blocked brute-force GEMM search), and, with
+//!    spectral embedding (by descent on `B`'s mesh graph from the image of the
+//!    nearest sample, or, with [`DenseParams::exact_search`], a blocked brute-force
+//!    GEMM search in double precision), and, with
 //!    [`DenseParams::barycentric`], to the nearest point of the triangles around that
 //!    vertex (the embedding interpolated linearly over a triangle).
 //!
@@ -358,6 +361,16 @@ pub(crate) fn refine(
     let points = stride_points(a.n(), params.samples);
     let weights: Vec<f64> = points.iter().map(|&p| a.mass[p as usize]).collect();
     let candidates = stride_points(b.n(), params.samples);
+    // The samples' rows of `Phi_A` to `k_end`, in single precision for the search.
+    let queries = Mat::<f32>::from_fn(points.len(), params.k_end, |i, j| {
+        a.eigenvectors[points[i] as usize * a.width + j] as f32
+    });
+    let sample_images = |c: &Mat<f64>| -> Vec<u32> {
+        sample_image(b, c, queries.as_ref(), &candidates)
+            .into_iter()
+            .map(|j| candidates[j as usize])
+            .collect()
+    };
     let mut k = c.nrows();
     let rounds = (params.k_end - k).div_ceil(params.step) + params.vertex_rounds;
     let mut round = 0usize;
@@ -369,10 +382,7 @@ pub(crate) fn refine(
         }
     };
     while k < params.k_end {
-        let targets: Vec<u32> = image(a, b, &c, &points, &candidates)
-            .into_iter()
-            .map(|(j, _, _)| candidates[j as usize])
-            .collect();
+        let targets = sample_images(&c);
         k = (k + params.step).min(params.k_end);
         c = fit(a, b, &points, &targets, &weights, k)?;
         round += 1;
@@ -381,16 +391,10 @@ pub(crate) fn refine(
     let all_a: Vec<u32> = (0..a.n() as u32).collect();
     let all_b: Vec<u32> = (0..b.n() as u32).collect();
     // Every vertex's image under `c`: exhaustively, or by descent from the images of
-    // the samples (found exhaustively among `B`'s samples).
+    // the samples (found exhaustively among `B`'s samples, in single precision).
     let every = |c: &Mat<f64>| -> Vec<(u32, f64)> {
         match graphs {
-            Some(g) => {
-                let starts: Vec<u32> = image(a, b, c, &points, &candidates)
-                    .into_iter()
-                    .map(|(j, _, _)| candidates[j as usize])
-                    .collect();
-                super::dense_search::descend(a, b, c, g, &starts)
-            }
+            Some(g) => super::dense_search::descend(a, b, c, g, &sample_images(c)),
             None => image(a, b, c, &all_a, &all_b)
                 .into_iter()
                 .map(|(j, d1, _)| (j, d1))
@@ -459,6 +463,17 @@ fn image(
     let queries = a.rows(points, c.nrows());
     let targets = embedding(b, c, candidates);
     nearest_rows(queries.as_ref(), targets.as_ref())
+}
+
+/// The images of the samples (`queries`: their rows of `Phi_A`, at least `k` columns,
+/// single precision) among `candidates` of `B` under `c` (`k x k`): per sample, the
+/// index into `candidates` of the nearest row of `Phi_B C^T`, by the single-precision
+/// search of [`super::dense_search::nearest_f32`].
+fn sample_image(b: &Basis, c: &Mat<f64>, queries: MatRef<'_, f32>, candidates: &[u32]) -> Vec<u32> {
+    let k = c.nrows();
+    let e = embedding(b, c, candidates);
+    let targets = Mat::<f32>::from_fn(e.nrows(), k, |i, j| e[(i, j)] as f32);
+    super::dense_search::nearest_f32(queries.subcols(0, k), targets.as_ref())
 }
 
 /// `Phi_B[rows] C^T`: `B`'s vertices in `A`'s spectral coordinates.
