@@ -14,7 +14,8 @@
 //! root of its area. `--score-vertices N` scores `N` of them spread by a stride instead
 //! (for TOSCA's 50k-vertex meshes). Per method: the share within the set's threshold
 //! (0.08 D; TOSCA 0.125 D) and the mean error, both averaged over pairs; the pairs
-//! whose mean error exceeds 0.2 D; the time per pair.
+//! whose mean error exceeds 0.2 D; the time per pair, wall and CPU (user + system, all
+//! threads: what to compare on a shared machine).
 //!
 //! Options: `--model FILE` (required), `--max-pairs N` (per class, the evaluate
 //! harness's seeded draw; default 20), `--variants a,b` (parameter sets, see
