@@ -12,7 +12,7 @@
 //! 3. **ZoomOut** (Melzi et al. 2019) on [`DenseParams::samples`] vertices of each
 //!    shape, `k` raised by [`DenseParams::step`] a round up to [`DenseParams::k_end`]:
 //!    the pointwise map from `C` (nearest rows of `Phi_B C^T` among `B`'s samples, an
-//!    exhaustive search in single precision, [`super::dense_search::nearest_f32`]),
+//!    exhaustive search in single precision, `matching::dense_search::nearest_f32`),
 //!    then `C` one size up fitted to it.
 //! 4. **Every vertex**: [`DenseParams::vertex_rounds`] more rounds at `k_end` on all
 //!    vertices, then each vertex of `A` to its nearest vertex of `B` in the final map's
