@@ -39,22 +39,6 @@
 
 
 /**
- * The most WKS energies a descriptor may ask for (`wks_energies`; default 6): the
- * descriptor is `n x (energies + 1)` doubles per mesh, and the words, the scaling and
- * every clustering pass are as wide (8 MB per 1000 vertices at this bound).
- */
-#define MAX_WKS_ENERGIES 1000
-
-/**
- * The most words K a codebook may have, at the C API's training calls and in a file.
- * Each LGA-BoF holds `K (K + 1) / 2` values (8.4 MB of `f32` per feature point at the
- * cap) and is built in a `K x K` double matrix per thread (33.6 MB), so K is what
- * sizes every bag; a file's K is backed by only `16 K dim` bytes of words and weights,
- * so without a cap a small file could ask for bags of any size (docs/limits.md).
- */
-#define MAX_WORDS 2048
-
-/**
  * Descriptor: SI-HKS then modified AGD (`frequencies + 1` columns). The paper's.
  */
 #define LDF_DESCRIPTOR_SIHKS_AGD 0
