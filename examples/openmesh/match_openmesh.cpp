@@ -1,14 +1,17 @@
 // Correspondence between two shapes with a trained libldf model, for OpenMesh users:
 // loads two meshes with OpenMesh, extracts local deep features at the model's feature
 // points of each, matches them (nearest features, then the orientation test that tells
-// left from right), and writes both meshes coloured so that corresponding regions share
-// a colour (open them side by side in MeshLab).
+// left from right), grows the matches into dense maps (every vertex, ldf_match_dense),
+// and writes both meshes coloured so that corresponding points share a colour (open
+// them side by side in MeshLab) and the map as text.
 //
 //   match_openmesh model.ldf a.ply b.ply out_prefix
-//     -> out_prefix_a.ply: every vertex of A coloured by its position (normalized x, y,
-//                          z of A's bounding box -> red, green, blue)
-//        out_prefix_b.ply: every vertex of B coloured as the A point matched to its
-//                          nearest matched feature point of B
+//     -> out_prefix_a.ply:   every vertex of A coloured by its position (normalized x,
+//                            y, z of A's bounding box -> red, green, blue)
+//        out_prefix_b.ply:   every vertex of B coloured as its image on A (the dense
+//                            map from B to A)
+//        out_prefix_map.txt: line i: the vertex of B that vertex i of A maps to
+//                            (the dense map from A to B; -1 for a vertex left out)
 //
 // A model comes from ldf_model_train (or ldf_model_save after training in your own
 // program). The pattern to copy: OpenMesh points and faces -> two flat, row-major arrays
@@ -49,6 +52,7 @@ struct Free {
   void operator()(LdfModel* p) const { ldf_model_free(p); }
   void operator()(LdfFeatures* p) const { ldf_features_free(p); }
   void operator()(LdfMatches* p) const { ldf_matches_free(p); }
+  void operator()(LdfDenseMap* p) const { ldf_dense_map_free(p); }
 };
 template <class T>
 using Handle = std::unique_ptr<T, Free>;
@@ -114,6 +118,19 @@ static void write_coloured(Mesh& om, const std::vector<Rgb>& colours, const std:
   if (!OpenMesh::IO::write_mesh(om, path, opt)) throw std::runtime_error("OpenMesh could not write " + path);
 }
 
+// The dense map from `from` to `to` with the defaults (the features' matches refined
+// into a functional map, ZoomOut to 100 basis functions): per vertex of `from` (its
+// OpenMesh id), a vertex of `to` or LDF_DENSE_LEFT_OUT.
+static std::vector<uint32_t> dense(const LdfMesh* from, const LdfFeatures* f_from, const LdfMesh* to,
+                                   const LdfFeatures* f_to) {
+  LdfDenseMap* raw = nullptr;
+  LDF_CHECK(ldf_match_dense(from, f_from, to, f_to, nullptr, &raw));
+  Handle<LdfDenseMap> map(raw);
+  std::vector<uint32_t> target(ldf_dense_map_count(map.get()));
+  LDF_CHECK(ldf_dense_map_get(map.get(), target.data(), nullptr, target.size()));
+  return target;
+}
+
 int main(int argc, char** argv) {
   if (argc != 5) {
     std::fprintf(stderr, "usage: %s MODEL A_MESH B_MESH OUT_PREFIX\n", argv[0]);
@@ -146,40 +163,23 @@ int main(int argc, char** argv) {
                 argv[3], ldf_features_count(fb.get()));
     std::printf("%zu matches, mean confidence %.3f\n", n, n ? mean / double(n) : 0.0);
 
-    // A's colours; each matched target of B takes its source's colour (the most
-    // confident one when several sources chose the same target).
+    // A's colours; every vertex of B takes the colour of its image on A.
     const std::vector<Rgb> colour_a = position_colours(a);
-    struct Seed {
-      Mesh::Point p;
-      Rgb c;
-      double confidence;
-    };
-    std::vector<Seed> seeds;
-    std::vector<int> seed_of(b.n_vertices(), -1);
-    for (size_t i = 0; i < n; ++i) {
-      int& s = seed_of[dst[i]];
-      if (s < 0) {
-        s = static_cast<int>(seeds.size());
-        seeds.push_back({b.point(Mesh::VertexHandle(static_cast<int>(dst[i]))), colour_a[src[i]], conf[i]});
-      } else if (conf[i] > seeds[static_cast<size_t>(s)].confidence) {
-        seeds[static_cast<size_t>(s)].c = colour_a[src[i]];
-        seeds[static_cast<size_t>(s)].confidence = conf[i];
-      }
-    }
-    // Every vertex of B: the colour of its nearest seed (Euclidean; brute force, fine for
-    // a few hundred feature points).
+    const std::vector<uint32_t> a_to_b = dense(ma.get(), fa.get(), mb.get(), fb.get());
+    const std::vector<uint32_t> b_to_a = dense(mb.get(), fb.get(), ma.get(), fa.get());
     std::vector<Rgb> colour_b(b.n_vertices(), Rgb{128, 128, 128});
-    for (auto vh : b.vertices()) {
-      double best = std::numeric_limits<double>::max();
-      for (const Seed& s : seeds) {
-        const double d = (b.point(vh) - s.p).sqrnorm();
-        if (d < best) best = d, colour_b[static_cast<size_t>(vh.idx())] = s.c;
-      }
-    }
+    for (size_t v = 0; v < b_to_a.size(); ++v)
+      if (b_to_a[v] != LDF_DENSE_LEFT_OUT) colour_b[v] = colour_a[b_to_a[v]];
+    std::printf("dense maps: %zu vertices of A to B, %zu of B to A\n", a_to_b.size(), b_to_a.size());
     const std::string prefix = argv[4];
     write_coloured(a, colour_a, prefix + "_a.ply");
     write_coloured(b, colour_b, prefix + "_b.ply");
-    std::printf("wrote %s_a.ply and %s_b.ply\n", prefix.c_str(), prefix.c_str());
+    const std::string map_path = prefix + "_map.txt";
+    std::FILE* out = std::fopen(map_path.c_str(), "w");
+    if (!out) throw std::runtime_error("cannot write " + map_path);
+    for (uint32_t t : a_to_b) std::fprintf(out, "%lld\n", t == LDF_DENSE_LEFT_OUT ? -1LL : (long long)t);
+    if (std::fclose(out) != 0) throw std::runtime_error("cannot write " + map_path);
+    std::printf("wrote %s_a.ply, %s_b.ply and %s\n", prefix.c_str(), prefix.c_str(), map_path.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "match_openmesh: %s\n", e.what());
     return 1;
