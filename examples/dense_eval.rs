@@ -23,6 +23,9 @@
 //! `--external LABEL=DIR` (maps `DIR/<a>__<b>.txt`, one target vertex per source
 //! vertex in input numbering, and `DIR/times.csv` `a,b,seconds`; repeatable),
 //! `--write-pairs FILE` (write the pairs `a_path b_path a_name b_name` and stop),
+//! `--pairs FILE` (map these pairs instead of the draw: a `--write-pairs` file, the
+//! shapes named by its last two columns; for a variant set, e.g. remeshed shapes from
+//! `scripts/remesh-variants.sh`, scored on the pairs of the original set's draw),
 //! `--score-vertices N`, `--csv FILE` (per pair and method), `--table FILE` (the
 //! Markdown table, also printed), `--write-map DIR` (the first pair's dense map as a
 //! text file of target vertices and two coloured PLYs).
@@ -159,11 +162,12 @@ fn main() {
 
 fn run() -> Result<(), String> {
     let usage = "usage: dense_eval DATASET_DIR --model FILE [--max-pairs N] [--variants a,b] \
-                 [--threads N] [--external LABEL=DIR]... [--write-pairs FILE] \
+                 [--threads N] [--external LABEL=DIR]... [--write-pairs FILE] [--pairs FILE] \
                  [--score-vertices N] [--csv FILE] [--table FILE] [--write-map DIR]";
     let mut args = std::env::args().skip(1);
     let (mut dir, mut model_path, mut write_pairs, mut csv, mut table, mut write_map) =
         (None, None, None, None, None, None);
+    let mut pairs_file: Option<PathBuf> = None;
     let mut max_pairs = 20usize;
     let mut variants = vec!["default".to_string()];
     let mut threads = 0usize;
@@ -190,6 +194,7 @@ fn run() -> Result<(), String> {
                 external.push((l.to_string(), PathBuf::from(d)));
             }
             "--write-pairs" => write_pairs = Some(PathBuf::from(value("--write-pairs")?)),
+            "--pairs" => pairs_file = Some(PathBuf::from(value("--pairs")?)),
             "--score-vertices" => {
                 score_vertices = value("--score-vertices")?.parse().map_err(|_| usage)?
             }
@@ -217,12 +222,32 @@ fn run() -> Result<(), String> {
     let ds = Dataset::load(&dir)?;
     let (_, test) = ds.split(ds.usual_split);
     let mut pairs = Vec::new();
-    for (_, mut p) in ds.pairs(&test) {
-        shuffle(&mut p, 0);
-        if max_pairs > 0 {
-            p.truncate(max_pairs);
+    if let Some(file) = &pairs_file {
+        let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let find = |name: &str| {
+            ds.shapes
+                .iter()
+                .position(|s| s.name == name)
+                .ok_or_else(|| format!("{}: no shape {name} in {}", file.display(), ds.name))
+        };
+        for line in text.lines().filter(|l| !l.trim().is_empty()) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f.len() < 2 {
+                return Err(format!(
+                    "{}: '{line}': expected two shape names",
+                    file.display()
+                ));
+            }
+            pairs.push((find(f[f.len() - 2])?, find(f[f.len() - 1])?));
         }
-        pairs.extend(p);
+    } else {
+        for (_, mut p) in ds.pairs(&test) {
+            shuffle(&mut p, 0);
+            if max_pairs > 0 {
+                p.truncate(max_pairs);
+            }
+            pairs.extend(p);
+        }
     }
     if let Some(path) = write_pairs {
         let mut text = String::new();
