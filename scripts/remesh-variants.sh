@@ -34,7 +34,7 @@ SETS=("$@")
 
 if [ ! -x "$VENV/bin/python" ]; then
     python3 -m venv "$VENV"
-    "$VENV/bin/pip" install -q pymeshlab scipy
+    "$VENV/bin/pip" install -q pymeshlab scipy  # used: pymeshlab 2025.7.post1, scipy 1.17.1
 fi
 cargo build --release --example dense_eval
 BIN=target/release/examples/dense_eval
