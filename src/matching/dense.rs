@@ -174,15 +174,7 @@ pub fn dense_map(
     }
     let tracker = Tracker::new(progress);
     let matches = match_points(&fa.point_set(), &fb.point_set(), &params.seeds)?;
-    let seeds: Vec<(u32, u32)> = matches
-        .iter()
-        .map(|m| {
-            (
-                fa.vertices[m.source as usize],
-                fb.vertices[m.target as usize],
-            )
-        })
-        .collect();
+    let seeds = super::vertex_pairs(&matches, &fa.vertices, &fb.vertices);
     if !tracker.report(0.1) {
         return Err(cancelled());
     }

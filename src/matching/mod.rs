@@ -40,6 +40,15 @@ pub struct Match {
     pub confidence: f64,
 }
 
+/// Matches of feature rows as (vertex of A, vertex of B) pairs, through the points'
+/// vertex ids `a` and `b` (the seeds of a functional map).
+pub(crate) fn vertex_pairs(matches: &[Match], a: &[u32], b: &[u32]) -> Vec<(u32, u32)> {
+    matches
+        .iter()
+        .map(|m| (a[m.source as usize], b[m.target as usize]))
+        .collect()
+}
+
 /// The feature points of one shape as matching sees them.
 #[derive(Clone, Copy, Debug)]
 pub struct PointSet<'a> {

@@ -557,15 +557,7 @@ pub fn refine_candidates(
                 })?;
         }
     }
-    let seeds: Vec<(u32, u32)> = matches
-        .iter()
-        .map(|m| {
-            (
-                sa.vertices[m.source as usize],
-                sb.vertices[m.target as usize],
-            )
-        })
-        .collect();
+    let seeds = super::vertex_pairs(&matches, &sa.vertices, &sb.vertices);
     let start = fit_seeds(&sa.basis, &sb.basis, &seeds, params.k_start)?;
     let grown = |start: Mat<f64>| -> Result<Vec<Match>> {
         let c = grow(&sa.basis, &sb.basis, start, params)?;
