@@ -2030,6 +2030,26 @@ LdfStatus ldf_mesh_stiffness_csr(const struct LdfMesh *mesh,
 LdfStatus ldf_mesh_mass(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
 
 /**
+ * Copies the vertex positions, x y z per vertex, in the caller's numbering: what a
+ * caller who let `ldf_mesh_read` parse the file needs to draw or write the mesh. `out`
+ * holds `capacity_doubles` doubles, at least `3 * ldf_mesh_vertex_count(mesh)`; rows of
+ * left-out vertices (unreferenced, or in a dropped component) are NaN.
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`; too small: `LDF_ERR_BUFFER_TOO_SMALL`. Thread-safe.
+ */
+LdfStatus ldf_mesh_positions(const struct LdfMesh *mesh, double *out, size_t capacity_doubles);
+
+/**
+ * Copies the kept triangles (those the cleaning report counts in `triangles`), three
+ * vertex indices each in the caller's numbering, in their working order and orientation.
+ * `out` holds `capacity_indices` values, at least `3 * report.triangles`
+ * (`ldf_mesh_report`). With `ldf_mesh_positions` it gives the mesh as libldf uses it.
+ * NULL `mesh` or `out`: `LDF_ERR_NULL`; too small: `LDF_ERR_BUFFER_TOO_SMALL`. Thread-safe.
+ */
+LdfStatus ldf_mesh_kept_triangles(const struct LdfMesh *mesh,
+                                  uint32_t *out,
+                                  size_t capacity_indices);
+
+/**
  * Fills `*out` with the defaults: the defaults of `ldf_codebook_params_default`,
  * `ldf_dbn_params_default` and `ldf_lgabof_params_default`, 400 samples, seed 0, no
  * callback. NULL `out`: `LDF_ERR_NULL`.

@@ -223,6 +223,11 @@ step_examples() {
   fi
   echo "$msg"
   grep -q "LDF_ERR_IO" <<<"$msg" || { echo "error: no LDF_ERR_IO message" >&2; exit 1; }
+  echo "--- match_dense (the dense map from C, on its built-in pair)"
+  (cd "$BUILD/examples-c" && ./match_dense)
+  for f in match_dense_map.txt match_dense_a.ply match_dense_b.ply; do
+    [ -s "$BUILD/examples-c/$f" ] || { echo "error: match_dense wrote no $f" >&2; exit 1; }
+  done
   for f in torus.ply two_pieces.off; do
     echo "--- mesh_info_openmesh cpp_tests/data/$f"
     "$BUILD/examples-openmesh/mesh_info_openmesh" "cpp_tests/data/$f"

@@ -505,6 +505,57 @@ pub unsafe extern "C" fn ldf_mesh_mass(
     })
 }
 
+/// Copies the vertex positions, x y z per vertex, in the caller's numbering: what a
+/// caller who let `ldf_mesh_read` parse the file needs to draw or write the mesh. `out`
+/// holds `capacity_doubles` doubles, at least `3 * ldf_mesh_vertex_count(mesh)`; rows of
+/// left-out vertices (unreferenced, or in a dropped component) are NaN.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`; too small: `LDF_ERR_BUFFER_TOO_SMALL`. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_mesh_positions(
+    mesh: *const LdfMesh,
+    out: *mut f64,
+    capacity_doubles: usize,
+) -> LdfStatus {
+    guard(|| {
+        let m = mesh_ref(mesh, "mesh")?;
+        let len = m
+            .input_vertex_count()
+            .checked_mul(3)
+            .ok_or_else(|| Error::TooLarge("3 x the vertex count overflows".into()))?;
+        capacity(len, capacity_doubles, "out")?;
+        let working: Vec<f64> = m.positions().iter().flatten().copied().collect();
+        // SAFETY: the caller promises `capacity_doubles` writable doubles, checked above.
+        unsafe { write_rows(m, &working, 3, out) }
+    })
+}
+
+/// Copies the kept triangles (those the cleaning report counts in `triangles`), three
+/// vertex indices each in the caller's numbering, in their working order and orientation.
+/// `out` holds `capacity_indices` values, at least `3 * report.triangles`
+/// (`ldf_mesh_report`). With `ldf_mesh_positions` it gives the mesh as libldf uses it.
+/// NULL `mesh` or `out`: `LDF_ERR_NULL`; too small: `LDF_ERR_BUFFER_TOO_SMALL`. Thread-safe.
+#[no_mangle]
+pub unsafe extern "C" fn ldf_mesh_kept_triangles(
+    mesh: *const LdfMesh,
+    out: *mut u32,
+    capacity_indices: usize,
+) -> LdfStatus {
+    guard(|| {
+        let m = mesh_ref(mesh, "mesh")?;
+        let len = 3 * m.triangle_count();
+        capacity(len, capacity_indices, "out")?;
+        // SAFETY: the caller promises `capacity_indices` writable values, checked above.
+        let out = unsafe { slice_mut(out, len, "out")? };
+        let to_input = m.to_input();
+        for (dst, t) in out.chunks_exact_mut(3).zip(m.triangles()) {
+            for (d, &v) in dst.iter_mut().zip(t) {
+                *d = to_input[v as usize];
+            }
+        }
+        Ok(())
+    })
+}
+
 /// Copies `working` rows of `columns` values to the caller's `out`
 /// (`ldf_mesh_vertex_count(mesh) x columns`, NaN rows for left-out vertices).
 pub(crate) unsafe fn write_rows(

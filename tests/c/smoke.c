@@ -789,6 +789,34 @@ static void test_codebook(const char *dir) {
     ldf_mesh_free(m);
 }
 
+/* The mesh as libldf keeps it, read back: positions in the caller's numbering (NaN for a
+ * left-out vertex) and the kept triangles in the caller's numbering. */
+static void test_mesh_arrays(void) {
+    /* Vertex 0 is unreferenced; triangle (1, 1, 2) repeats an index; (1, 2, 3) and (1, 3, 4)
+     * stay. */
+    static const double xyz[] = {9, 9, 9, 0, 0, 0, 1, 0, 0, 0, 1, 0, -1, 0, 0};
+    static const uint32_t tri[] = {1, 1, 2, 1, 2, 3, 1, 3, 4};
+    LdfMesh *m = NULL;
+    LdfMeshReport r;
+    double pos[15];
+    uint32_t kept[6];
+    int i;
+    CHECK(ldf_mesh_new(xyz, 5, tri, 3, &m) == LDF_OK);
+    CHECK(ldf_mesh_report(m, &r, sizeof r) == LDF_OK && r.triangles == 2);
+    CHECK(ldf_mesh_positions(m, pos, 15) == LDF_OK);
+    for (i = 0; i < 3; ++i) CHECK(isnan(pos[i]));
+    for (i = 3; i < 15; ++i) CHECK(pos[i] == xyz[i]);
+    CHECK(ldf_mesh_kept_triangles(m, kept, 6) == LDF_OK);
+    for (i = 0; i < 6; ++i) CHECK(kept[i] == tri[3 + i]);
+    EXPECT_ERR(ldf_mesh_positions(m, pos, 14), LDF_ERR_BUFFER_TOO_SMALL, "needed");
+    EXPECT_ERR(ldf_mesh_kept_triangles(m, kept, 5), LDF_ERR_BUFFER_TOO_SMALL, "needed");
+    EXPECT_ERR(ldf_mesh_positions(NULL, pos, 15), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_positions(m, NULL, 15), LDF_ERR_NULL, "out");
+    EXPECT_ERR(ldf_mesh_kept_triangles(NULL, kept, 6), LDF_ERR_NULL, "mesh");
+    EXPECT_ERR(ldf_mesh_kept_triangles(m, NULL, 6), LDF_ERR_NULL, "out");
+    ldf_mesh_free(m);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : ".";
     test_version();
@@ -796,6 +824,7 @@ int main(int argc, char **argv) {
     test_octahedron();
     test_refused_inputs();
     test_cleaning();
+    test_mesh_arrays();
     test_files(dir);
     test_threads();
     test_spectrum();
