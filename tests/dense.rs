@@ -332,3 +332,184 @@ fn caller_seeds_alone_make_a_map() {
     let s = share(&errors(&m, &b, |v| v), 0.05);
     assert!(s >= 0.95, "{s} within 0.05 D");
 }
+
+// ---- a collection's dense maps, voted through its cycles ----------------------------
+
+/// Five posed tubes (one numbering: the true map is the identity), their SI-HKS
+/// features (the tiny model's LDF seeds are noise, see above) and every ordered pair.
+fn collection() -> (Vec<Mesh>, Vec<Features>, Vec<(usize, usize)>) {
+    let poses = [
+        [0.0, 0.0, 0.0],
+        [35.0, -25.0, 30.0],
+        [-30.0, 40.0, -20.0],
+        [20.0, 20.0, -35.0],
+        [-25.0, -30.0, 25.0],
+    ];
+    let meshes: Vec<Mesh> = poses.iter().map(|&d| tube(d, &ASYMMETRIC_BUMPS)).collect();
+    let features = meshes
+        .iter()
+        .map(|m| features(m, FeatureKind::Sihks))
+        .collect();
+    let n = meshes.len();
+    let pairs = (0..n)
+        .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
+        .collect();
+    (meshes, features, pairs)
+}
+
+/// Per pair, the share of `maps`' vertices within 0.05 D of the truth (the identity).
+fn shares_right(maps: &[DenseMap], meshes: &[Mesh], pairs: &[(usize, usize)]) -> Vec<f64> {
+    maps.iter()
+        .zip(pairs)
+        .map(|(map, &(_, y))| share(&errors(map, &meshes[y], |v| v), 0.05))
+        .collect()
+}
+
+#[test]
+fn the_collection_corrects_the_dense_maps_its_cycles_disagree_with() {
+    use ldf::matching::cycle::{match_collection_dense, CycleParams};
+    let (meshes, feats, pairs) = collection();
+    let (m, f): (Vec<&Mesh>, Vec<&Features>) = (meshes.iter().collect(), feats.iter().collect());
+    let (dp, cp) = (DenseParams::default(), CycleParams::default());
+    let made = match_collection_dense(&m, &f, &pairs, &dp, &cp, &NoProgress).unwrap();
+    let (direct, voted) = (
+        shares_right(&made.direct, &meshes, &pairs),
+        shares_right(&made.maps, &meshes, &pairs),
+    );
+    println!("direct maps within 0.05 D: {direct:.3?}");
+    println!(
+        "after the vote:            {voted:.3?} (points moved {:?})",
+        made.voted
+    );
+    // Measured: five of the twenty direct maps are mostly wrong (10-21% right), three
+    // of them are mended (95-100%); the two left start at shape 1, two of whose four
+    // maps out are wrong and a third 80% right, so its compositions agree with them.
+    let mended = direct
+        .iter()
+        .zip(&voted)
+        .filter(|&(&d, &v)| d < 0.5 && v >= 0.9)
+        .count();
+    assert!(mended >= 2, "{mended} wrong maps mended");
+    for (p, (&v, &d)) in voted.iter().zip(&direct).enumerate() {
+        assert!(v >= d - 0.02, "pair {p}: {d} before the vote, {v} after");
+    }
+}
+
+#[test]
+fn the_vote_mends_one_wrong_map_among_right_ones() {
+    use ldf::matching::cycle::{vote_dense_maps, CycleParams};
+    let (meshes, feats, pairs) = collection();
+    let (m, f): (Vec<&Mesh>, Vec<&Features>) = (meshes.iter().collect(), feats.iter().collect());
+    let dp = DenseParams::default();
+    // Right maps from true seeds (every 7th vertex), then pair 0 -> 1 made wrong: every
+    // vertex sent 15 rings along the tube (about a third of it), nowhere right.
+    let mut maps: Vec<DenseMap> = pairs
+        .iter()
+        .map(|&(x, y)| {
+            let seeds: Vec<(u32, u32)> = (0..meshes[x].vertex_count() as u32)
+                .step_by(7)
+                .map(|v| (v, v))
+                .collect();
+            dense_map_from_seeds(&meshes[x], &meshes[y], &seeds, &dp, &NoProgress).unwrap()
+        })
+        .collect();
+    let n = meshes[1].vertex_count() as u32;
+    maps[0].target = (0..n).map(|v| (v + 15 * AROUND as u32) % n).collect();
+    let before = shares_right(&maps, &meshes, &pairs);
+    assert!(before[0] < 0.1, "the corrupted map is {} right", before[0]);
+    let voted = vote_dense_maps(
+        &m,
+        &f,
+        &pairs,
+        &maps,
+        &dp,
+        &CycleParams::default(),
+        &NoProgress,
+    )
+    .unwrap();
+    let after = shares_right(&voted.maps, &meshes, &pairs);
+    println!(
+        "corrupted pair {:.3} -> {:.3}; moved {:?}",
+        before[0], after[0], voted.voted
+    );
+    assert!(
+        after[0] >= 0.9,
+        "the corrupted pair is {} right after the vote",
+        after[0]
+    );
+    for (p, (&a, &b)) in after.iter().zip(&before).enumerate().skip(1) {
+        assert!(a >= b - 0.02, "pair {p}: {b} before the vote, {a} after");
+    }
+}
+
+#[test]
+fn the_collection_of_dense_maps_is_checked_deterministic_and_cancellable() {
+    use ldf::matching::cycle::{match_collection_dense, vote_dense_maps, CycleParams};
+    let (meshes, feats, pairs) = collection();
+    let (m, f): (Vec<&Mesh>, Vec<&Features>) = (meshes.iter().collect(), feats.iter().collect());
+    let (dp, cp) = (DenseParams::default(), CycleParams::default());
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| match_collection_dense(&m, &f, &pairs, &dp, &cp, &NoProgress).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    assert!(
+        one.maps == three.maps && one.voted == three.voted,
+        "1 and 3 threads differ"
+    );
+
+    let refused = |r: ldf::Result<ldf::matching::cycle::CollectionDenseMaps>, what: &str| match r {
+        Err(Error::InvalidArgument(msg)) => println!("{what}: {msg}"),
+        other => panic!("{what}: {:?}", other.map(|c| c.voted)),
+    };
+    refused(
+        match_collection_dense(&m[..4], &f, &pairs, &dp, &cp, &NoProgress),
+        "4 meshes, 5 feature sets",
+    );
+    refused(
+        match_collection_dense(&m, &f, &[(0, 0)], &dp, &cp, &NoProgress),
+        "a shape to itself",
+    );
+    refused(
+        match_collection_dense(&m, &f, &[(0, 5)], &dp, &cp, &NoProgress),
+        "a shape out of range",
+    );
+    let mut short = one.direct.clone();
+    short[3].target.pop();
+    refused(
+        vote_dense_maps(&m, &f, &pairs, &short, &dp, &cp, &NoProgress),
+        "a map of the wrong length",
+    );
+    refused(
+        vote_dense_maps(&m, &f, &pairs[1..], &one.direct, &dp, &cp, &NoProgress),
+        "more maps than pairs",
+    );
+    let bare = model()
+        .extract_with(
+            &meshes[2],
+            None,
+            &ExtractParams {
+                kind: FeatureKind::Sihks,
+                geometry: false,
+                basis: false,
+            },
+            &NoProgress,
+        )
+        .unwrap();
+    let mut f_bare = f.clone();
+    f_bare[2] = &bare;
+    refused(
+        match_collection_dense(&m, &f_bare, &pairs, &dp, &cp, &NoProgress),
+        "features without geometry",
+    );
+    for stop in [0.0, 0.3, 0.7] {
+        let cancel = |x: f64| x < stop;
+        match match_collection_dense(&m, &f, &pairs, &dp, &cp, &cancel) {
+            Err(Error::Cancelled(_)) => {}
+            other => panic!("cancel at {stop}: {:?}", other.map(|c| c.voted)),
+        }
+    }
+}

@@ -71,11 +71,13 @@ use super::{match_points, Match, MatchParams, PointSet};
 use crate::error::{Error, Result};
 use crate::progress::{Progress, Tracker};
 
+mod from_dense;
 mod picks;
 #[cfg(test)]
 mod testing;
 mod vote;
 
+pub use from_dense::{match_collection_dense, vote_dense_maps, CollectionDenseMaps, REMAKE_SHARE};
 pub use picks::consistent_picks;
 pub use vote::vote_maps;
 
