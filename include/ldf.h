@@ -668,6 +668,66 @@ typedef struct LdfMatchParams {
 } LdfMatchParams;
 
 /**
+ * How `ldf_match_dense` works. Fill with `ldf_dense_params_default`; `params == NULL`
+ * means the defaults.
+ */
+typedef struct LdfDenseParams {
+  /**
+   * How the feature points are matched into the seeds (default: `LDF_MATCH_RAW`
+   * with the orientation refinement, `ldf_match_params_default`).
+   */
+  struct LdfMatchParams seeds;
+  /**
+   * The size of the functional map fitted to the seeds; >= 1. Default 20.
+   */
+  size_t k_start;
+  /**
+   * The final basis size, `k_start` to 300 (each mesh's spectrum is computed to this
+   * size and cached on the mesh). Default 100.
+   */
+  size_t k_end;
+  /**
+   * Basis functions added per ZoomOut round; >= 1. Default 2.
+   */
+  size_t step;
+  /**
+   * Vertices per shape in the ZoomOut rounds; >= 1. Default 2000.
+   */
+  size_t samples;
+  /**
+   * Fraction of the seeds, in [0, 0.9], that the first fit explains worst and that
+   * are dropped before the start map is fitted again. Default 0.2.
+   */
+  double trim;
+  /**
+   * ZoomOut rounds at `k_end` on every vertex after the sampled ones, 0 to 10.
+   * Default 1.
+   */
+  size_t vertex_rounds;
+  /**
+   * 1: also give each image as a point of a triangle (`ldf_dense_map_barycentric`).
+   * Default 0.
+   */
+  int32_t barycentric;
+  /**
+   * Called with the fraction done (seeds to 10%, spectra to 40%, ZoomOut to 90%),
+   * from a libldf worker thread; NULL = no reports. Return nonzero to cancel:
+   * `LDF_ERR_CANCELLED`, no map made.
+   */
+  LdfProgressFn progress;
+  /**
+   * Passed back to `progress` unchanged.
+   */
+  void *progress_user_data;
+  /**
+   * 1: find each image by an exhaustive search over `b`'s vertices (an
+   * `n_a x n_b x k_end` product); 0 (the default): by descent on `b`'s mesh graph
+   * from the images of the ZoomOut samples.
+   */
+  int32_t exact_search;
+} LdfDenseParams;
+
+/**
  * What one epoch of one layer did, passed to `LdfDbnEpochFn`.
  */
 typedef struct LdfDbnEpochReport {
@@ -790,66 +850,6 @@ typedef struct LdfDbnParams {
    */
   void *on_epoch_user_data;
 } LdfDbnParams;
-
-/**
- * How `ldf_match_dense` works. Fill with `ldf_dense_params_default`; `params == NULL`
- * means the defaults.
- */
-typedef struct LdfDenseParams {
-  /**
-   * How the feature points are matched into the seeds (default: `LDF_MATCH_RAW`
-   * with the orientation refinement, `ldf_match_params_default`).
-   */
-  struct LdfMatchParams seeds;
-  /**
-   * The size of the functional map fitted to the seeds; >= 1. Default 20.
-   */
-  size_t k_start;
-  /**
-   * The final basis size, `k_start` to 300 (each mesh's spectrum is computed to this
-   * size and cached on the mesh). Default 100.
-   */
-  size_t k_end;
-  /**
-   * Basis functions added per ZoomOut round; >= 1. Default 2.
-   */
-  size_t step;
-  /**
-   * Vertices per shape in the ZoomOut rounds; >= 1. Default 2000.
-   */
-  size_t samples;
-  /**
-   * Fraction of the seeds, in [0, 0.9], that the first fit explains worst and that
-   * are dropped before the start map is fitted again. Default 0.2.
-   */
-  double trim;
-  /**
-   * ZoomOut rounds at `k_end` on every vertex after the sampled ones, 0 to 10.
-   * Default 1.
-   */
-  size_t vertex_rounds;
-  /**
-   * 1: also give each image as a point of a triangle (`ldf_dense_map_barycentric`).
-   * Default 0.
-   */
-  int32_t barycentric;
-  /**
-   * Called with the fraction done (seeds to 10%, spectra to 40%, ZoomOut to 90%),
-   * from a libldf worker thread; NULL = no reports. Return nonzero to cancel:
-   * `LDF_ERR_CANCELLED`, no map made.
-   */
-  LdfProgressFn progress;
-  /**
-   * Passed back to `progress` unchanged.
-   */
-  void *progress_user_data;
-  /**
-   * 1: find each image by an exhaustive search over `b`'s vertices (an
-   * `n_a x n_b x k_end` product); 0 (the default): by descent on `b`'s mesh graph
-   * from the images of the ZoomOut samples.
-   */
-  int32_t exact_search;
-} LdfDenseParams;
 
 /**
  * How `ldf_extract` works. Fill with `ldf_extract_params_default`; `params == NULL`
@@ -1430,6 +1430,43 @@ LdfStatus ldf_match_collection(const struct LdfFeatures *const *features,
                                LdfProgressFn progress,
                                void *progress_user_data,
                                struct LdfMatches **out);
+
+/**
+ * The dense map of every listed ordered pair of a collection, corrected by its cycles:
+ * `meshes` and `features` are `count` handles each (`features[i]` extracted from
+ * `meshes[i]` with geometry, all by one model and of one kind), `pairs` `2 x
+ * pair_count` indices into them (pair `i` from `pairs[2i]` to `pairs[2i + 1]`). Each
+ * pair is first mapped as `ldf_match_dense` maps it with `params` (NULL: the
+ * defaults); each map is then read on the source's feature points, those point maps
+ * are voted through the listed triangles `x -> c -> y` (`cycle.vote_rounds` rounds, as
+ * in `ldf_match_collection`), and each pair whose vote moved at least 15% of its
+ * feature points is mapped again from its voted points; the others keep their own map.
+ * List pairs that close triangles (every ordered pair of a few shapes, or each shape to
+ * and from a few hubs). On five posed tubes, 3 of 5 wrong maps of 20 were mended and
+ * none made worse (docs/dense.md, "A collection from dense maps"). `out` receives
+ * `pair_count` new dense maps (free each with `ldf_dense_map_free`) and `moved`, when
+ * not NULL, `pair_count` counts of the feature points the vote moved; both written only
+ * on success. `progress` (NULL: none) hears the share done and may cancel
+ * (`LDF_ERR_CANCELLED`, nothing written); `params->progress` must be NULL (the
+ * collection reports through `progress`). Cost: one dense map per pair and one more per
+ * pair the vote changes, in parallel over pairs. Thread-safe; the same result whatever
+ * the thread count.
+ * Errors: `LDF_ERR_NULL`; `LDF_ERR_INVALID_ARG` (dead handles, features not of their
+ * mesh, of different models or kinds, or without geometry, an index out of range, a
+ * pair from a shape to itself or listed twice, `params->progress` set, a parameter
+ * outside its domain); `LDF_ERR_NUMERICAL`; `LDF_ERR_CANCELLED`.
+ */
+LdfStatus ldf_match_collection_dense(const struct LdfMesh *const *meshes,
+                                     const struct LdfFeatures *const *features,
+                                     size_t count,
+                                     const size_t *pairs,
+                                     size_t pair_count,
+                                     const struct LdfDenseParams *params,
+                                     const struct LdfCycleParams *cycle,
+                                     LdfProgressFn progress,
+                                     void *progress_user_data,
+                                     struct LdfDenseMap **out,
+                                     size_t *moved);
 
 /**
  * Fills `*out` with the defaults: layers 1000, 800, 400; Bernoulli visible units;

@@ -160,3 +160,9 @@ fn c_dense_map_test_against_the_shared_library() {
     let out = build_and_run("tests/c/dense.c", false, false, &[]);
     assert!(out.contains(" 0 failed"));
 }
+
+#[test]
+fn c_collection_of_dense_maps_test_against_the_shared_library() {
+    let out = build_and_run("tests/c/collection_dense.c", false, false, &[]);
+    assert!(out.contains(" 0 failed"));
+}

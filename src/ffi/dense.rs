@@ -56,7 +56,7 @@ pub struct LdfDenseParams {
     pub exact_search: i32,
 }
 
-fn default_params() -> LdfDenseParams {
+pub(super) fn default_params() -> LdfDenseParams {
     let d = DenseParams::default();
     LdfDenseParams {
         seeds: default_match_params(),
@@ -73,7 +73,7 @@ fn default_params() -> LdfDenseParams {
     }
 }
 
-fn dense_params(p: &LdfDenseParams) -> Result<DenseParams> {
+pub(super) fn dense_params(p: &LdfDenseParams) -> Result<DenseParams> {
     let d = DenseParams {
         seeds: match_params(&p.seeds)?,
         k_start: p.k_start,
@@ -161,11 +161,15 @@ pub unsafe extern "C" fn ldf_match_dense(
             dense_map(ma, &xa.features, mb, &xb.features, &dp, &watch),
             "the dense map",
         )?;
-        let boxed = Box::new(LdfDenseMap { magic: LIVE, map });
         // SAFETY: `out` was checked non-NULL and aligned before any work.
-        unsafe { *out = Box::into_raw(boxed) };
+        unsafe { *out = boxed_dense_map(map) };
         Ok(())
     })
+}
+
+/// A new handle owning `map`, for the caller to release with `ldf_dense_map_free`.
+pub(super) fn boxed_dense_map(map: DenseMap) -> *mut LdfDenseMap {
+    Box::into_raw(Box::new(LdfDenseMap { magic: LIVE, map }))
 }
 
 /// Releases a dense map. NULL is a no-op; a second free is caught in the common case.
