@@ -46,7 +46,7 @@ use ldf::extract::{ExtractParams, FeatureKind, Features};
 use ldf::matching::dense::{dense_map, DenseMap, DenseParams, LEFT_OUT};
 use ldf::model::Model;
 use ldf::progress::NoProgress;
-use ldf::Mesh;
+use ldf::{Laplacian, Mesh};
 
 /// The named parameter sets `--variants` takes.
 fn variant(name: &str) -> DenseParams {
@@ -95,6 +95,15 @@ fn variant(name: &str) -> DenseParams {
         },
         "bary" => DenseParams {
             barycentric: true,
+            ..d
+        },
+        // The defaults on either operator (docs/dense.md, "The operator").
+        "cotan" => DenseParams {
+            laplacian: Laplacian::Cotan,
+            ..d
+        },
+        "idt" => DenseParams {
+            laplacian: Laplacian::IntrinsicDelaunay,
             ..d
         },
         other => panic!("unknown variant {other}"),

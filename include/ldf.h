@@ -118,6 +118,20 @@
 #define LDF_DENSE_LEFT_OUT 4294967295
 
 /**
+ * `LdfDenseParams.laplacian`: the mesh's own cotangent Laplacian and lumped mass (the
+ * operator the features use). The default.
+ */
+#define LDF_LAPLACIAN_COTAN 0
+
+/**
+ * `LdfDenseParams.laplacian`: the intrinsic Delaunay Laplacian (Sharp and Crane 2020:
+ * the cotangent Laplacian and lumped mass of the intrinsic Delaunay triangulation of
+ * the mesh's tufted cover, lengths mollified by 1e-5 of the mean edge length; the
+ * `robust-laplacian` package's operator), built once per mesh and cached.
+ */
+#define LDF_LAPLACIAN_INTRINSIC_DELAUNAY 1
+
+/**
  * Features: the network's output on each point's LGA-BoF (`ldf_model_feature_dim`
  * values), the local deep features. The default.
  */
@@ -849,6 +863,12 @@ typedef struct LdfDenseParams {
    * from the images of the ZoomOut samples.
    */
   int32_t exact_search;
+  /**
+   * The operator whose eigenfunctions are the bases and whose lumped mass weighs
+   * the fits: `LDF_LAPLACIAN_COTAN` (the default) or
+   * `LDF_LAPLACIAN_INTRINSIC_DELAUNAY`; another value is `LDF_ERR_INVALID_ARG`.
+   */
+  int32_t laplacian;
 } LdfDenseParams;
 
 /**

@@ -121,7 +121,7 @@ pub mod spectrum;
 
 pub use error::{Error, Result};
 pub use mesh::{Mesh, MeshReport, TriangleStatus, VertexStatus};
-pub use operators::{CsrMatrix, Operators};
+pub use operators::{CsrMatrix, Laplacian, Operators};
 pub use recognition::{Recognizer, RecognizerParams};
 
 /// The library version, `major * 10000 + minor * 100 + patch`, from Cargo.toml.

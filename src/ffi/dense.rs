@@ -12,11 +12,21 @@ use super::progress::{LdfProgressFn, Watched};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
 use crate::matching::dense::{dense_map, DenseMap, DenseParams};
+use crate::operators::Laplacian;
 
 /// The target of a source vertex the library left out of its working mesh
 /// (unreferenced, or in a dropped component) in `ldf_dense_map_get`; its confidence is
 /// NaN.
 pub const LDF_DENSE_LEFT_OUT: u32 = 0xffff_ffff;
+
+/// `LdfDenseParams.laplacian`: the mesh's own cotangent Laplacian and lumped mass (the
+/// operator the features use). The default.
+pub const LDF_LAPLACIAN_COTAN: i32 = 0;
+/// `LdfDenseParams.laplacian`: the intrinsic Delaunay Laplacian (Sharp and Crane 2020:
+/// the cotangent Laplacian and lumped mass of the intrinsic Delaunay triangulation of
+/// the mesh's tufted cover, lengths mollified by 1e-5 of the mean edge length; the
+/// `robust-laplacian` package's operator), built once per mesh and cached.
+pub const LDF_LAPLACIAN_INTRINSIC_DELAUNAY: i32 = 1;
 
 /// How `ldf_match_dense` works. Fill with `ldf_dense_params_default`; `params == NULL`
 /// means the defaults.
@@ -54,6 +64,10 @@ pub struct LdfDenseParams {
     /// `n_a x n_b x k_end` product); 0 (the default): by descent on `b`'s mesh graph
     /// from the images of the ZoomOut samples.
     pub exact_search: i32,
+    /// The operator whose eigenfunctions are the bases and whose lumped mass weighs
+    /// the fits: `LDF_LAPLACIAN_COTAN` (the default) or
+    /// `LDF_LAPLACIAN_INTRINSIC_DELAUNAY`; another value is `LDF_ERR_INVALID_ARG`.
+    pub laplacian: i32,
 }
 
 fn default_params() -> LdfDenseParams {
@@ -70,6 +84,25 @@ fn default_params() -> LdfDenseParams {
         progress: None,
         progress_user_data: std::ptr::null_mut(),
         exact_search: i32::from(d.exact_search),
+        laplacian: laplacian_c(d.laplacian),
+    }
+}
+
+fn laplacian_c(kind: Laplacian) -> i32 {
+    match kind {
+        Laplacian::Cotan => LDF_LAPLACIAN_COTAN,
+        Laplacian::IntrinsicDelaunay => LDF_LAPLACIAN_INTRINSIC_DELAUNAY,
+    }
+}
+
+fn laplacian_of(value: i32) -> Result<Laplacian> {
+    match value {
+        LDF_LAPLACIAN_COTAN => Ok(Laplacian::Cotan),
+        LDF_LAPLACIAN_INTRINSIC_DELAUNAY => Ok(Laplacian::IntrinsicDelaunay),
+        other => Err(Error::InvalidArgument(format!(
+            "laplacian is {other}: use LDF_LAPLACIAN_COTAN (0) or \
+             LDF_LAPLACIAN_INTRINSIC_DELAUNAY (1)"
+        ))),
     }
 }
 
@@ -84,6 +117,7 @@ fn dense_params(p: &LdfDenseParams) -> Result<DenseParams> {
         vertex_rounds: p.vertex_rounds,
         barycentric: flag(p.barycentric, "barycentric")?,
         exact_search: flag(p.exact_search, "exact_search")?,
+        laplacian: laplacian_of(p.laplacian)?,
     };
     d.validate()?;
     Ok(d)

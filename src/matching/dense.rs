@@ -33,6 +33,7 @@ use super::zoomout::{fit, nearest_rows, stride_points, Basis, FunctionalMap};
 use super::{check_same_source, match_points, MatchParams};
 use crate::error::{Error, Result};
 use crate::extract::Features;
+use crate::operators::Laplacian;
 use crate::progress::{Progress, Span, Tracker};
 use crate::Mesh;
 
@@ -72,6 +73,10 @@ pub struct DenseParams {
     /// product) instead of the descent on `B`'s mesh graph of
     /// `matching::dense_search`. Default false.
     pub exact_search: bool,
+    /// The Laplace–Beltrami operator whose eigenfunctions are the bases and whose
+    /// lumped mass weighs the fits ([`Mesh::operators_of`], [`Mesh::spectrum_of`]).
+    /// Default [`Laplacian::Cotan`] (docs/dense.md, "The operator").
+    pub laplacian: Laplacian,
 }
 
 impl Default for DenseParams {
@@ -86,6 +91,7 @@ impl Default for DenseParams {
             vertex_rounds: 1,
             barycentric: false,
             exact_search: false,
+            laplacian: Laplacian::Cotan,
         }
     }
 }
@@ -266,7 +272,7 @@ fn dense_from_working_seeds(
     let spectrum = |mesh: &Mesh, start: f64| {
         let k = params.k_end.min(mesh.vertex_count());
         let span = Span::new(tracker, from + start * rest, 0.15 * rest / 0.9);
-        mesh.spectrum_with_progress(k, &span)
+        mesh.spectrum_of(params.laplacian, k, &span)
     };
     let (sa, sb) = (spectrum(mesh_a, 0.0)?, spectrum(mesh_b, 0.15 / 0.9)?);
     tracker.check("the dense map")?;
@@ -277,12 +283,12 @@ fn dense_from_working_seeds(
     let ba = Basis {
         eigenvectors: &sa.eigenvectors,
         width: sa.eigenvalues.len(),
-        mass: &mesh_a.operators().mass,
+        mass: &mesh_a.operators_of(params.laplacian)?.mass,
     };
     let bb = Basis {
         eigenvectors: &sb.eigenvectors,
         width: sb.eigenvalues.len(),
-        mass: &mesh_b.operators().mass,
+        mass: &mesh_b.operators_of(params.laplacian)?.mass,
     };
     let mut p = params.clone();
     p.k_end = k_end;

@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::error::Result;
 use crate::mesh::Mesh;
+use crate::operators::Laplacian;
 use crate::progress::{NoProgress, Progress};
 
 /// The per-mesh cache of the spectrum: the largest `k` computed so far. A request for
@@ -20,10 +21,18 @@ use crate::progress::{NoProgress, Progress};
 #[derive(Default)]
 pub(crate) struct SpectrumCache(Mutex<Option<Arc<Eigenpairs>>>);
 
+/// The same for the intrinsic Delaunay operator ([`Laplacian::IntrinsicDelaunay`]), a
+/// slot of its own.
+#[derive(Default)]
+pub(crate) struct IntrinsicSpectrumCache(SpectrumCache);
+
 impl Mesh {
-    /// This mesh's [`SpectrumCache`] (a slot of [`Mesh::cache`]).
-    fn spectrum_cache(&self) -> &SpectrumCache {
-        self.cache()
+    /// This mesh's [`SpectrumCache`] of `kind` (a slot of [`Mesh::cache`]).
+    fn spectrum_cache(&self, kind: Laplacian) -> &SpectrumCache {
+        match kind {
+            Laplacian::Cotan => self.cache(),
+            Laplacian::IntrinsicDelaunay => &self.cache::<IntrinsicSpectrumCache>().0,
+        }
     }
 
     /// The `k` smallest eigenpairs of `L phi = lambda M phi` on the working mesh
@@ -42,8 +51,20 @@ impl Mesh {
         k: usize,
         progress: &dyn Progress,
     ) -> Result<Arc<Eigenpairs>> {
+        self.spectrum_of(Laplacian::Cotan, k, progress)
+    }
+
+    /// As [`Mesh::spectrum_with_progress`] for the operators of `kind`
+    /// ([`Mesh::operators_of`]), each kind cached apart; the cotangent one is
+    /// [`Mesh::spectrum`]'s (what the features use).
+    pub fn spectrum_of(
+        &self,
+        kind: Laplacian,
+        k: usize,
+        progress: &dyn Progress,
+    ) -> Result<Arc<Eigenpairs>> {
         let slot = || {
-            self.spectrum_cache()
+            self.spectrum_cache(kind)
                 .0
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
@@ -66,7 +87,7 @@ impl Mesh {
         // may steal another call's job that asks this cache, and a lock held further
         // down its own stack would deadlock it. Two threads that miss at once both
         // solve; the first stored is kept.
-        let ops = self.operators();
+        let ops = self.operators_of(kind)?;
         let fresh = Arc::new(smallest_eigenpairs_with_progress(
             &ops.stiffness,
             &ops.mass,

@@ -4,11 +4,32 @@
 //!
 //! Sign convention: `L` is positive semi-definite, `L_ij = -(cot a_ij + cot b_ij) / 2` on
 //! an edge and `L_ii = -sum_j L_ij`. (libigl's `cotmatrix` is the negative of this.)
+//!
+//! Two operators ([`Laplacian`]): the mesh's own cotangent Laplacian ([`Mesh::operators`],
+//! what the features and every other layer use) and the intrinsic Delaunay Laplacian of
+//! Sharp and Crane 2020 ([`intrinsic`], [`Mesh::operators_of`]), the same construction
+//! on the intrinsic Delaunay triangulation of the mesh's tufted cover.
+
+pub mod intrinsic;
 
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
+use crate::error::Result;
 use crate::mesh::Mesh;
+
+/// Which discrete Laplace–Beltrami operator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Laplacian {
+    /// The cotangent stiffness and barycentric lumped mass of the mesh's own
+    /// triangulation ([`Mesh::operators`]), cotangents clamped by [`COT_CLAMP`].
+    #[default]
+    Cotan,
+    /// The same on the intrinsic Delaunay triangulation of the mesh's tufted cover,
+    /// with intrinsic mollification ([`intrinsic`]; Sharp and Crane 2020, the
+    /// `robust-laplacian` package's `mesh_laplacian`).
+    IntrinsicDelaunay,
+}
 
 /// Cotangents are clamped to `[-COT_CLAMP, COT_CLAMP]` (an angle of about 1e-5 rad, or
 /// within 1e-5 rad of pi), so a sliver triangle gives large but finite weights rather
@@ -28,12 +49,32 @@ pub struct Operators {
 #[derive(Default)]
 struct OperatorsCache(std::sync::OnceLock<Operators>);
 
+/// The mesh's cache slot of its intrinsic Delaunay operators (a slot of its own, so
+/// that [`Mesh::operators`] stays the cotangent one).
+#[derive(Default)]
+struct IntrinsicCache(std::sync::OnceLock<std::result::Result<Operators, crate::Error>>);
+
 impl Mesh {
     /// The cotangent stiffness matrix and lumped mass, built on first use and cached.
     pub fn operators(&self) -> &Operators {
         self.cache::<OperatorsCache>()
             .0
             .get_or_init(|| Operators::new(self))
+    }
+
+    /// The operators of `kind`, built on first use and cached (each kind in a slot of
+    /// its own; [`Laplacian::Cotan`] is [`Mesh::operators`]). The intrinsic one fails
+    /// only if its flip loop runs out (`Error::Numerical`), and keeps failing.
+    pub fn operators_of(&self, kind: Laplacian) -> Result<&Operators> {
+        match kind {
+            Laplacian::Cotan => Ok(self.operators()),
+            Laplacian::IntrinsicDelaunay => self
+                .cache::<IntrinsicCache>()
+                .0
+                .get_or_init(|| Operators::intrinsic_delaunay(self, intrinsic::MOLLIFY_FACTOR))
+                .as_ref()
+                .map_err(Clone::clone),
+        }
     }
 }
 
@@ -83,45 +124,7 @@ impl Operators {
             }
         }
 
-        // Column layout: rows below the diagonal (from edges (i, v), i < v), the
-        // diagonal, then rows above it (from edges (v, k), v < k). Edges are sorted, so
-        // both runs arrive in increasing order.
-        let mut below = vec![0usize; n];
-        let mut degree = vec![0usize; n];
-        for e in edges {
-            below[e[1] as usize] += 1;
-            degree[e[0] as usize] += 1;
-            degree[e[1] as usize] += 1;
-        }
-        let mut col_ptr = vec![0usize; n + 1];
-        for v in 0..n {
-            col_ptr[v + 1] = col_ptr[v] + degree[v] + 1;
-        }
-        let nnz = col_ptr[n];
-        let mut row_idx = vec![0usize; nnz];
-        let mut values = vec![0.0; nnz];
-        let mut next_below: Vec<usize> = col_ptr[..n].to_vec();
-        let mut next_above: Vec<usize> = (0..n).map(|v| col_ptr[v] + below[v] + 1).collect();
-        let mut diagonal = vec![0.0; n];
-        for (e, &[i, j]) in edges.iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            let w = edge_weight[e];
-            row_idx[next_above[i]] = j;
-            values[next_above[i]] = -w;
-            next_above[i] += 1;
-            row_idx[next_below[j]] = i;
-            values[next_below[j]] = -w;
-            next_below[j] += 1;
-            diagonal[i] += w;
-            diagonal[j] += w;
-        }
-        for v in 0..n {
-            let slot = col_ptr[v] + below[v];
-            row_idx[slot] = v;
-            values[slot] = diagonal[v];
-        }
-        let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let stiffness = SparseColMat::new(symbolic, values);
+        let stiffness = assemble(n, edges, &edge_weight);
 
         let mut mass = vec![0.0; n];
         for (t, &a) in triangles.iter().zip(mesh.face_areas()) {
@@ -132,10 +135,65 @@ impl Operators {
         Operators { stiffness, mass }
     }
 
+    /// The intrinsic Delaunay operators with mollification `mollify_factor` (relative
+    /// to the mean edge length; [`intrinsic`]).
+    pub(crate) fn intrinsic_delaunay(mesh: &Mesh, mollify_factor: f64) -> Result<Operators> {
+        let parts = intrinsic::intrinsic_delaunay(mesh, mollify_factor)?;
+        let n = mesh.vertex_count();
+        Ok(Operators {
+            stiffness: assemble(n, &parts.edges, &parts.weights),
+            mass: parts.mass,
+        })
+    }
+
     /// Stored entries of `L` (its CSR and CSC forms have the same count).
     pub fn stiffness_nnz(&self) -> usize {
         self.stiffness.symbolic().col_ptr()[self.stiffness.ncols()]
     }
+}
+
+/// The symmetric `n x n` matrix with `-weights[e]` on edge `edges[e]` and the diagonal
+/// that makes each row sum to 0. `edges` sorted, each `(i, j)` with `i < j`, no repeats.
+fn assemble(n: usize, edges: &[[u32; 2]], edge_weight: &[f64]) -> SparseColMat<usize, f64> {
+    // Column layout: rows below the diagonal (from edges (i, v), i < v), the
+    // diagonal, then rows above it (from edges (v, k), v < k). Edges are sorted, so
+    // both runs arrive in increasing order.
+    let mut below = vec![0usize; n];
+    let mut degree = vec![0usize; n];
+    for e in edges {
+        below[e[1] as usize] += 1;
+        degree[e[0] as usize] += 1;
+        degree[e[1] as usize] += 1;
+    }
+    let mut col_ptr = vec![0usize; n + 1];
+    for v in 0..n {
+        col_ptr[v + 1] = col_ptr[v] + degree[v] + 1;
+    }
+    let nnz = col_ptr[n];
+    let mut row_idx = vec![0usize; nnz];
+    let mut values = vec![0.0; nnz];
+    let mut next_below: Vec<usize> = col_ptr[..n].to_vec();
+    let mut next_above: Vec<usize> = (0..n).map(|v| col_ptr[v] + below[v] + 1).collect();
+    let mut diagonal = vec![0.0; n];
+    for (e, &[i, j]) in edges.iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let w = edge_weight[e];
+        row_idx[next_above[i]] = j;
+        values[next_above[i]] = -w;
+        next_above[i] += 1;
+        row_idx[next_below[j]] = i;
+        values[next_below[j]] = -w;
+        next_below[j] += 1;
+        diagonal[i] += w;
+        diagonal[j] += w;
+    }
+    for v in 0..n {
+        let slot = col_ptr[v] + below[v];
+        row_idx[slot] = v;
+        values[slot] = diagonal[v];
+    }
+    let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+    SparseColMat::new(symbolic, values)
 }
 
 impl Mesh {
