@@ -1,7 +1,8 @@
 //! Dense maps (`ldf::matching::dense`) on generated tubes with known correspondence:
 //! a mesh maps exactly to itself, and to a vertex-permuted copy within a vertex; a
 //! left-right symmetric tube maps to a posed copy of itself, not to its mirror twin;
-//! posed tubes map within 0.05 D on at least 95% of the vertices; the map is in the
+//! posed tubes map within 0.05 D on at least 95% of the vertices (also in the bases of
+//! the intrinsic Delaunay Laplacian, which maps a mesh to itself too); the map is in the
 //! caller's numbering with NaN-free confidences and left-out vertices marked; bad input
 //! and cancelled runs give errors; the result is the same on 1 and 3 threads.
 
@@ -14,7 +15,7 @@ use ldf::progress::NoProgress;
 use ldf::shapes::{
     articulated_tube_mirror, articulated_tube_with, TubeBump, ASYMMETRIC_BUMPS, SYMMETRIC_BUMPS,
 };
-use ldf::{Error, Mesh};
+use ldf::{Error, Laplacian, Mesh};
 
 const RINGS: usize = 40;
 const AROUND: usize = 24;
@@ -111,6 +112,57 @@ fn a_mesh_maps_exactly_to_itself() {
         .confidence
         .iter()
         .all(|c| c.is_finite() && *c > 0.0 && *c <= 1.0));
+}
+
+#[test]
+fn a_mesh_maps_exactly_to_itself_on_the_intrinsic_delaunay_laplacian() {
+    let a = tube([20.0, -10.0, 15.0], &ASYMMETRIC_BUMPS);
+    let f = features(&a, FeatureKind::Ldf);
+    let p = DenseParams {
+        laplacian: Laplacian::IntrinsicDelaunay,
+        ..DenseParams::default()
+    };
+    let m = dense_map(&a, &f, &a, &f, &p, &NoProgress).unwrap();
+    let wrong = m
+        .target
+        .iter()
+        .enumerate()
+        .filter(|&(i, &t)| t as usize != i)
+        .count();
+    assert_eq!(wrong, 0, "{wrong} vertices not mapped to themselves");
+    // The intrinsic basis is cached apart from the cotan one that the features used.
+    let k = p.k_end;
+    let cotan = a.spectrum(k).unwrap();
+    let idt = a
+        .spectrum_of(Laplacian::IntrinsicDelaunay, k, &NoProgress)
+        .unwrap();
+    assert!(!std::sync::Arc::ptr_eq(&cotan, &idt));
+    let again = a
+        .spectrum_of(Laplacian::IntrinsicDelaunay, k, &NoProgress)
+        .unwrap();
+    assert!(std::sync::Arc::ptr_eq(&idt, &again));
+}
+
+#[test]
+fn posed_tubes_map_as_well_on_the_intrinsic_delaunay_laplacian() {
+    let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
+    let p = DenseParams {
+        laplacian: Laplacian::IntrinsicDelaunay,
+        ..DenseParams::default()
+    };
+    let fa = features(&a, FeatureKind::Sihks);
+    for degrees in [[35.0, -25.0, 30.0], [-30.0, 40.0, -20.0]] {
+        let b = tube(degrees, &ASYMMETRIC_BUMPS);
+        // SI-HKS seeds, as in posed_tubes_map_within_five_hundredths_of_the_diameter.
+        let fb = features(&b, FeatureKind::Sihks);
+        let m = dense_map(&a, &fa, &b, &fb, &p, &NoProgress).unwrap();
+        let s = share(&errors(&m, &b, |v| v), 0.05);
+        println!(
+            "{degrees:?} intrinsic Delaunay: {:.1}% within 0.05 D",
+            100.0 * s
+        );
+        assert!(s >= 0.95, "{degrees:?}: {s} within 0.05 D");
+    }
 }
 
 #[test]

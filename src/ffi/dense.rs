@@ -322,5 +322,20 @@ mod tests {
         bad = default_params();
         bad.k_end = 0;
         assert!(dense_params(&bad).is_err());
+        for value in [-1, 2, i32::MAX] {
+            bad = default_params();
+            bad.laplacian = value;
+            let err = dense_params(&bad).unwrap_err();
+            assert!(
+                matches!(&err, Error::InvalidArgument(m) if m.contains("laplacian")),
+                "{err:?}"
+            );
+        }
+        let mut idt = default_params();
+        idt.laplacian = LDF_LAPLACIAN_INTRINSIC_DELAUNAY;
+        assert_eq!(
+            dense_params(&idt).unwrap().laplacian,
+            Laplacian::IntrinsicDelaunay
+        );
     }
 }

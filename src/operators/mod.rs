@@ -11,6 +11,8 @@
 //! on the intrinsic Delaunay triangulation of the mesh's tufted cover.
 
 pub mod intrinsic;
+#[cfg(test)]
+mod intrinsic_tests;
 
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;

@@ -105,6 +105,7 @@ int main(void) {
     CHECK(dp.seeds.method == LDF_MATCH_RAW && dp.seeds.orient == 1);
     CHECK(dp.k_start == 20 && dp.k_end == 100 && dp.step == 2 && dp.vertex_rounds == 1);
     CHECK(dp.barycentric == 0 && dp.progress == NULL && dp.progress_user_data == NULL);
+    CHECK(dp.exact_search == 0 && dp.laplacian == LDF_LAPLACIAN_COTAN);
     EXPECT_ERR(ldf_dense_params_default(NULL), LDF_ERR_NULL, "out");
 
     /* The mesh to itself: every vertex to itself, in the caller's numbering. */
@@ -136,6 +137,17 @@ int main(void) {
     ldf_dense_map_free(map);
     ldf_dense_map_free(NULL);
 
+    /* The same on the intrinsic Delaunay Laplacian. */
+    map = NULL;
+    dp.laplacian = LDF_LAPLACIAN_INTRINSIC_DELAUNAY;
+    CHECK(ldf_match_dense(ma, fa, ma, fa, &dp, &map) == LDF_OK && map != NULL);
+    CHECK(ldf_dense_map_get(map, targets, confidence, NV) == LDF_OK);
+    right = 0;
+    for (i = PAD; i < NV; ++i) right += targets[i] == i;
+    CHECK(right == NX * NX);
+    ldf_dense_map_free(map);
+    dp.laplacian = LDF_LAPLACIAN_COTAN;
+
     /* Another pose: a map, without triangle points. */
     map = NULL;
     CHECK(ldf_match_dense(ma, fa, mb, fb, NULL, &map) == LDF_OK && map != NULL);
@@ -160,6 +172,9 @@ int main(void) {
     bad = dp;
     bad.trim = -0.5;
     EXPECT_ERR(ldf_match_dense(ma, fa, mb, fb, &bad, &untouched), LDF_ERR_INVALID_ARG, "trim");
+    bad = dp;
+    bad.laplacian = 2;
+    EXPECT_ERR(ldf_match_dense(ma, fa, mb, fb, &bad, &untouched), LDF_ERR_INVALID_ARG, "laplacian");
     bad = dp;
     bad.seeds.method = 7;
     EXPECT_ERR(ldf_match_dense(ma, fa, mb, fb, &bad, &untouched), LDF_ERR_INVALID_ARG, "method");
