@@ -2,9 +2,10 @@
 # The dense map on the cotan and on the intrinsic Delaunay Laplacian (dense_eval's
 # variants `cotan` and `idt`, one process per mesh set so both maps share the features),
 # on the originals and on every remeshed variant of scripts/remesh-variants.sh, with the
-# same pairs, model, scorer and thread count as that script. Reads the remeshed shapes
-# and pair files from REMESHED (made by scripts/remesh-variants.sh; nothing is
-# remeshed here) and writes the tables to OUT (never into REMESHED):
+# same pairs, model, scorer and thread count as that script, the variants' maps beside
+# the oracle's (the floor of the carried ground truth). Reads the remeshed shapes, their
+# oracle maps and the pair files from REMESHED (made by scripts/remesh-variants.sh;
+# nothing is remeshed here) and writes the tables to OUT (never into REMESHED):
 #
 #     benches/intrinsic_laplacian/dense-operators.sh [SET...]   # default: faust_r scape
 #
@@ -37,6 +38,7 @@ for set in "${SETS[@]}"; do
     for v in $VARIANTS; do
         "$BIN" "$REMESHED/$set/$v" --model "$model" --pairs "$pairs" --threads "$THREADS" \
             --variants cotan,idt --score-vertices "$score" \
+            --external "oracle=$REMESHED/$set/$v/oracle" \
             --table "$OUT/$set-$v.md" --csv "$OUT/$set-$v.csv"
     done
 done
