@@ -30,9 +30,8 @@
 //! Markdown table, also printed), `--write-map DIR` (the first pair's dense map as a
 //! text file of target vertices and two coloured PLYs).
 
-#[path = "common/dataset.rs"]
-#[allow(dead_code)]
-mod dataset;
+#[path = "common/mod.rs"]
+mod common;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -41,9 +40,9 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use dataset::{shuffle, Dataset};
+use common::dataset::{shuffle, Dataset};
 use ldf::extract::{ExtractParams, FeatureKind, Features};
-use ldf::matching::dense::{dense_map, DenseMap, DenseParams, LEFT_OUT};
+use ldf::matching::dense::{dense_map, DenseParams};
 use ldf::model::Model;
 use ldf::progress::NoProgress;
 use ldf::Mesh;
@@ -343,7 +342,13 @@ fn run() -> Result<(), String> {
             cpu.push(cpu_seconds() - c0);
             if p == 0 {
                 if let Some(d) = &write_map {
-                    write_dense(d, sa, sb, &m)?;
+                    common::dense::write_map(
+                        d,
+                        "",
+                        (&sa.name, &sa.mesh),
+                        (&sb.name, &sb.mesh),
+                        &m.target,
+                    )?;
                 }
             }
             maps.push((v.clone(), m.target, secs));
@@ -358,7 +363,15 @@ fn run() -> Result<(), String> {
             maps.push((label.clone(), map, secs));
             cpu.push(f64::NAN);
         }
-        let errors = score(sa, sb, &maps, score_vertices)?;
+        let cases = common::dense::cases(
+            &sa.mesh,
+            sa.template.as_deref(),
+            &sb.mesh,
+            sb.template.as_deref(),
+            score_vertices,
+        );
+        let targets: Vec<&[u32]> = maps.iter().map(|m| m.1.as_slice()).collect();
+        let errors = common::dense::errors(&sb.mesh, &cases, &targets)?;
         let diameter = sb
             .mesh
             .geodesic_diameter(&NoProgress)
@@ -369,17 +382,9 @@ fn run() -> Result<(), String> {
             .zip(errors)
             .zip(&cpu)
             .map(|(((label, _, secs), e), &cpu)| {
-                let within = e.iter().filter(|&&x| x <= threshold * diameter).count() as f64
-                    / e.len().max(1) as f64;
-                let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
-                (
-                    label.clone(),
-                    within,
-                    mean / diameter,
-                    mean / root_area,
-                    *secs,
-                    cpu,
-                )
+                let (within, mean_d, mean_root_area) =
+                    common::dense::summary(&e, diameter, root_area, threshold);
+                (label.clone(), within, mean_d, mean_root_area, *secs, cpu)
             })
             .collect();
         let line: Vec<String> = scores
@@ -459,64 +464,6 @@ fn run() -> Result<(), String> {
     Ok(())
 }
 
-/// Per map, the geodesic errors (mesh units) of the scored vertices of `a`.
-fn score(
-    a: &Shape,
-    b: &Shape,
-    maps: &[(String, Vec<u32>, f64)],
-    score_vertices: usize,
-) -> Result<Vec<Vec<f64>>, String> {
-    // (source input vertex, true target working vertex)
-    let mut cases: Vec<(u32, u32)> = match (&a.template, &b.template) {
-        (Some(ta), Some(tb)) => ta
-            .iter()
-            .zip(tb)
-            .filter_map(|(&x, &y)| Some((x, b.mesh.working_index(y as usize)?)))
-            .collect(),
-        _ => (0..a.mesh.input_vertex_count() as u32)
-            .filter(|&x| a.mesh.working_index(x as usize).is_some())
-            .filter_map(|x| Some((x, b.mesh.working_index(x as usize)?)))
-            .collect(),
-    };
-    if score_vertices > 0 && cases.len() > score_vertices {
-        let n = cases.len();
-        cases = (0..score_vertices)
-            .map(|i| cases[i * n / score_vertices])
-            .collect();
-    }
-    let predicted = |map: &[u32], x: u32| -> Option<u32> {
-        let y = *map.get(x as usize)?;
-        if y == LEFT_OUT {
-            return None;
-        }
-        b.mesh.working_index(y as usize)
-    };
-    let heat = b.mesh.heat_solver().map_err(|e| e.message().to_string())?;
-    let nb = b.mesh.vertex_count();
-    let mut errors = vec![Vec::with_capacity(cases.len()); maps.len()];
-    const CHUNK: usize = 32;
-    let mut buf = vec![0.0f64; CHUNK * nb];
-    for chunk in cases.chunks(CHUNK) {
-        let sources: Vec<u32> = chunk.iter().map(|c| c.1).collect();
-        let out = &mut buf[..chunk.len() * nb];
-        heat.distances_from_each_into(&sources, out)
-            .map_err(|e| e.message().to_string())?;
-        for (r, &(x, t)) in chunk.iter().enumerate() {
-            let field = &out[r * nb..(r + 1) * nb];
-            let far = field.iter().cloned().fold(0.0f64, f64::max);
-            for (e, (_, map, _)) in errors.iter_mut().zip(maps) {
-                e.push(match predicted(map, x) {
-                    Some(y) if y == t => 0.0,
-                    Some(y) => field[y as usize].max(0.0),
-                    // A vertex the method left without an image counts as the farthest.
-                    None => far,
-                });
-            }
-        }
-    }
-    Ok(errors)
-}
-
 fn read_map(path: &Path, n: usize) -> Result<Vec<u32>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let map: Vec<u32> = text
@@ -549,65 +496,4 @@ fn read_times(path: &Path) -> BTreeMap<(String, String), f64> {
         }
     }
     out
-}
-
-/// The dense map as `DIR/<a>__<b>.txt` (line `i`: the target vertex of source vertex
-/// `i`, or -1) and two PLYs coloured so that matched points share a colour: the target
-/// by its position in its bounding box, the source by its image's colour.
-fn write_dense(dir: &Path, a: &Shape, b: &Shape, m: &DenseMap) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut text = String::new();
-    for &t in &m.target {
-        if t == LEFT_OUT {
-            text.push_str("-1\n");
-        } else {
-            writeln!(text, "{t}").unwrap();
-        }
-    }
-    let file = dir.join(format!("{}__{}.txt", a.name, b.name));
-    std::fs::write(&file, text).map_err(|e| format!("{}: {e}", file.display()))?;
-    let bbox = |mesh: &Mesh| {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in mesh.positions() {
-            for c in 0..3 {
-                lo[c] = lo[c].min(p[c]);
-                hi[c] = hi[c].max(p[c]);
-            }
-        }
-        (lo, hi)
-    };
-    let (lo, hi) = bbox(&b.mesh);
-    let colour_b: Vec<[u8; 3]> = b
-        .mesh
-        .positions()
-        .iter()
-        .map(|p| [0, 1, 2].map(|c| (255.0 * (p[c] - lo[c]) / (hi[c] - lo[c]).max(1e-12)) as u8))
-        .collect();
-    let colour_a: Vec<[u8; 3]> = (0..a.mesh.vertex_count())
-        .map(|w| {
-            let t = m.target[a.mesh.to_input()[w] as usize];
-            b.mesh
-                .working_index(t as usize)
-                .map_or([128; 3], |y| colour_b[y as usize])
-        })
-        .collect();
-    write_ply(&dir.join(format!("{}.ply", a.name)), &a.mesh, &colour_a)?;
-    write_ply(&dir.join(format!("{}.ply", b.name)), &b.mesh, &colour_b)
-}
-
-fn write_ply(path: &Path, mesh: &Mesh, colours: &[[u8; 3]]) -> Result<(), String> {
-    let mut s = format!(
-        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\n\
-         property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
-         element face {}\nproperty list uchar int vertex_indices\nend_header\n",
-        mesh.vertex_count(),
-        mesh.triangle_count()
-    );
-    for (p, c) in mesh.positions().iter().zip(colours) {
-        writeln!(s, "{} {} {} {} {} {}", p[0], p[1], p[2], c[0], c[1], c[2]).unwrap();
-    }
-    for t in mesh.triangles() {
-        writeln!(s, "3 {} {} {}", t[0], t[1], t[2]).unwrap();
-    }
-    std::fs::write(path, s).map_err(|e| format!("{}: {e}", path.display()))
 }

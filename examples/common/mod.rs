@@ -1,7 +1,8 @@
-//! Code shared by the `evaluate` and `demo` examples (included with `#[path]`).
+//! Code shared by the `evaluate`, `demo` and `dense_eval` examples (included with `#[path]`).
 #![allow(dead_code)]
 
 pub mod dataset;
+pub mod dense;
 pub mod pipeline;
 pub mod plot;
 pub mod ply;

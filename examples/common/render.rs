@@ -14,6 +14,18 @@ pub struct Panel<'a> {
     pub caption: String,
 }
 
+impl<'a> Panel<'a> {
+    /// A panel of `mesh` (its working vertices) with `colours`.
+    pub fn of(mesh: &'a ldf::Mesh, colours: &'a [[u8; 3]], caption: String) -> Self {
+        Panel {
+            positions: mesh.positions(),
+            triangles: mesh.triangles(),
+            colours,
+            caption,
+        }
+    }
+}
+
 /// The view: a turn about the vertical axis, then a tilt towards the viewer (radians).
 #[derive(Clone, Copy)]
 pub struct View {
