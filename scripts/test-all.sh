@@ -132,7 +132,8 @@ step_cargo() {
   cargo test --release --jobs "$JOBS"
   echo "--- the main job (README quick start): cargo run --release --example demo"
   cargo run --release --jobs "$JOBS" --example demo -- --out "$BUILD/demo"
-  for f in report.md curves.csv curves_strict.png curves_mirror.png pair.png model.ldf; do
+  for f in report.md curves.csv curves_strict.png curves_mirror.png pair.png model.ldf \
+           dense.csv dense.png; do
     [ -s "$BUILD/demo/$f" ] || { echo "error: the demo wrote no $f" >&2; exit 1; }
   done
   # The README promises the recommended call's result first, then the full table.

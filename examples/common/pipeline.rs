@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use ldf::extract::{ExtractParams, FeatureKind, Features};
 use ldf::geodesic::sampling::Fps;
+use ldf::matching::dense::{dense_map, DenseParams};
 use ldf::matching::orient::OrientParams;
 use ldf::matching::symmetry::symmetric_pairs;
 use ldf::matching::{match_points, Match, MatchMethod, MatchParams, ZoomOutParams};
@@ -24,8 +25,8 @@ use ldf::progress::NoProgress;
 use ldf::Mesh;
 
 use super::dataset::{shuffle, Dataset, Split};
-use super::render;
 use super::score::{thresholds, Key, Tally, X_MAX};
+use super::{dense, render};
 use super::{plot, ply};
 
 pub const FEATURES: [&str; 3] = ["SI-HKS", "LGA-BoF", "LDF"];
@@ -55,6 +56,12 @@ pub struct Options {
     /// The row printed first, before the full table: the call a newcomer should make
     /// (feature, method, and a sentence naming the calls).
     pub headline: Option<Headline>,
+    /// Features (names of [`FEATURES`]) whose dense rows ([`DENSE_METHOD`]) are made:
+    /// each test pair mapped densely, seeded by that feature; empty: none.
+    pub dense: Vec<&'static str>,
+    /// Source vertices scored per dense map, spread by a stride; 0: every vertex with a
+    /// ground truth (dense_eval's `--score-vertices`).
+    pub dense_vertices: usize,
 }
 
 /// The recommended call of [`Options::headline`].
@@ -73,6 +80,9 @@ pub const CYCLE_METHOD: &str = "spectral+orient+zoomout+cycle";
 pub const VOTE_METHOD: &str = "spectral+orient+zoomout+cycle+vote";
 /// The vote on the one-start maps instead (no cycle pick among the starts).
 pub const VOTE_FIRST_METHOD: &str = "spectral+orient+zoomout+vote";
+/// The dense rows: every vertex of the source mapped by `ldf::matching::dense::dense_map`
+/// with the defaults (seeded by the feature's raw+orient matches), scored per vertex.
+pub const DENSE_METHOD: &str = "dense";
 /// The collection rows, in the table's order.
 const COLLECTION_METHODS: [&str; 3] = [VOTE_FIRST_METHOD, CYCLE_METHOD, VOTE_METHOD];
 pub const CYCLE_FLIPS: usize = 3;
@@ -97,9 +107,11 @@ impl StageTimes {
     }
 }
 
-/// What a test shape keeps after its mesh is dropped.
+/// What a test shape keeps after its mesh is dropped (kept for the dense rows).
 pub struct TestShape {
     index: usize,
+    /// The mesh (with its cached spectrum and heat solver), where the dense rows need it.
+    mesh: Option<Mesh>,
     n: usize,
     to_input: Vec<u32>,
     /// Input vertex -> working id, `u32::MAX` where the mesh left it out.
@@ -126,7 +138,27 @@ pub struct Report {
     pub samples: usize,
     pub times: Vec<StageTimes>,
     pub match_seconds: BTreeMap<&'static str, f64>,
+    /// The dense rows, per pair and feature.
+    pub dense: Vec<DensePair>,
+    /// Source vertices scored per dense map (mean over the maps).
+    pub dense_scored: f64,
+    /// [`Options::dense_vertices`].
+    pub dense_vertices: usize,
     pub total_seconds: f64,
+}
+
+/// One dense map's score ([`DENSE_METHOD`]).
+pub struct DensePair {
+    pub a: String,
+    pub b: String,
+    pub feature: &'static str,
+    /// Share of the scored vertices within the threshold, mean error over the diameter
+    /// and over sqrt(area), as `dense_eval` scores them.
+    pub within: f64,
+    pub mean_d: f64,
+    pub mean_root_area: f64,
+    /// The map's wall time (features extracted apart).
+    pub seconds: f64,
 }
 
 /// A progress bar on a terminal; elsewhere (a log, CI) a line at every tenth.
@@ -252,14 +284,6 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         train_seconds
     );
 
-    let b = Bar::new(test.len() as u64, "extracting features");
-    let mut shapes = Vec::with_capacity(test.len());
-    for &i in &test {
-        shapes.push(extract(ds, i, &model)?);
-        b.inc();
-    }
-    b.finish();
-
     let position: BTreeMap<usize, usize> = test.iter().enumerate().map(|(p, &i)| (i, p)).collect();
     let mut jobs = Vec::new();
     for (class, mut pairs) in ds.pairs(&test) {
@@ -273,6 +297,19 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
                 .map(|(a, b)| (class.clone(), (position[&a], position[&b]))),
         );
     }
+    // The dense rows need the meshes of the shapes in a pair (about 33 MB each at 12.5k
+    // vertices, with their operators and heat solver): only those are kept.
+    let in_pair: std::collections::BTreeSet<usize> =
+        jobs.iter().flat_map(|(_, (x, y))| [*x, *y]).collect();
+    let b = Bar::new(test.len() as u64, "extracting features");
+    let mut shapes = Vec::with_capacity(test.len());
+    for (p, &i) in test.iter().enumerate() {
+        let keep_mesh = !opts.dense.is_empty() && in_pair.contains(&p);
+        shapes.push(extract_shape(ds, i, &model, keep_mesh)?);
+        b.inc();
+    }
+    b.finish();
+
     println!(
         "matching {} test pairs with every feature and method: roughly {} min on 2 cores",
         jobs.len(),
@@ -308,6 +345,14 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         }
         match_seconds.insert(CYCLE_METHOD, t.elapsed().as_secs_f64());
     }
+    let (dense_rows, dense_scored) = if opts.dense.is_empty() {
+        (Vec::new(), 0.0)
+    } else {
+        score_dense(ds, &shapes, &jobs, opts, &mut tally)?
+    };
+    for row in &dense_rows {
+        *match_seconds.entry(DENSE_METHOD).or_insert(0.0) += row.seconds;
+    }
     let symmetry = score_symmetry(ds, &shapes, ds.headline);
     if let Some((_, (x, y))) = jobs.first() {
         write_pair(ds, &shapes[*x], &shapes[*y], &opts.out)?;
@@ -323,6 +368,9 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
         samples: model.samples,
         times: shapes.iter().map(|s| s.times).collect(),
         match_seconds,
+        dense: dense_rows,
+        dense_scored,
+        dense_vertices: opts.dense_vertices,
         total_seconds: start.elapsed().as_secs_f64(),
     };
     write_outputs(ds, &report, &opts.out, opts.headline.as_ref())?;
@@ -331,6 +379,15 @@ pub fn run(ds: &Dataset, opts: &Options) -> Result<Report, String> {
 
 /// Reads test shape `i` and extracts its three kinds of features at the model's samples.
 pub fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, String> {
+    extract_shape(ds, i, model, false)
+}
+
+fn extract_shape(
+    ds: &Dataset,
+    i: usize,
+    model: &Model,
+    keep_mesh: bool,
+) -> Result<TestShape, String> {
     let shape = &ds.shapes[i];
     let named = |e: ldf::Error| format!("{}: {}", shape.name, e.message());
     let mut times = StageTimes::default();
@@ -386,6 +443,7 @@ pub fn extract(ds: &Dataset, i: usize, model: &Model) -> Result<TestShape, Strin
         index: i,
         n,
         area: mesh.total_area(),
+        mesh: keep_mesh.then_some(mesh),
         to_input,
         to_working,
         fps,
@@ -678,6 +736,108 @@ fn score_cycle(
     Ok(out)
 }
 
+/// The dense rows ([`DENSE_METHOD`]): each test pair mapped densely
+/// (`dense_map`, the library's defaults) from each feature of `opts.dense`, one after
+/// another (each map runs on every thread), and `opts.dense_vertices` source vertices (0:
+/// every one with a ground truth) scored by [`dense::errors`], the code `dense_eval`
+/// scores with, over the target's diameter (the FPS estimate the feature-point rows use);
+/// into `tally` and, per pair, the rows returned, with the mean of vertices scored. The
+/// first pair's map (LDF's, when LDF is among them) is written as `dense_*.ply` and a
+/// text file, and drawn into `dense.png`.
+fn score_dense(
+    ds: &Dataset,
+    shapes: &[TestShape],
+    jobs: &[(String, (usize, usize))],
+    opts: &Options,
+    tally: &mut Tally,
+) -> Result<(Vec<DensePair>, f64), String> {
+    let features: Vec<(usize, &'static str)> = opts
+        .dense
+        .iter()
+        .map(|name| {
+            FEATURES
+                .iter()
+                .position(|f| f == name)
+                .map(|f| (f, FEATURES[f]))
+                .ok_or_else(|| format!("dense rows: unknown feature {name} (one of {FEATURES:?})"))
+        })
+        .collect::<Result<_, _>>()?;
+    println!(
+        "dense maps of {} test pairs seeded by {}: every vertex of the source mapped, {} scored",
+        jobs.len(),
+        features.iter().map(|f| f.1).collect::<Vec<_>>().join(", "),
+        if opts.dense_vertices == 0 {
+            "every one".to_string()
+        } else {
+            format!("{} of them", opts.dense_vertices)
+        }
+    );
+    let params = DenseParams::default();
+    let b = Bar::new(jobs.len() as u64, "dense maps");
+    let (mut rows, mut scored) = (Vec::new(), 0usize);
+    for (p, (class, (x, y))) in jobs.iter().enumerate() {
+        let (sa, sb) = (&shapes[*x], &shapes[*y]);
+        let (ma, mb) = match (&sa.mesh, &sb.mesh) {
+            (Some(ma), Some(mb)) => (ma, mb),
+            _ => return Err("dense rows: the test shapes were extracted without meshes".into()),
+        };
+        let (da, db) = (&ds.shapes[sa.index], &ds.shapes[sb.index]);
+        let (mut maps, mut secs) = (Vec::new(), Vec::new());
+        for &(f, _) in &features {
+            let t = Instant::now();
+            let m = dense_map(
+                ma,
+                &sa.features[f],
+                mb,
+                &sb.features[f],
+                &params,
+                &NoProgress,
+            )
+            .map_err(|e| format!("{} -> {}: {}", da.name, db.name, e.message()))?;
+            secs.push(t.elapsed().as_secs_f64());
+            maps.push(m.target);
+        }
+        let (ta, tb) = (da.template.as_deref(), db.template.as_deref());
+        let cases = dense::cases(ma, ta, mb, tb, opts.dense_vertices);
+        let targets: Vec<&[u32]> = maps.iter().map(Vec::as_slice).collect();
+        let errors = dense::errors(mb, &cases, &targets)?;
+        let (diameter, root_area) = (sb.fps.diameter, sb.area.sqrt());
+        for ((&(_, feature), e), &seconds) in features.iter().zip(errors).zip(&secs) {
+            let (within, mean_d, mean_root_area) =
+                dense::summary(&e, diameter, root_area, ds.headline);
+            for (unit, scale) in [("D", diameter), ("sqrtA", root_area)] {
+                let key = Key {
+                    feature,
+                    method: DENSE_METHOD,
+                    unit,
+                    mirror_tolerant: false,
+                };
+                tally.add(key, class, e.iter().map(|x| x / scale).collect());
+            }
+            rows.push(DensePair {
+                a: da.name.clone(),
+                b: db.name.clone(),
+                feature,
+                within,
+                mean_d,
+                mean_root_area,
+                seconds,
+            });
+        }
+        scored += cases.len();
+        if p == 0 {
+            let k = features.iter().position(|f| f.1 == "LDF").unwrap_or(0);
+            let (a, b) = ((da.name.as_str(), ma), (db.name.as_str(), mb));
+            dense::write_map(&opts.out, "dense_", a, b, &maps[k])?;
+            let truth = dense::cases(ma, ta, mb, tb, 0);
+            dense::render_map(&opts.out.join("dense.png"), a, b, &maps[k], Some(&truth))?;
+        }
+        b.inc();
+    }
+    b.finish();
+    Ok((rows, scored as f64 / jobs.len().max(1) as f64))
+}
+
 /// Symmetry by mutual second-best matches (exclusion radius = `r`), scored on every
 /// test shape with a symmetry map: a detected pair `(i, j)` is correct when `j` lies
 /// within `r` of `i`'s mirror; the ground-truth pairs are half the samples farther than
@@ -804,24 +964,9 @@ fn write_pair(ds: &Dataset, a: &TestShape, b: &TestShape, out: &Path) -> Result<
     render::render(
         &out.join("pair.png"),
         &[
-            render::Panel {
-                positions: ma.positions(),
-                triangles: ma.triangles(),
-                colours: &ca,
-                caption: format!("{na}: coloured by position"),
-            },
-            render::Panel {
-                positions: mb.positions(),
-                triangles: mb.triangles(),
-                colours: &matched,
-                caption: format!("{nb}: through the computed map"),
-            },
-            render::Panel {
-                positions: mb.positions(),
-                triangles: mb.triangles(),
-                colours: &truth,
-                caption: format!("{nb}: through the true map"),
-            },
+            render::Panel::of(&ma, &ca, format!("{na}: coloured by position")),
+            render::Panel::of(&mb, &matched, format!("{nb}: through the computed map")),
+            render::Panel::of(&mb, &truth, format!("{nb}: through the true map")),
         ],
         render::View::default(),
         480,
@@ -854,6 +999,9 @@ fn headline_text(ds: &Dataset, r: &Report, line: &Headline) -> String {
         mirror_tolerant: m,
     };
     let h = ds.headline;
+    if line.method == DENSE_METHOD {
+        return dense_headline_text(ds, r, line);
+    }
     let tolerant = if r.tally.errors.contains_key(&key(true)) {
         format!(
             " ({:.1}% mirror-tolerant)",
@@ -871,6 +1019,63 @@ fn headline_text(ds: &Dataset, r: &Report, line: &Headline) -> String {
         r.tally.mean_error(&key(false)),
         r.pairs,
         r.samples,
+    )
+}
+
+/// The mean time per pair of a feature's dense maps (the map alone), or `None` where
+/// the feature has no dense rows. (Shares and errors come from the tally, class-averaged
+/// as every row of the table; `dense.csv` has them per pair.)
+fn dense_seconds(r: &Report, feature: &str) -> Option<f64> {
+    let secs: Vec<f64> = r
+        .dense
+        .iter()
+        .filter(|d| d.feature == feature)
+        .map(|d| d.seconds)
+        .collect();
+    (!secs.is_empty()).then(|| secs.iter().sum::<f64>() / secs.len() as f64)
+}
+
+/// The headline of a dense row: the share of the source's vertices mapped within the
+/// threshold, the mean error, the time per pair, and the seeds' own figure.
+fn dense_headline_text(ds: &Dataset, r: &Report, line: &Headline) -> String {
+    let key = |method| Key {
+        feature: line.feature,
+        method,
+        unit: "D",
+        mirror_tolerant: false,
+    };
+    let h = ds.headline;
+    let seconds = dense_seconds(r, line.feature).unwrap_or(f64::NAN);
+    let seeds = if r.tally.errors.contains_key(&key("raw+orient")) {
+        format!(
+            " The {} feature points that seed it were matched within {h} D for {:.1}% \
+             (`ldf_match`, raw+orient, in the comparison below): the map corrects most of \
+             the seeds' errors.",
+            r.samples,
+            100.0 * r.tally.at(&key("raw+orient"), h)
+        )
+    } else {
+        String::new()
+    };
+    let scored = if r.dense_vertices == 0 {
+        format!(
+            "every vertex of the source scored, {:.0} per pair",
+            r.dense_scored
+        )
+    } else {
+        format!("{:.0} source vertices per pair scored", r.dense_scored)
+    };
+    format!(
+        "## The recommended call\n\n{}\n\n**{:.1}%** of the source's vertices map within {h} D \
+         of their true image (strict: the true vertex, not its mirror image; geodesic error \
+         over the target's diameter), mean error {:.4} D, {:.2} s per pair for the map \
+         (features extracted apart), over {} test pairs ({scored}).{seeds} The comparison \
+         with the baselines and the other methods follows.\n",
+        line.calls,
+        100.0 * r.tally.at(&key(DENSE_METHOD), h),
+        r.tally.mean_error(&key(DENSE_METHOD)),
+        seconds,
+        r.pairs,
     )
 }
 
@@ -903,7 +1108,12 @@ fn write_outputs(
 
     let h = ds.headline;
     let mut md = String::new();
-    writeln!(md, "# {}: correspondence at feature points\n", ds.name).unwrap();
+    let what = if r.dense.is_empty() {
+        "correspondence at feature points"
+    } else {
+        "dense maps and correspondence at feature points"
+    };
+    writeln!(md, "# {}: {what}\n", ds.name).unwrap();
     if let Some(line) = headline {
         writeln!(md, "{}", headline_text(ds, r, line)).unwrap();
         writeln!(md, "## Every feature and method\n").unwrap();
@@ -934,7 +1144,11 @@ fn write_outputs(
         writeln!(md, "|---|---|---|---|---|").unwrap();
     }
     for feature in FEATURES {
-        for method in METHODS.into_iter().chain(COLLECTION_METHODS) {
+        for method in METHODS
+            .into_iter()
+            .chain(COLLECTION_METHODS)
+            .chain([DENSE_METHOD])
+        {
             let key = |m| Key {
                 feature,
                 method,
@@ -962,6 +1176,69 @@ fn write_outputs(
             )
             .unwrap();
         }
+    }
+    if !r.dense.is_empty() {
+        let scored = if r.dense_vertices == 0 {
+            format!(
+                "every source vertex with a ground truth ({:.0} per pair)",
+                r.dense_scored
+            )
+        } else {
+            format!(
+                "{:.0} source vertices per pair (a stride over all)",
+                r.dense_scored
+            )
+        };
+        let p = DenseParams::default();
+        writeln!(
+            md,
+            "\n## Dense maps\n\nEvery vertex of the source mapped (`ldf::matching::dense::dense_map`, \
+             C `ldf_match_dense`, the defaults: seeded by the feature's raw+orient matches, \
+             ZoomOut k {} -> {}); {scored} scored by the geodesic error on the target over \
+             its diameter, as `dense_eval` scores. Share within {h} D and mean error \
+             class-averaged (the `dense` rows above); seconds per pair: the map alone \
+             (features extracted apart), one pair at a time on {} threads; per pair in \
+             `dense.csv`.\n",
+            p.k_start,
+            p.k_end,
+            rayon::current_num_threads()
+        )
+        .unwrap();
+        writeln!(
+            md,
+            "| feature | within {h} D | mean error (D) | mean error (sqrt A) | s per pair |"
+        )
+        .unwrap();
+        writeln!(md, "|---|---|---|---|---|").unwrap();
+        for feature in FEATURES {
+            let Some(seconds) = dense_seconds(r, feature) else {
+                continue;
+            };
+            let key = |unit| Key {
+                feature,
+                method: DENSE_METHOD,
+                unit,
+                mirror_tolerant: false,
+            };
+            writeln!(
+                md,
+                "| {feature} | {:.1}% | {:.4} | {:.4} | {seconds:.3} |",
+                100.0 * r.tally.at(&key("D"), h),
+                r.tally.mean_error(&key("D")),
+                r.tally.mean_error(&key("sqrtA")),
+            )
+            .unwrap();
+        }
+        let mut csv = String::from("a,b,feature,within,mean_d,mean_sqrt_area,seconds\n");
+        for d in &r.dense {
+            writeln!(
+                csv,
+                "{},{},{},{:.6},{:.6},{:.6},{:.3}",
+                d.a, d.b, d.feature, d.within, d.mean_d, d.mean_root_area, d.seconds
+            )
+            .unwrap();
+        }
+        std::fs::write(out.join("dense.csv"), csv).map_err(io)?;
     }
     if !r.symmetry.is_empty() {
         writeln!(
@@ -1044,7 +1321,11 @@ fn write_outputs(
         let mut panels = Vec::new();
         for feature in FEATURES {
             let mut series = Vec::new();
-            for (m, method) in METHODS.into_iter().chain(COLLECTION_METHODS).enumerate() {
+            let methods = METHODS
+                .into_iter()
+                .chain(COLLECTION_METHODS)
+                .chain([DENSE_METHOD]);
+            for (m, method) in methods.enumerate() {
                 let key = Key {
                     feature,
                     method,
@@ -1054,15 +1335,28 @@ fn write_outputs(
                 if !r.tally.errors.contains_key(&key) {
                     continue;
                 }
-                let hue = hues[m % hues.len()];
-                let light = if method.contains("orient") { 0.0 } else { 0.45 };
+                // The dense map in a colour of its own, the widest.
+                let dense = method == DENSE_METHOD;
+                let hue = if dense {
+                    (230.0, 85.0, 13.0)
+                } else {
+                    hues[m % hues.len()]
+                };
+                let strong = dense || method.contains("orient");
+                let light = if strong { 0.0 } else { 0.45 };
                 let mix = |c: f64| (c + (255.0 - c) * light) as u8;
                 let (_, all) = r.tally.curves(&key);
                 series.push(plot::Series {
                     label: format!("{method}: {:.1}% at {h} D", 100.0 * r.tally.at(&key, h)),
                     points: thresholds().zip(all).collect(),
                     colour: (mix(hue.0), mix(hue.1), mix(hue.2)),
-                    width: if method.contains("orient") { 3 } else { 1 },
+                    width: if dense {
+                        4
+                    } else if strong {
+                        3
+                    } else {
+                        1
+                    },
                 });
             }
             if !series.is_empty() {
@@ -1095,8 +1389,13 @@ fn write_outputs(
         )?;
     }
     println!(
-        "wrote {}/{{report.md, curves.csv, curves_*.png, pair_*.ply}}",
-        out.display()
+        "wrote {}/{{report.md, curves.csv, curves_*.png, pair.png, pair_*.ply{}}}",
+        out.display(),
+        if r.dense.is_empty() {
+            ""
+        } else {
+            ", dense.csv, dense.png, dense_*.ply, dense_*.txt"
+        }
     );
     Ok(())
 }

@@ -19,7 +19,15 @@
 //! result picked by cycle consistency, `ldf::matching::cycle`; `+cycle+vote`, those
 //! maps after a round of the pointwise vote through the other shapes, what
 //! `match_collection` returns by default; `spectral+orient+zoomout+vote`, the vote on
-//! the one-start maps instead; default 0, off).
+//! the one-start maps instead; default 0, off), `--dense LIST` (the dense rows: each
+//! test pair mapped densely, `ldf::matching::dense::dense_map` with the defaults, seeded
+//! by each listed feature, of `LDF`, `SI-HKS`, `LGA-BoF`; default `LDF,SI-HKS`; `none`:
+//! no dense rows), `--dense-vertices N` (source vertices scored per dense map, spread by
+//! a stride, as `dense_eval --score-vertices`; default 0, every vertex with a ground
+//! truth). The dense rows are also written per pair to `dense.csv`, and the first
+//! pair's LDF map to `dense.png`, `dense_*.ply` and `dense_*.txt`. The dense rows keep
+//! the mesh of every test shape in a pair (about 33 MB at SCAPE's 12.5k vertices: 1.2 GB
+//! more for SCAPE's 36); `--dense none` saves it.
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -27,7 +35,7 @@ mod common;
 use std::path::PathBuf;
 
 use common::dataset::{Dataset, Split};
-use common::pipeline::{run, Options};
+use common::pipeline::{run, Options, FEATURES};
 use ldf::model::ModelParams;
 
 fn main() {
@@ -39,9 +47,12 @@ fn main() {
     let mut model_path = None;
     let mut zoomout_flips = 0;
     let mut cycle_hubs = 0;
+    let mut dense: Vec<&'static str> = vec!["LDF", "SI-HKS"];
+    let mut dense_vertices = 0;
     let mut params = ModelParams::default();
     let usage = "usage: evaluate [DATASET_DIR] [--out DIR] [--seed S] [--max-pairs N] \
-                 [--model FILE] [--epochs N] [--samples N] [--zoomout-flips F] [--cycle H]";
+                 [--model FILE] [--epochs N] [--samples N] [--zoomout-flips F] [--cycle H] \
+                 [--dense LIST|none] [--dense-vertices N]";
     while let Some(a) = args.next() {
         let mut value = |name: &str| {
             args.next()
@@ -60,6 +71,21 @@ fn main() {
             "--samples" => params.samples = number(value("--samples")) as usize,
             "--zoomout-flips" => zoomout_flips = number(value("--zoomout-flips")) as usize,
             "--cycle" => cycle_hubs = number(value("--cycle")) as usize,
+            "--dense" => {
+                let list = value("--dense");
+                dense = if list == "none" {
+                    Vec::new()
+                } else {
+                    list.split(',')
+                        .map(|f| {
+                            FEATURES.into_iter().find(|&k| k == f).unwrap_or_else(|| {
+                                panic!("--dense: no feature {f} in {FEATURES:?}")
+                            })
+                        })
+                        .collect()
+                }
+            }
+            "--dense-vertices" => dense_vertices = number(value("--dense-vertices")) as usize,
             "-h" | "--help" => {
                 println!("{usage}");
                 return;
@@ -87,6 +113,8 @@ fn main() {
         zoomout_flips,
         cycle_hubs,
         headline: None,
+        dense,
+        dense_vertices,
     };
     if let Err(e) = run(&ds, &opts) {
         eprintln!("error: {e}");
