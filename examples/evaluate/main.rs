@@ -27,7 +27,9 @@
 //! truth). The dense rows are also written per pair to `dense.csv`, and the first
 //! pair's LDF map to `dense.png`, `dense_*.ply` and `dense_*.txt`. The dense rows keep
 //! the mesh of every test shape in a pair (about 33 MB at SCAPE's 12.5k vertices: 1.2 GB
-//! more for SCAPE's 36); `--dense none` saves it.
+//! more for SCAPE's 36); `--dense none` saves it. Scoring every vertex costs the square
+//! of the vertex count (a SCAPE pair: 4-5 s on 2 cores for the map and the scoring); on
+//! TOSCA's 50k-vertex meshes pass `--dense-vertices 2000`, as docs/dense.md scores them.
 
 #[path = "../common/mod.rs"]
 mod common;
