@@ -200,6 +200,7 @@ def match_dense(
     k_end: Optional[int] = None,
     samples: Optional[int] = None,
     barycentric: bool = False,
+    laplacian: Literal["cotan", "intrinsic_delaunay"] = "cotan",
     progress: _Progress = None,
 ) -> DenseMap: ...
 

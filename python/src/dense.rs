@@ -6,7 +6,12 @@ use pyo3::prelude::*;
 
 use ldf::matching::dense::{dense_map, DenseMap as RsDenseMap, DenseParams, LEFT_OUT};
 
-use crate::{match_params, need_geometry, progress_callable, run, view1, view2, Features, Mesh};
+use ldf::operators::Laplacian;
+use ldf::Error;
+
+use crate::{
+    match_params, need_geometry, progress_callable, run, to_py, view1, view2, Features, Mesh,
+};
 
 /// A dense map from mesh ``a`` to mesh ``b``, per vertex of ``a`` in its caller
 /// numbering: ``target`` (a vertex of ``b``, or ``LEFT_OUT`` = 2^32 - 1 for a vertex the
@@ -74,9 +79,12 @@ impl DenseMap {
 /// meshes by one model, of one kind; ``method``/``orient`` as in ``match``), refined by
 /// ZoomOut from ``k_start`` to ``k_end`` basis functions on ``samples`` vertices, then
 /// on every vertex. ``barycentric``: also each image as a point of a triangle.
+/// ``laplacian``: the operator whose bases the map is fitted in, ``"cotan"`` (the
+/// default) or ``"intrinsic_delaunay"`` (better on meshes full of slivers, e.g.
+/// marching-cubes output; docs/dense.md).
 /// Defaults: the library's (``DenseParams::default``, docs/dense.md).
 #[pyfunction]
-#[pyo3(signature = (mesh_a, features_a, mesh_b, features_b, *, method = "raw", orient = true, k_start = None, k_end = None, samples = None, barycentric = false, progress = None))]
+#[pyo3(signature = (mesh_a, features_a, mesh_b, features_b, *, method = "raw", orient = true, k_start = None, k_end = None, samples = None, barycentric = false, laplacian = "cotan", progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn match_dense(
     py: Python<'_>,
@@ -90,12 +98,26 @@ pub(crate) fn match_dense(
     k_end: Option<usize>,
     samples: Option<usize>,
     barycentric: bool,
+    laplacian: &str,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<DenseMap> {
     let cb = progress_callable(py, progress)?;
+    let laplacian = match laplacian {
+        "cotan" => Laplacian::Cotan,
+        "intrinsic_delaunay" => Laplacian::IntrinsicDelaunay,
+        _ => {
+            return Err(to_py(
+                py,
+                Error::InvalidArgument(format!(
+                    "laplacian {laplacian:?}: use \"cotan\" or \"intrinsic_delaunay\""
+                )),
+            ))
+        }
+    };
     let mut params = DenseParams {
         seeds: match_params(py, method, orient, false)?,
         barycentric,
+        laplacian,
         ..DenseParams::default()
     };
     if let Some(k) = k_start {

@@ -50,8 +50,16 @@ def test_dense_bad_input_and_cancel(meshes, features):
         ldf.match_dense(m0, features[1], m1, features[1])
     with pytest.raises(ldf.InvalidArgumentError, match="method"):
         ldf.match_dense(m0, features[0], m1, features[1], method="nearest")
+    with pytest.raises(ldf.InvalidArgumentError, match="laplacian"):
+        ldf.match_dense(m0, features[0], m1, features[1], laplacian="robust")
     with pytest.raises(ldf.CancelledError):
         ldf.match_dense(m0, features[0], m1, features[1], progress=lambda f: f < 0.3)
+
+
+def test_the_intrinsic_laplacian_maps_a_mesh_to_itself(meshes, features):
+    m, f = meshes[0], features[0]
+    d = ldf.match_dense(m, f, m, f, laplacian="intrinsic_delaunay", k_end=40)
+    np.testing.assert_array_equal(d.target, np.arange(m.input_vertex_count))
 
 
 def test_recognizer_train_classify_save_load(features, tmp_path):
