@@ -28,7 +28,15 @@
 //! `scripts/remesh-variants.sh`, scored on the pairs of the original set's draw),
 //! `--score-vertices N`, `--csv FILE` (per pair and method), `--table FILE` (the
 //! Markdown table, also printed), `--write-map DIR` (the first pair's dense map as a
-//! text file of target vertices and two coloured PLYs).
+//! text file of target vertices and two coloured PLYs), `--kind ldf|sihks|lgabof` (the
+//! features that seed the maps; default ldf).
+//!
+//! `--collection N`: instead of the draw, every ordered pair of the first `N` test
+//! shapes of the set's first class with that many (its test order), mapped as a
+//! collection by `ldf::matching::cycle::match_collection_dense` (default parameters, or
+//! the first `--variants` set): the methods are `direct` (each pair's own dense map) and
+//! `voted` (after the vote through the collection's cycles); the time is the whole
+//! collection's over its pairs.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -42,6 +50,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use common::dataset::{shuffle, Dataset};
 use ldf::extract::{ExtractParams, FeatureKind, Features};
+use ldf::matching::cycle::{match_collection_dense, CycleParams};
 use ldf::matching::dense::{dense_map, DenseParams};
 use ldf::model::Model;
 use ldf::progress::NoProgress;
@@ -171,7 +180,8 @@ fn main() {
 fn run() -> Result<(), String> {
     let usage = "usage: dense_eval DATASET_DIR --model FILE [--max-pairs N] [--variants a,b] \
                  [--threads N] [--external LABEL=DIR]... [--write-pairs FILE] [--pairs FILE] \
-                 [--score-vertices N] [--csv FILE] [--table FILE] [--write-map DIR]";
+                 [--score-vertices N] [--csv FILE] [--table FILE] [--write-map DIR] \
+                 [--kind ldf|sihks|lgabof] [--collection N]";
     let mut args = std::env::args().skip(1);
     let (mut dir, mut model_path, mut write_pairs, mut csv, mut table, mut write_map) =
         (None, None, None, None, None, None);
@@ -181,6 +191,8 @@ fn run() -> Result<(), String> {
     let mut threads = 0usize;
     let mut external: Vec<(String, PathBuf)> = Vec::new();
     let mut score_vertices = 0usize;
+    let mut kind = FeatureKind::Ldf;
+    let mut collection = 0usize;
     while let Some(a) = args.next() {
         let mut value = |name: &str| {
             args.next()
@@ -206,6 +218,15 @@ fn run() -> Result<(), String> {
             "--score-vertices" => {
                 score_vertices = value("--score-vertices")?.parse().map_err(|_| usage)?
             }
+            "--kind" => {
+                kind = match value("--kind")?.as_str() {
+                    "ldf" => FeatureKind::Ldf,
+                    "sihks" => FeatureKind::Sihks,
+                    "lgabof" => FeatureKind::LgaBof,
+                    k => return Err(format!("--kind {k}: ldf, sihks or lgabof")),
+                }
+            }
+            "--collection" => collection = value("--collection")?.parse().map_err(|_| usage)?,
             "--csv" => csv = Some(PathBuf::from(value("--csv")?)),
             "--table" => table = Some(PathBuf::from(value("--table")?)),
             "--write-map" => write_map = Some(PathBuf::from(value("--write-map")?)),
@@ -247,6 +268,11 @@ fn run() -> Result<(), String> {
                 ));
             }
             pairs.push((find(f[f.len() - 2])?, find(f[f.len() - 1])?));
+        }
+    } else if collection > 0 {
+        let members = collection_members(&ds, &test, collection)?;
+        for &x in &members {
+            pairs.extend(members.iter().filter(|&&y| y != x).map(|&y| (x, y)));
         }
     } else {
         for (_, mut p) in ds.pairs(&test) {
@@ -301,7 +327,7 @@ fn run() -> Result<(), String> {
                 &mesh,
                 None,
                 &ExtractParams {
-                    kind: FeatureKind::Ldf,
+                    kind,
                     geometry: true,
                     basis: false,
                 },
@@ -328,13 +354,53 @@ fn run() -> Result<(), String> {
         .iter()
         .map(|(_, d)| read_times(&d.join("times.csv")))
         .collect();
+    // The collection's maps, made at once: per pair, (direct, voted).
+    let mut collected: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+    let (mut collection_secs, mut collection_cpu) = (0.0, 0.0);
+    if collection > 0 {
+        let order: Vec<usize> = shapes.keys().copied().collect();
+        let slot = |i: usize| order.iter().position(|&j| j == i).unwrap();
+        let local: Vec<(usize, usize)> = pairs.iter().map(|&(a, b)| (slot(a), slot(b))).collect();
+        let meshes: Vec<&Mesh> = shapes.values().map(|s| &s.mesh).collect();
+        let features: Vec<&Features> = shapes.values().map(|s| &s.features).collect();
+        println!(
+            "mapping the collection: {} shapes, {} pairs",
+            meshes.len(),
+            local.len()
+        );
+        let (t, c0) = (Instant::now(), cpu_seconds());
+        let made = match_collection_dense(
+            &meshes,
+            &features,
+            &local,
+            &variant(&variants[0]),
+            &CycleParams::default(),
+            &NoProgress,
+        )
+        .map_err(|e| e.message().to_string())?;
+        collection_secs = t.elapsed().as_secs_f64() / pairs.len() as f64;
+        collection_cpu = (cpu_seconds() - c0) / pairs.len() as f64;
+        println!("points the vote moved, per pair: {:?}", made.voted);
+        collected = made
+            .direct
+            .into_iter()
+            .zip(made.maps)
+            .map(|(d, v)| (d.target, v.target))
+            .collect();
+    }
     let b = bar(pairs.len() as u64, "mapping + scoring");
     let mut results = Vec::new();
     for (p, &(ia, ib)) in pairs.iter().enumerate() {
         let (sa, sb) = (&shapes[&ia], &shapes[&ib]);
         let mut maps: Vec<(String, Vec<u32>, f64)> = Vec::new();
         let mut cpu: Vec<f64> = Vec::new();
-        for v in &variants {
+        if collection > 0 {
+            let (direct, voted) = std::mem::take(&mut collected[p]);
+            maps.push(("direct".into(), direct, collection_secs));
+            maps.push(("voted".into(), voted, collection_secs));
+            cpu.extend([collection_cpu, collection_cpu]);
+        }
+        for v in variants.iter().filter(|_| collection == 0) {
             let params = variant(v);
             let t = Instant::now();
             let c0 = cpu_seconds();
@@ -471,6 +537,33 @@ fn run() -> Result<(), String> {
         std::fs::write(&c, text).map_err(|e| format!("{}: {e}", c.display()))?;
     }
     Ok(())
+}
+
+/// The first `n` test shapes (in `test`'s order) of the first class that has that many.
+fn collection_members(ds: &Dataset, test: &[usize], n: usize) -> Result<Vec<usize>, String> {
+    let mut classes: Vec<&str> = Vec::new();
+    for &i in test {
+        let c = ds.shapes[i].class.as_str();
+        if !classes.contains(&c) {
+            classes.push(c);
+        }
+    }
+    classes
+        .iter()
+        .map(|c| {
+            test.iter()
+                .copied()
+                .filter(|&i| ds.shapes[i].class == *c)
+                .take(n)
+                .collect::<Vec<usize>>()
+        })
+        .find(|m| m.len() == n)
+        .ok_or_else(|| {
+            format!(
+                "--collection {n}: no class of {} has {n} test shapes",
+                ds.name
+            )
+        })
 }
 
 fn read_map(path: &Path, n: usize) -> Result<Vec<u32>, String> {
