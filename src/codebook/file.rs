@@ -111,10 +111,7 @@ impl Codebook {
             return Err(bad(format!("{k} words of dimension {dim}")));
         }
         if k > MAX_WORDS {
-            return Err(bad(format!(
-                "k = {k} words: at most {MAX_WORDS} (each LGA-BoF would hold {} values)",
-                crate::lgabof::bof_len(k)
-            )));
+            return Err(bad(format!("k = {k} words: at most {MAX_WORDS}")));
         }
         let words = try_copy(f.f64("words", &[k, dim])?)?;
         let weights = try_copy(f.f64("weights", &[k, dim])?)?;
