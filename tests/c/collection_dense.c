@@ -4,68 +4,11 @@
  * three poses give a map per pair in the caller's numbering; every documented error
  * path, and a cancelled call that writes nothing. Its own program (tests/c_smoke.rs
  * builds it). */
-#include "ldf.h"
+#include "dense_grid.h"
 
-#include <math.h>
-#include <stdint.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
-static int failures = 0, checks = 0;
-
-#define CHECK(cond)                                                                  \
-    do {                                                                             \
-        ++checks;                                                                    \
-        if (!(cond)) {                                                               \
-            ++failures;                                                              \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
-        }                                                                            \
-    } while (0)
-
-static void expect_err(LdfStatus got, LdfStatus want, const char *word, int line, const char *text) {
-    char msg[512];
-    size_t need = ldf_last_error(msg, sizeof msg);
-    ++checks;
-    if (got != want || need <= 1 || (word && !strstr(msg, word))) {
-        ++failures;
-        fprintf(stderr, "collection_dense.c:%d: %s\n  got %s (want %s), message \"%s\" (want \"%s\")\n",
-                line, text, ldf_status_name(got), ldf_status_name(want), msg, word ? word : "");
-    }
-}
-#define EXPECT_ERR(call, want, word) expect_err((call), (want), (word), __LINE__, #call)
-
-enum { NX = 14, PAD = 2, NV = PAD + NX * NX, SHAPES = 3, PAIRS = SHAPES * (SHAPES - 1) };
-
-static LdfMesh *bumpy_grid(double phase) {
-    static double xyz[3 * NV];
-    static uint32_t tri[6 * (NX - 1) * (NX - 1)];
-    LdfMesh *m = NULL;
-    int i, j, t = 0;
-    for (i = 0; i < 3 * PAD; ++i) xyz[i] = 5.0 + i; /* unreferenced */
-    for (j = 0; j < NX; ++j)
-        for (i = 0; i < NX; ++i) {
-            double x = (double)i / (NX - 1), y = (double)j / (NX - 1);
-            double *p = xyz + 3 * (PAD + j * NX + i);
-            p[0] = x;
-            p[1] = y;
-            p[2] = 0.15 * sin(3.0 * x + phase) * cos(2.0 * y + 0.5 * phase) + 0.05 * x * y;
-        }
-    for (j = 0; j + 1 < NX; ++j)
-        for (i = 0; i + 1 < NX; ++i) {
-            uint32_t a = (uint32_t)(PAD + j * NX + i), b = a + 1, c = a + NX, d = c + 1;
-            tri[t++] = a; tri[t++] = b; tri[t++] = d;
-            tri[t++] = a; tri[t++] = d; tri[t++] = c;
-        }
-    if (ldf_mesh_new(xyz, NV, tri, (size_t)t / 3, &m) != LDF_OK) m = NULL;
-    return m;
-}
-
-static int32_t cancel_now(double fraction, void *user_data) {
-    (void)fraction;
-    ++*(int *)user_data;
-    return 1;
-}
+enum { SHAPES = 3, PAIRS = SHAPES * (SHAPES - 1) };
 
 /* Every pair's map: PAD vertices left out, the others in range with a finite
  * confidence; returns how many vertices went to their own number. */
@@ -124,14 +67,7 @@ int main(void) {
     }
     for (i = 0; i < PAIRS; ++i) maps[i] = NULL, untouched[i] = SENTINEL;
     CHECK(ldf_model_params_default(&p) == LDF_OK);
-    p.codebook.n_words = 6;
-    p.codebook.sihks.spectrum.k = 30;
-    p.dbn.n_layers = 2;
-    p.dbn.layer_sizes[0] = 16;
-    p.dbn.layer_sizes[1] = 8;
-    p.dbn.epochs = 2;
-    p.dbn.batch_size = 10;
-    p.samples = 30;
+    small_model_params(&p);
     CHECK(ldf_model_train(mp, 2, &p, &model) == LDF_OK && model != NULL);
     for (i = 0; i < SHAPES; ++i) {
         CHECK(ldf_extract(model, copies[i], NULL, &fc[i]) == LDF_OK);
