@@ -26,42 +26,6 @@ use ldf::{Laplacian, Mesh};
 /// Eigenvalues written for the spectral comparison.
 const EIGENVALUES: usize = 20;
 
-fn sliver_sphere(rings: usize, around: usize) -> (Vec<f64>, Vec<u32>) {
-    use std::f64::consts::PI;
-    let mut p = vec![0.0, 0.0, 1.0];
-    for i in 1..rings {
-        let theta = PI * i as f64 / rings as f64;
-        for j in 0..around {
-            let phi = 2.0 * PI * (j as f64 + 0.5 * (i % 2) as f64) / around as f64;
-            p.extend([
-                theta.sin() * phi.cos(),
-                theta.sin() * phi.sin(),
-                theta.cos(),
-            ]);
-        }
-    }
-    p.extend([0.0, 0.0, -1.0]);
-    let ring = |i: usize, j: usize| (1 + (i - 1) * around + j % around) as u32;
-    let south = (1 + (rings - 1) * around) as u32;
-    let mut t = Vec::new();
-    for j in 0..around {
-        t.extend([0, ring(1, j), ring(1, j + 1)]);
-        t.extend([south, ring(rings - 1, j + 1), ring(rings - 1, j)]);
-    }
-    for i in 1..rings - 1 {
-        for j in 0..around {
-            if i % 2 == 1 {
-                t.extend([ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)]);
-                t.extend([ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)]);
-            } else {
-                t.extend([ring(i, j), ring(i + 1, j), ring(i, j + 1)]);
-                t.extend([ring(i, j + 1), ring(i + 1, j), ring(i + 1, j + 1)]);
-            }
-        }
-    }
-    (p, t)
-}
-
 /// A flat jittered `n x n` grid on `z = 0` with a jittered vertical sheet standing on
 /// its middle line `y = 0.5` (sharing that line's vertices): every edge of the line has
 /// three triangles, and the jitter leaves many pairs not Delaunay.
@@ -153,7 +117,7 @@ fn main() {
     std::fs::create_dir_all(out).unwrap();
     let load = || {
         if source == "sliver-sphere" {
-            let (p, t) = sliver_sphere(60, 10);
+            let (p, t) = ldf::shapes::sliver_sphere(60, 10);
             Mesh::new(&p, &t).unwrap()
         } else if source == "t-junction" {
             let (p, t) = t_junction(24);

@@ -95,46 +95,8 @@ fn a_delaunay_mesh_gives_the_cotan_operators() {
     }
 }
 
-/// A unit sphere of `rings + 1` latitude rings (poles included) of `around` vertices,
-/// each ring turned half a step from the last, triangulated ring to ring: with many
-/// rings and few vertices around, every triangle between two rings is a sliver with an
-/// obtuse angle of about 150 degrees.
 fn sliver_sphere(rings: usize, around: usize) -> Mesh {
-    use std::f64::consts::PI;
-    let mut p = vec![0.0, 0.0, 1.0];
-    for i in 1..rings {
-        let theta = PI * i as f64 / rings as f64;
-        for j in 0..around {
-            let phi = 2.0 * PI * (j as f64 + 0.5 * (i % 2) as f64) / around as f64;
-            p.extend([
-                theta.sin() * phi.cos(),
-                theta.sin() * phi.sin(),
-                theta.cos(),
-            ]);
-        }
-    }
-    p.extend([0.0, 0.0, -1.0]);
-    let ring = |i: usize, j: usize| (1 + (i - 1) * around + j % around) as u32;
-    let south = (1 + (rings - 1) * around) as u32;
-    let mut t = Vec::new();
-    for j in 0..around {
-        t.extend([0, ring(1, j), ring(1, j + 1)]);
-        t.extend([south, ring(rings - 1, j + 1), ring(rings - 1, j)]);
-    }
-    for i in 1..rings - 1 {
-        // Ring i + 1 is turned half a step forward (i odd) or back (i even) from i.
-        for j in 0..around {
-            if i % 2 == 1 {
-                // Ring i's j, j + 1 lie half a step after ring i + 1's j, j + 1.
-                t.extend([ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)]);
-                t.extend([ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)]);
-            } else {
-                t.extend([ring(i, j), ring(i + 1, j), ring(i, j + 1)]);
-                t.extend([ring(i, j + 1), ring(i + 1, j), ring(i + 1, j + 1)]);
-            }
-        }
-    }
-    mesh((p, t))
+    mesh(crate::shapes::sliver_sphere(rings, around))
 }
 
 #[test]
