@@ -380,7 +380,10 @@ fn run() -> Result<(), String> {
         .map_err(|e| e.message().to_string())?;
         collection_secs = t.elapsed().as_secs_f64() / pairs.len() as f64;
         collection_cpu = (cpu_seconds() - c0) / pairs.len() as f64;
-        println!("points the vote moved, per pair: {:?}", made.voted);
+        println!(
+            "{} rounds of vote and remake; feature points moved, per pair: {:?}",
+            made.rounds, made.voted
+        );
         collected = made
             .direct
             .into_iter()

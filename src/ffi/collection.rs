@@ -157,13 +157,15 @@ unsafe fn pair_list(pairs: *const usize, pair_count: usize) -> Result<Vec<(usize
 /// defaults); each map is then read on the source's feature points, those point maps
 /// are voted through the listed triangles `x -> c -> y` (`cycle.vote_rounds` rounds, as
 /// in `ldf_match_collection`), and each pair whose vote moved at least 15% of its
-/// feature points is mapped again from its voted points; the others keep their own map.
+/// feature points is mapped again from its voted points; the others keep their map. The
+/// vote and remake repeat on the maps made until a round changes none (at most 4
+/// rounds).
 /// List pairs that close triangles (every ordered pair of a few shapes, or each shape to
 /// and from a few hubs). On five posed tubes, 3 of 5 wrong maps of 20 were mended and
 /// none made worse (docs/dense.md, "A collection from dense maps"). `out` receives
 /// `pair_count` new dense maps (free each with `ldf_dense_map_free`) and `moved`, when
-/// not NULL, `pair_count` counts of the feature points the vote moved; both written only
-/// on success. `progress` (NULL: none) hears the share done and may cancel
+/// not NULL, `pair_count` counts of the feature points whose image the collection
+/// changed (0: the pair kept its own map); both written only on success. `progress` (NULL: none) hears the share done and may cancel
 /// (`LDF_ERR_CANCELLED`, nothing written); `params->progress` must be NULL (the
 /// collection reports through `progress`). Cost: one dense map per pair and one more per
 /// pair the vote changes, in parallel over pairs. Thread-safe; the same result whatever

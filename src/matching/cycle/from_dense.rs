@@ -24,6 +24,13 @@ use crate::Mesh;
 /// ones that are wrong.
 pub const REMAKE_SHARE: f64 = 0.15;
 
+/// At most this many rounds of vote and remake; the rounds stop early when one changes
+/// no map. A map remade from voted points makes new compositions, which a second vote
+/// can use: on 8 SCAPE shapes with unsupervised LDF seeds, one round took 83.5% of the
+/// vertices within 0.08 D to 88.4%, three to 90.7%, and rounds 4-6 changed nothing
+/// (docs/dense.md).
+pub const DENSE_VOTE_ROUNDS: usize = 4;
+
 /// What [`match_collection_dense`] gives.
 #[derive(Clone, Debug)]
 pub struct CollectionDenseMaps {
@@ -31,10 +38,13 @@ pub struct CollectionDenseMaps {
     pub maps: Vec<DenseMap>,
     /// Per pair, its own dense map, before the vote.
     pub direct: Vec<DenseMap>,
-    /// Per pair, how many feature points the vote moved (to an image more of the
-    /// collection agrees with). A pair with fewer than [`REMAKE_SHARE`] of its points
-    /// moved keeps its own map (`maps[i]` is then `direct[i]`).
+    /// Per pair, how many of its feature points have another image in its final map
+    /// than in its own (each read on the feature points as the vote reads them); 0 for a
+    /// pair that kept its own map.
     pub voted: Vec<usize>,
+    /// The rounds of vote and remake that ran (1 to [`DENSE_VOTE_ROUNDS`]; the last
+    /// changed no map unless all ran).
+    pub rounds: usize,
 }
 
 /// The dense map of every ordered pair of `pairs` (indices into `meshes`; `features[i]`
@@ -45,7 +55,8 @@ pub struct CollectionDenseMaps {
 /// images on the feature points); a point the vote leaves keeps its exact dense image,
 /// a point it moves takes the image the collection agrees on, and a pair with at least
 /// [`REMAKE_SHARE`] of its points moved is mapped again by [`dense_map_from_seeds`]
-/// from its voted points. `pairs`
+/// from its voted points. The vote and remake repeat on the maps made, up to
+/// [`DENSE_VOTE_ROUNDS`] rounds, until a round changes no map. `pairs`
 /// should close triangles (`x -> c`, `c -> y` beside `x -> y`), as for
 /// [`match_collection`]. Progress: the share of direct maps made, to 60%, then of the
 /// maps made again; a cancel returns `Error::Cancelled`.
@@ -152,8 +163,8 @@ fn check_inputs(
     Ok(())
 }
 
-/// The vote on the feature points and the pairs it changes mapped again; progress from
-/// `start` to 1.
+/// Rounds of [`vote_round`] from the pairs' own maps until one changes no map (at most
+/// [`DENSE_VOTE_ROUNDS`]); progress from `start` to 1.
 #[allow(clippy::too_many_arguments)]
 fn vote(
     meshes: &[&Mesh],
@@ -166,14 +177,67 @@ fn vote(
     start: f64,
 ) -> Result<CollectionDenseMaps> {
     let sets: Vec<PointSet> = features.iter().map(|f| f.point_set()).collect();
-    let on_points: Vec<Vec<Match>> = pairs
-        .par_iter()
-        .zip(&direct)
-        .map(|(&(x, y), map)| {
-            on_feature_points(map, meshes[x], features[x], meshes[y], features[y])
+    let read = |maps: &[DenseMap]| -> Vec<Vec<Match>> {
+        pairs
+            .par_iter()
+            .zip(maps)
+            .map(|(&(x, y), map)| {
+                on_feature_points(map, meshes[x], features[x], meshes[y], features[y])
+            })
+            .collect()
+    };
+    let own = read(&direct);
+    let span = (1.0 - start) / DENSE_VOTE_ROUNDS as f64;
+    let (mut maps, mut on_points, mut rounds) = (direct.clone(), own.clone(), 0);
+    while rounds < DENSE_VOTE_ROUNDS {
+        let at = start + span * rounds as f64;
+        let next = vote_round(
+            meshes, features, pairs, &sets, &maps, &on_points, dense, cycle, tracker, at, span,
+        )?;
+        rounds += 1;
+        if next == maps {
+            break;
+        }
+        maps = next;
+        on_points = read(&maps);
+    }
+    tracker.finish("the collection's dense maps")?;
+    let voted = own
+        .iter()
+        .zip(&on_points)
+        .zip(pairs)
+        .map(|((a, b), &(x, _))| {
+            let n = sets[x].len();
+            let (a, b) = (images(a, n), images(b, n));
+            a.iter().zip(&b).filter(|(a, b)| a != b).count()
         })
         .collect();
-    let voted_maps = vote_maps(&sets, pairs, &on_points, cycle)?;
+    Ok(CollectionDenseMaps {
+        maps,
+        direct,
+        voted,
+        rounds,
+    })
+}
+
+/// One vote on the feature points (`on_points[p]`: pair `p`'s map `maps[p]` read on
+/// them) and the pairs it moves at least [`REMAKE_SHARE`] of the points of mapped
+/// again; the others keep their map. Progress from `start` over `span`.
+#[allow(clippy::too_many_arguments)]
+fn vote_round(
+    meshes: &[&Mesh],
+    features: &[&Features],
+    pairs: &[(usize, usize)],
+    sets: &[PointSet],
+    maps: &[DenseMap],
+    on_points: &[Vec<Match>],
+    dense: &DenseParams,
+    cycle: &CycleParams,
+    tracker: &Tracker,
+    start: f64,
+    span: f64,
+) -> Result<Vec<DenseMap>> {
+    let voted_maps = vote_maps(sets, pairs, on_points, cycle)?;
     // Per pair, each point's image before and after the vote (u32::MAX: none).
     let before: Vec<Vec<u32>> = on_points
         .iter()
@@ -185,15 +249,17 @@ fn vote(
         .zip(pairs)
         .map(|(m, &(x, _))| images(m, sets[x].len()))
         .collect();
-    let voted: Vec<usize> = before
-        .iter()
-        .zip(&after)
-        .map(|(b, a)| b.iter().zip(a).filter(|(b, a)| b != a).count())
-        .collect();
     let again: Vec<usize> = (0..pairs.len())
-        .filter(|&p| voted[p] as f64 >= REMAKE_SHARE * features[pairs[p].0].len() as f64)
+        .filter(|&p| {
+            let moved = before[p]
+                .iter()
+                .zip(&after[p])
+                .filter(|(b, a)| b != a)
+                .count();
+            moved as f64 >= REMAKE_SHARE * features[pairs[p].0].len() as f64
+        })
         .collect();
-    let redone = maps_of(&again, tracker, start, 1.0 - start, |p, go_on| {
+    let redone = maps_of(&again, tracker, start, span, |p, go_on| {
         let (x, y) = pairs[p];
         let (ma, mb, fa, fb) = (meshes[x], meshes[y], features[x], features[y]);
         let seeds: Vec<(u32, u32)> = (0..fa.len())
@@ -201,7 +267,7 @@ fn vote(
             .map(|i| {
                 let source = ma.to_input()[fa.vertices[i] as usize];
                 let target = if after[p][i] == before[p][i] {
-                    direct[p].target[source as usize] // kept: its exact dense image
+                    maps[p].target[source as usize] // kept: its exact dense image
                 } else {
                     mb.to_input()[fb.vertices[after[p][i] as usize] as usize]
                 };
@@ -210,16 +276,11 @@ fn vote(
             .collect();
         dense_map_from_seeds(ma, mb, &seeds, dense, go_on)
     })?;
-    let mut maps = direct.clone();
+    let mut next = maps.to_vec();
     for (p, map) in again.into_iter().zip(redone) {
-        maps[p] = map;
+        next[p] = map;
     }
-    tracker.finish("the collection's dense maps")?;
-    Ok(CollectionDenseMaps {
-        maps,
-        direct,
-        voted,
-    })
+    Ok(next)
 }
 
 /// `make(p, progress)` for every pair index of `items`, in parallel; `tracker` hears

@@ -77,7 +77,9 @@ mod picks;
 mod testing;
 mod vote;
 
-pub use from_dense::{match_collection_dense, vote_dense_maps, CollectionDenseMaps, REMAKE_SHARE};
+pub use from_dense::{
+    match_collection_dense, vote_dense_maps, CollectionDenseMaps, DENSE_VOTE_ROUNDS, REMAKE_SHARE,
+};
 pub use picks::consistent_picks;
 pub use vote::vote_maps;
 
