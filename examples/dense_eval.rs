@@ -19,7 +19,8 @@
 //!
 //! Options: `--model FILE` (required), `--max-pairs N` (per class, the evaluate
 //! harness's seeded draw; default 20), `--variants a,b` (parameter sets, see
-//! `variant`; default `default`), `--threads N` (rayon threads; default all),
+//! `variant`, e.g. `oriented` or `oriented:S/D/L/C/O` for the energy-based start map;
+//! default `default`), `--threads N` (rayon threads; default all),
 //! `--external LABEL=DIR` (maps `DIR/<a>__<b>.txt`, one target vertex per source
 //! vertex in input numbering, and `DIR/times.csv` `a,b,seconds`; repeatable),
 //! `--write-pairs FILE` (write the pairs `a_path b_path a_name b_name` and stop),
@@ -51,7 +52,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use common::dataset::{shuffle, Dataset};
 use ldf::extract::{ExtractParams, FeatureKind, Features};
 use ldf::matching::cycle::{match_collection_dense, CycleParams};
-use ldf::matching::dense::{dense_map, DenseParams};
+use ldf::matching::dense::{dense_map, DenseParams, StartFit};
+use ldf::matching::fmap_energy::EnergyWeights;
 use ldf::model::Model;
 use ldf::progress::NoProgress;
 use ldf::{Laplacian, Mesh};
@@ -114,6 +116,41 @@ fn variant(name: &str) -> DenseParams {
             laplacian: Laplacian::IntrinsicDelaunay,
             ..d
         },
+        // The orientation-preserving energy as the start map (docs/dense.md, "The
+        // orientation-preserving start map"): its default weights, or
+        // `oriented:S/D/L/C/O` (seeds, descriptors, Laplacian, commutativity,
+        // orientation), optionally `/P` descriptors.
+        "oriented" => DenseParams {
+            start: StartFit::Oriented(EnergyWeights::default()),
+            ..d
+        },
+        "fit-oriented" => DenseParams {
+            k_end: d.k_start,
+            vertex_rounds: 0,
+            start: StartFit::Oriented(EnergyWeights::default()),
+            ..d
+        },
+        other if other.starts_with("oriented:") => {
+            let w: Vec<f64> = other["oriented:".len()..]
+                .split('/')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            assert!(
+                w.len() == 5 || w.len() == 6,
+                "variant {other}: oriented:S/D/L/C/O[/P]"
+            );
+            DenseParams {
+                start: StartFit::Oriented(EnergyWeights {
+                    seeds: w[0],
+                    descriptors: w[1],
+                    laplacian: w[2],
+                    commutativity: w[3],
+                    orientation: w[4],
+                    descriptor_count: w.get(5).map_or(16, |&p| p as usize),
+                }),
+                ..d
+            }
+        }
         other => panic!("unknown variant {other}"),
     }
 }

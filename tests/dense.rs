@@ -4,12 +4,17 @@
 //! posed tubes map within 0.05 D on at least 95% of the vertices (also in the bases of
 //! the intrinsic Delaunay Laplacian, which maps a mesh to itself too); the map is in the
 //! caller's numbering with NaN-free confidences and left-out vertices marked; bad input
-//! and cancelled runs give errors; the result is the same on 1 and 3 threads.
+//! and cancelled runs give errors; the result is the same on 1 and 3 threads; with the
+//! orientation-preserving start map, a symmetric tube seeded 50-80% mirrored maps right
+//! side right where the seed fit alone maps it mirrored.
 
 use std::sync::OnceLock;
 
 use ldf::extract::{ExtractParams, FeatureKind, Features};
-use ldf::matching::dense::{dense_map, dense_map_from_seeds, DenseMap, DenseParams, LEFT_OUT};
+use ldf::matching::dense::{
+    dense_map, dense_map_from_seeds, DenseMap, DenseParams, StartFit, LEFT_OUT,
+};
+use ldf::matching::fmap_energy::EnergyWeights;
 use ldf::model::{Model, ModelParams};
 use ldf::progress::NoProgress;
 use ldf::shapes::{
@@ -563,5 +568,73 @@ fn the_collection_of_dense_maps_is_checked_deterministic_and_cancellable() {
             Err(Error::Cancelled(_)) => {}
             other => panic!("cancel at {stop}: {:?}", other.map(|c| c.voted)),
         }
+    }
+}
+
+// ---- the orientation-preserving start map -------------------------------------------
+
+/// The share of `m`'s vertices right within 0.05 D and the share right only as the
+/// mirror image (the symmetric tube's twin), against the identity numbering.
+fn right_and_mirrored(m: &DenseMap, b: &Mesh, mirror: &[u32]) -> (f64, f64) {
+    let strict = errors(m, b, |v| v);
+    let mirrored = errors(m, b, |v| mirror[v as usize]);
+    let mirror_only = strict
+        .iter()
+        .zip(&mirrored)
+        .filter(|&(&s, &r)| r <= 0.05 && s > 0.05)
+        .count() as f64
+        / strict.len() as f64;
+    (share(&strict, 0.05), mirror_only)
+}
+
+/// Seeds on every 7th vertex of a left-right symmetric tube, `mirrored_share` of them
+/// (the first of each run of ten) sent to the mirror twin of their true image, the
+/// rest right; the map from them with the plain seed fit and with the
+/// orientation-preserving start map: (right, mirrored) shares of each.
+fn mixed_seed_maps(mirrored_share: f64) -> ((f64, f64), (f64, f64)) {
+    let a = tube([0.0; 3], &SYMMETRIC_BUMPS);
+    let b = tube([30.0, -30.0, 25.0], &SYMMETRIC_BUMPS);
+    let mirror = articulated_tube_mirror(RINGS, AROUND);
+    let oriented = DenseParams {
+        start: StartFit::Oriented(EnergyWeights::default()),
+        ..DenseParams::default()
+    };
+    let seeds: Vec<(u32, u32)> = (0..a.vertex_count() as u32)
+        .step_by(7)
+        .enumerate()
+        .map(|(i, v)| {
+            if ((i % 10) as f64) < 10.0 * mirrored_share {
+                (v, mirror[v as usize])
+            } else {
+                (v, v)
+            }
+        })
+        .collect();
+    let plain = dense_map_from_seeds(&a, &b, &seeds, &DenseParams::default(), &NoProgress).unwrap();
+    let energy = dense_map_from_seeds(&a, &b, &seeds, &oriented, &NoProgress).unwrap();
+    (
+        right_and_mirrored(&plain, &b, &mirror),
+        right_and_mirrored(&energy, &b, &mirror),
+    )
+}
+
+#[test]
+fn the_orientation_term_maps_a_symmetric_tube_right_side_right_from_mixed_seeds() {
+    // Measured (right / mirrored within 0.05 D), default weights: seeds only 0.34 /
+    // 0.66 at half the seeds mirrored and 0.33 / 0.67 from 70% on; oriented 1.00 / 0.00
+    // up to 80% mirrored, 0.60 / 0.40 at 90% and 0.53 / 0.47 with every seed mirrored
+    // (the seeds then outweigh the orientation term): asserted up to 80%.
+    for mirrored_share in [0.5, 0.7, 0.8, 0.9, 1.0] {
+        let ((p_right, p_mirror), (e_right, e_mirror)) = mixed_seed_maps(mirrored_share);
+        println!(
+            "{mirrored_share} mirrored: seeds only {p_right:.3} right, {p_mirror:.3} mirrored; \
+             oriented {e_right:.3} right, {e_mirror:.3} mirrored"
+        );
+        if mirrored_share > 0.8 {
+            continue;
+        }
+        assert!(p_right < 0.5 && p_mirror > 0.5, "the plain fit went right");
+        assert!(e_right >= 0.9, "oriented: {e_right} right");
+        assert!(e_mirror < 0.1, "oriented: {e_mirror} mirrored");
     }
 }

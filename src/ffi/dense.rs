@@ -11,7 +11,7 @@ use super::mesh::mesh_ref;
 use super::progress::{LdfProgressFn, Watched};
 use super::status::{guard, guard_here, guard_or_here, LdfStatus};
 use crate::error::{Error, Result};
-use crate::matching::dense::{dense_map, DenseMap, DenseParams};
+use crate::matching::dense::{dense_map, DenseMap, DenseParams, StartFit};
 use crate::operators::Laplacian;
 
 /// The target of a source vertex the library left out of its working mesh
@@ -118,6 +118,7 @@ pub(super) fn dense_params(p: &LdfDenseParams) -> Result<DenseParams> {
         barycentric: flag(p.barycentric, "barycentric")?,
         exact_search: flag(p.exact_search, "exact_search")?,
         laplacian: laplacian_of(p.laplacian)?,
+        start: StartFit::Seeds,
     };
     d.validate()?;
     Ok(d)

@@ -22,13 +22,18 @@
 //!    [`DenseParams::barycentric`], to the nearest point of the triangles around that
 //!    vertex (the embedding interpolated linearly over a triangle).
 //!
-//! What it cannot do: choose the orientation. The seeds decide left from right (the
-//! orientation refinement of [`super::orient`] is on by default); a map seeded mostly
-//! mirrored stays mirrored.
+//! What it cannot do by default: choose the orientation. The seeds decide left from
+//! right (the orientation refinement of [`super::orient`] is on by default); a map
+//! seeded mostly mirrored stays mirrored. [`StartFit::Oriented`] makes the start map
+//! by the orientation-preserving functional-map energy instead
+//! ([`super::fmap_energy`]), which maps a symmetric tube right side right from seeds up
+//! to 80% mirrored (tests/dense.rs); it is an option, not the default (docs/dense.md,
+//! "The orientation-preserving start map").
 
 use faer::{Accum, Mat, MatRef};
 use rayon::prelude::*;
 
+use super::fmap_energy::{oriented_start, EnergyWeights, Shape};
 use super::zoomout::{fit, nearest_rows, stride_points, Basis, FunctionalMap};
 use super::{check_same_source, match_points, MatchParams};
 use crate::error::{Error, Result};
@@ -43,6 +48,20 @@ pub const LEFT_OUT: u32 = u32::MAX;
 
 /// The most basis functions [`DenseParams::k_end`] may ask for.
 pub const MAX_K: usize = 300;
+
+/// How the start map of size [`DenseParams::k_start`] is made from the seeds.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum StartFit {
+    /// The least-squares fit to the seeds alone (with [`DenseParams::trim`]). The
+    /// default.
+    #[default]
+    Seeds,
+    /// The orientation-preserving functional-map energy (Ren et al. 2018: the seeds,
+    /// descriptor preservation, Laplacian and descriptor-operator commutativity and the
+    /// orientation term), solved exactly as one linear least-squares problem
+    /// ([`super::fmap_energy`]; docs/dense.md, "The orientation-preserving start map").
+    Oriented(EnergyWeights),
+}
 
 /// What [`dense_map`] does. The defaults were chosen on SCAPE and FAUST_r test pairs
 /// with `examples/dense_eval.rs` (docs/dense.md, "Parameters").
@@ -77,6 +96,9 @@ pub struct DenseParams {
     /// lumped mass weighs the fits ([`Mesh::operators_of`], [`Mesh::spectrum_of`]).
     /// Default [`Laplacian::Cotan`] (docs/dense.md, "The operator").
     pub laplacian: Laplacian,
+    /// How the start map is made. Default [`StartFit::Seeds`] (docs/dense.md, "The
+    /// orientation-preserving start map", for why).
+    pub start: StartFit,
 }
 
 impl Default for DenseParams {
@@ -92,6 +114,7 @@ impl Default for DenseParams {
             barycentric: false,
             exact_search: false,
             laplacian: Laplacian::Cotan,
+            start: StartFit::Seeds,
         }
     }
 }
@@ -122,6 +145,9 @@ impl DenseParams {
                 "dense map vertex_rounds {} must be at most 10",
                 self.vertex_rounds
             )));
+        }
+        if let StartFit::Oriented(w) = &self.start {
+            w.validate()?;
         }
         Ok(())
     }
@@ -301,9 +327,22 @@ fn dense_from_working_seeds(
             &stride_points(mesh_a.vertex_count(), p.samples),
         )
     });
+    let shapes = (
+        Shape {
+            mesh: mesh_a,
+            basis: &ba,
+            eigenvalues: &sa.eigenvalues,
+        },
+        Shape {
+            mesh: mesh_b,
+            basis: &bb,
+            eigenvalues: &sb.eigenvalues,
+        },
+    );
     let working = refine(
         &ba,
         &bb,
+        Some(shapes),
         seeds,
         &p,
         graphs.as_ref(),
@@ -331,11 +370,13 @@ pub(crate) struct WorkingMap {
 }
 
 /// Steps 2-4 on the bases (valid to `params.k_end`), progress on `tracker` from
-/// `from` over `span`.
+/// `from` over `span`. `shapes` (the meshes and eigenvalues of `a` and `b`) are what
+/// [`StartFit::Oriented`] needs beyond the bases.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn refine(
     a: &Basis,
     b: &Basis,
+    shapes: Option<(Shape, Shape)>,
     seeds: &[(u32, u32)],
     params: &DenseParams,
     graphs: Option<&super::dense_search::Graphs>,
@@ -355,7 +396,17 @@ pub(crate) fn refine(
             b.n()
         )));
     }
-    let mut c = start_map(a, b, seeds, params.k_start, params.trim)?;
+    let mut c = match (&params.start, shapes) {
+        (StartFit::Seeds, _) => start_map(a, b, seeds, params.k_start, params.trim)?,
+        (StartFit::Oriented(w), Some((sa, sb))) => {
+            oriented_start(sa, sb, seeds, params.k_start, params.trim, w)?
+        }
+        (StartFit::Oriented(_), None) => {
+            return Err(Error::InvalidArgument(
+                "the oriented start map needs the meshes and their eigenvalues".into(),
+            ))
+        }
+    };
     let points = stride_points(a.n(), params.samples);
     let weights: Vec<f64> = points.iter().map(|&p| a.mass[p as usize]).collect();
     let candidates = stride_points(b.n(), params.samples);
@@ -698,6 +749,13 @@ mod tests {
             },
             DenseParams {
                 vertex_rounds: 11,
+                ..ok.clone()
+            },
+            DenseParams {
+                start: StartFit::Oriented(EnergyWeights {
+                    orientation: f64::INFINITY,
+                    ..EnergyWeights::default()
+                }),
                 ..ok.clone()
             },
         ] {

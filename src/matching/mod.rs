@@ -16,6 +16,7 @@
 pub mod cycle;
 pub mod dense;
 mod dense_search;
+pub mod fmap_energy;
 pub mod orient;
 pub mod raw;
 pub mod spectral;
