@@ -4,9 +4,9 @@
 //! posed tubes map within 0.05 D on at least 95% of the vertices (also in the bases of
 //! the intrinsic Delaunay Laplacian, which maps a mesh to itself too); the map is in the
 //! caller's numbering with NaN-free confidences and left-out vertices marked; bad input
-//! and cancelled runs give errors; the result is the same on 1 and 3 threads; with the
-//! orientation-preserving start map, a symmetric tube seeded 50-80% mirrored maps right
-//! side right where the seed fit alone maps it mirrored.
+//! and cancelled runs give errors; the result is the same on 1 and 3 threads (also with
+//! the orientation-preserving start map); with that start map, a symmetric tube seeded
+//! 50-80% mirrored maps right side right where the seed fit alone maps it mirrored.
 
 use std::sync::OnceLock;
 
@@ -374,6 +374,27 @@ fn the_map_is_the_same_on_one_and_three_threads() {
     };
     let (one, three) = (run(1), run(3));
     assert!(one == three, "the maps differ between 1 and 3 threads");
+    // The oriented start map too (its two shapes' operators are built in parallel).
+    let seeds: Vec<(u32, u32)> = (0..a.vertex_count() as u32)
+        .step_by(7)
+        .map(|v| (v, v))
+        .collect();
+    let oriented = DenseParams {
+        start: StartFit::Oriented(EnergyWeights::default()),
+        ..DenseParams::default()
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| dense_map_from_seeds(&a, &b, &seeds, &oriented, &NoProgress).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    assert!(
+        one == three,
+        "the oriented maps differ between 1 and 3 threads"
+    );
 }
 
 #[test]
