@@ -204,6 +204,16 @@ def match_dense(
     progress: _Progress = None,
 ) -> DenseMap: ...
 
+def match_collection_dense(
+    meshes: Sequence[Mesh],
+    features: Sequence[Features],
+    pairs: Optional[Sequence[Tuple[int, int]]] = None,
+    *,
+    tolerance: float = 0.08,
+    vote_rounds: int = 1,
+    progress: _Progress = None,
+) -> Tuple[list[DenseMap], list[int]]: ...
+
 class Recognizer:
     """Shape classes from local features: a bag of feature words and a classifier."""
 

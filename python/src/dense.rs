@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 use ldf::matching::dense::{dense_map, DenseMap as RsDenseMap, DenseParams, LEFT_OUT};
 
+use ldf::matching::cycle::{match_collection_dense as rs_collection_dense, CycleParams};
 use ldf::operators::Laplacian;
 use ldf::Error;
 
@@ -149,4 +150,54 @@ pub(crate) fn match_dense(
         dense_map(ma, fa, mb, fb, &params, p)
     })?;
     Ok(DenseMap { map })
+}
+
+/// Every listed ordered pair's dense map, voted through the collection's cycles (as
+/// ``ldf_match_collection_dense``): ``features[i]`` extracted from ``meshes[i]`` with
+/// geometry, all by one model and of one kind; ``pairs`` indices into them (default:
+/// every ordered pair). Each pair's own dense map (the defaults) is read on its feature
+/// points, the point maps are voted through the triangles ``x -> c -> y`` among the
+/// pairs (``tolerance``: agreement within this fraction of the target's diameter;
+/// ``vote_rounds`` of the vote per round), and a pair whose vote moved 15% of its
+/// points is mapped again, in rounds until none changes. Returns ``(maps, moved)``: a
+/// ``DenseMap`` per pair, and per pair how many of its feature points the collection
+/// gave another image (0: the pair kept its own map).
+#[pyfunction]
+#[pyo3(signature = (meshes, features, pairs = None, *, tolerance = 0.08, vote_rounds = 1, progress = None))]
+pub(crate) fn match_collection_dense(
+    py: Python<'_>,
+    meshes: Vec<Py<Mesh>>,
+    features: Vec<Py<Features>>,
+    pairs: Option<Vec<(usize, usize)>>,
+    tolerance: f64,
+    vote_rounds: usize,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<(Vec<DenseMap>, Vec<usize>)> {
+    let cb = progress_callable(py, progress)?;
+    let ms: Vec<&ldf::Mesh> = meshes.iter().map(|m| &m.get().mesh).collect();
+    let fs: Vec<&ldf::extract::Features> = features.iter().map(|f| &f.get().features).collect();
+    for (i, f) in fs.iter().enumerate() {
+        need_geometry(
+            py,
+            f,
+            &format!("features[{i}]"),
+            "the collection's dense maps",
+        )?;
+    }
+    let n = fs.len();
+    let pairs = pairs.unwrap_or_else(|| {
+        (0..n)
+            .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
+            .collect()
+    });
+    let cycle = CycleParams {
+        tolerance,
+        vote_rounds,
+        ..CycleParams::default()
+    };
+    let made = run(py, cb.as_ref(), move |p| {
+        rs_collection_dense(&ms, &fs, &pairs, &DenseParams::default(), &cycle, p)
+    })?;
+    let maps = made.maps.into_iter().map(|map| DenseMap { map }).collect();
+    Ok((maps, made.voted))
 }

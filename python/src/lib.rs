@@ -1257,6 +1257,7 @@ fn _ldf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dense::DenseMap>()?;
     m.add_class::<recognition::Recognizer>()?;
     m.add_function(wrap_pyfunction!(dense::match_dense, m)?)?;
+    m.add_function(wrap_pyfunction!(dense::match_collection_dense, m)?)?;
     m.add("LEFT_OUT", ldf::matching::dense::LEFT_OUT)?;
     m.add_function(wrap_pyfunction!(match_, m)?)?;
     m.add_function(wrap_pyfunction!(symmetry, m)?)?;

@@ -62,6 +62,24 @@ def test_the_intrinsic_laplacian_maps_a_mesh_to_itself(meshes, features):
     np.testing.assert_array_equal(d.target, np.arange(m.input_vertex_count))
 
 
+def test_a_collection_of_copies_maps_exactly_and_bad_input_is_refused(meshes, features):
+    m, f = meshes[0], features[0]
+    maps, moved = ldf.match_collection_dense([m, m, m], [f, f, f])
+    assert len(maps) == 6 and moved == [0] * 6
+    for d in maps:
+        np.testing.assert_array_equal(d.target, np.arange(m.input_vertex_count))
+    maps, moved = ldf.match_collection_dense(meshes[:3], features[:3], [(0, 1), (1, 2), (0, 2)])
+    assert len(maps) == 3 and len(moved) == 3
+    assert all(np.all(d.target < meshes[1].input_vertex_count) for d in maps)
+    with pytest.raises(ldf.InvalidArgumentError, match="itself"):
+        ldf.match_collection_dense(meshes[:2], features[:2], [(1, 1)])
+    with pytest.raises(ldf.InvalidArgumentError):
+        # Features of another mesh than the one given.
+        ldf.match_collection_dense(meshes[:2], [features[1], features[0]])
+    with pytest.raises(ldf.CancelledError):
+        ldf.match_collection_dense(meshes[:3], features[:3], progress=lambda x: x < 0.2)
+
+
 def test_recognizer_train_classify_save_load(features, tmp_path):
     classes = ["first", "second"]
     labels = [0, 0, 1, 1]
