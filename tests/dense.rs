@@ -505,6 +505,24 @@ fn the_vote_mends_one_wrong_map_among_right_ones() {
         &NoProgress,
     )
     .unwrap();
+    // The rounds stop when one changes no map: voting the settled maps again changes none.
+    assert!(
+        voted.rounds < ldf::matching::cycle::DENSE_VOTE_ROUNDS,
+        "{} rounds",
+        voted.rounds
+    );
+    let again = vote_dense_maps(
+        &m,
+        &f,
+        &pairs,
+        &voted.maps,
+        &dp,
+        &CycleParams::default(),
+        &NoProgress,
+    )
+    .unwrap();
+    assert!(again.maps == voted.maps, "the settled maps moved again");
+    assert_eq!(again.voted, vec![0; pairs.len()]);
     let after = shares_right(&voted.maps, &meshes, &pairs);
     println!(
         "corrupted pair {:.3} -> {:.3}; moved {:?}",

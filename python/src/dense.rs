@@ -11,7 +11,8 @@ use ldf::operators::Laplacian;
 use ldf::Error;
 
 use crate::{
-    match_params, need_geometry, progress_callable, run, to_py, view1, view2, Features, Mesh,
+    every_ordered_pair, match_params, need_geometry, progress_callable, run, to_py, view1, view2,
+    Features, Mesh,
 };
 
 /// A dense map from mesh ``a`` to mesh ``b``, per vertex of ``a`` in its caller
@@ -184,12 +185,7 @@ pub(crate) fn match_collection_dense(
             "the collection's dense maps",
         )?;
     }
-    let n = fs.len();
-    let pairs = pairs.unwrap_or_else(|| {
-        (0..n)
-            .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
-            .collect()
-    });
+    let pairs = pairs.unwrap_or_else(|| every_ordered_pair(fs.len()));
     let cycle = CycleParams {
         tolerance,
         vote_rounds,

@@ -1215,12 +1215,7 @@ fn match_collection<'py>(
             "cycle-consistent matching",
         )?;
     }
-    let n = shapes.len();
-    let pairs = pairs.unwrap_or_else(|| {
-        (0..n)
-            .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
-            .collect()
-    });
+    let pairs = pairs.unwrap_or_else(|| every_ordered_pair(shapes.len()));
     let cycle = CycleParams {
         tolerance,
         rounds,
@@ -1240,6 +1235,13 @@ fn match_collection<'py>(
         ))?;
     }
     Ok(out)
+}
+
+/// Every ordered pair `(x, y)`, `x != y`, of `n` shapes: the collection calls' default.
+pub(crate) fn every_ordered_pair(n: usize) -> Vec<(usize, usize)> {
+    (0..n)
+        .flat_map(|x| (0..n).filter(move |&y| y != x).map(move |y| (x, y)))
+        .collect()
 }
 
 /// The library version, ``major * 10000 + minor * 100 + patch``.

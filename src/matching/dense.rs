@@ -464,20 +464,23 @@ pub(crate) fn refine(
     })
 }
 
-/// The start map of size `k` fitted to `seeds`, weighted by the seeds' vertex areas on
-/// `A`; with `trim > 0`, fitted again without that fraction of the seeds it explains
-/// worst.
-fn start_map(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize, trim: f64) -> Result<Mat<f64>> {
-    let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
-    let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
-    let c = fit(a, b, &sa, &sb, &weights, k)?;
-    let drop = (trim * seeds.len() as f64).floor() as usize;
-    if drop == 0 || seeds.len() - drop < k {
-        return Ok(c);
+/// The seeds a start map `c` explains best: all but the `trim` share of rows of `pa`
+/// (the seeds' source basis rows, `n x k`) whose image `pa c` lies farthest from their
+/// target rows `pb`, in seed order (ties by index); `None` when trimming drops nothing
+/// or would leave fewer seeds than `k` (the fit is kept as it is). Shared by the seed fit
+/// and the energy fit ([`super::fmap_energy`]).
+pub(super) fn best_explained(
+    pa: &Mat<f64>,
+    pb: &Mat<f64>,
+    c: &Mat<f64>,
+    trim: f64,
+) -> Option<Vec<usize>> {
+    let (n, k) = (pa.nrows(), pa.ncols());
+    let drop = (trim * n as f64).floor() as usize;
+    if drop == 0 || n - drop < k {
+        return None;
     }
-    let pa = a.rows(&sa, k);
-    let pb = b.rows(&sb, k);
-    let mut fitted = Mat::<f64>::zeros(sa.len(), k);
+    let mut fitted = Mat::<f64>::zeros(n, k);
     crate::linalg::gemm(
         fitted.as_mut(),
         Accum::Replace,
@@ -485,15 +488,28 @@ fn start_map(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize, trim: f64) ->
         c.as_ref(),
         1.0,
     );
-    let mut residual: Vec<(f64, usize)> = (0..sa.len())
+    let mut residual: Vec<(f64, usize)> = (0..n)
         .map(|i| {
             let r: f64 = (0..k).map(|j| (fitted[(i, j)] - pb[(i, j)]).powi(2)).sum();
             (r, i)
         })
         .collect();
     residual.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    let mut keep: Vec<usize> = residual[..seeds.len() - drop].iter().map(|r| r.1).collect();
+    let mut keep: Vec<usize> = residual[..n - drop].iter().map(|r| r.1).collect();
     keep.sort_unstable();
+    Some(keep)
+}
+
+/// The start map of size `k` fitted to `seeds`, weighted by the seeds' vertex areas on
+/// `A`; with `trim > 0`, fitted again without that fraction of the seeds it explains
+/// worst.
+fn start_map(a: &Basis, b: &Basis, seeds: &[(u32, u32)], k: usize, trim: f64) -> Result<Mat<f64>> {
+    let (sa, sb): (Vec<u32>, Vec<u32>) = seeds.iter().copied().unzip();
+    let weights: Vec<f64> = sa.iter().map(|&x| a.mass[x as usize]).collect();
+    let c = fit(a, b, &sa, &sb, &weights, k)?;
+    let Some(keep) = best_explained(&a.rows(&sa, k), &b.rows(&sb, k), &c, trim) else {
+        return Ok(c);
+    };
     let (ka, kb): (Vec<u32>, Vec<u32>) = keep.iter().map(|&i| (sa[i], sb[i])).unzip();
     let kw: Vec<f64> = keep.iter().map(|&i| weights[i]).collect();
     fit(a, b, &ka, &kb, &kw, k)

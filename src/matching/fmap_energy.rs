@@ -166,28 +166,10 @@ pub(crate) fn oriented_start(
         total.solve(k)
     };
     let c = solve_with(&all)?;
-    let drop = (trim * seeds.len() as f64).floor() as usize;
-    if drop == 0 || seeds.len() - drop < k {
-        return Ok(c);
+    match super::dense::best_explained(&pa, &pb, &c, trim) {
+        Some(keep) => solve_with(&keep),
+        None => Ok(c),
     }
-    let mut fitted = Mat::<f64>::zeros(seeds.len(), k);
-    crate::linalg::gemm(
-        fitted.as_mut(),
-        Accum::Replace,
-        pa.as_ref(),
-        c.as_ref(),
-        1.0,
-    );
-    let mut residual: Vec<(f64, usize)> = (0..seeds.len())
-        .map(|i| {
-            let r: f64 = (0..k).map(|j| (fitted[(i, j)] - pb[(i, j)]).powi(2)).sum();
-            (r, i)
-        })
-        .collect();
-    residual.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    let mut keep: Vec<usize> = residual[..seeds.len() - drop].iter().map(|r| r.1).collect();
-    keep.sort_unstable();
-    solve_with(&keep)
 }
 
 /// One term's normal equations in the entries of `C` (entry `C[a][b]` at `a * k + b`):
