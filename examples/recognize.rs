@@ -328,12 +328,11 @@ fn confusion_png(
     root.present().map_err(|e| err(&e))
 }
 
+/// One labelled, coloured precision-recall curve.
+type Series = (String, RGBColor, Vec<(f64, f64)>);
+
 /// Precision-recall curves as a PNG.
-fn pr_png(
-    path: &Path,
-    title: &str,
-    series: &[(String, RGBColor, Vec<(f64, f64)>)],
-) -> Result<(), String> {
+fn pr_png(path: &Path, title: &str, series: &[Series]) -> Result<(), String> {
     let labelled = font();
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let root = BitMapBackend::new(path, (800, 600)).into_drawing_area();
@@ -737,7 +736,7 @@ fn main() {
         RGBColor(30, 90, 200),
         RGBColor(30, 150, 60),
     ];
-    let series: Vec<(String, RGBColor, Vec<(f64, f64)>)> = runs
+    let series: Vec<Series> = runs
         .iter()
         .filter(|r| r.classifier == ClassifierKind::NearestClass)
         .enumerate()

@@ -218,12 +218,11 @@ fn posed_tubes_map_within_five_hundredths_of_the_diameter() {
         let b = tube(degrees, &ASYMMETRIC_BUMPS);
         // SI-HKS seeds: the tiny test model's network matches only 1 in 120 feature
         // points within 0.05 D on these poses (its LDF seeds are noise), SI-HKS 97.
-        for kind in [FeatureKind::Sihks] {
-            let e = errors(&map(&a, &b, kind), &b, |v| v);
-            let s = share(&e, 0.05);
-            println!("{degrees:?} {kind:?}: {:.1}% within 0.05 D", 100.0 * s);
-            assert!(s >= 0.95, "{degrees:?} {kind:?}: {s} within 0.05 D");
-        }
+        let kind = FeatureKind::Sihks;
+        let e = errors(&map(&a, &b, kind), &b, |v| v);
+        let s = share(&e, 0.05);
+        println!("{degrees:?} {kind:?}: {:.1}% within 0.05 D", 100.0 * s);
+        assert!(s >= 0.95, "{degrees:?} {kind:?}: {s} within 0.05 D");
     }
 }
 

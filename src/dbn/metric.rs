@@ -230,6 +230,9 @@ impl LossBuffers {
 /// `m..m + n` every point of the target shape) and its gradient, written into
 /// `ws.dz`. `target[i]` is source row `i`'s true point among the `n`; `dist` the
 /// target shape's `n x n` distances over its diameter.
+// The loss reads the step's layout and writes into buffers the caller owns for the whole
+// run (no per-step allocation), hence the argument count.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn soft_infonce(
     ws: &mut Workspace,
     dim: usize,
@@ -316,7 +319,7 @@ pub fn tune(
                 shape.rows.len()
             )));
         }
-        if shape.distances.len() != k * k || !(shape.diameter > 0.0) {
+        if shape.distances.len() != k * k || shape.diameter.is_nan() || shape.diameter <= 0.0 {
             return Err(Error::InvalidArgument(format!(
                 "training shape {s}: distances and a diameter > 0 are needed"
             )));

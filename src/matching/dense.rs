@@ -652,11 +652,11 @@ fn closest_on_triangle(e: MatRef<'_, f64>, tri: [u32; 3], q: &[f64]) -> (f64, [f
     let (p0, p1, p2) = (tri[0], tri[1], tri[2]);
     // p = p0 + s e1 + t e2.
     let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for j in 0..k {
+    for (j, &qj) in q.iter().enumerate() {
         let (e1, e2, r) = (
             row(p1, j) - row(p0, j),
             row(p2, j) - row(p0, j),
-            q[j] - row(p0, j),
+            qj - row(p0, j),
         );
         a11 += e1 * e1;
         a12 += e1 * e2;
@@ -687,9 +687,9 @@ fn closest_on_triangle(e: MatRef<'_, f64>, tri: [u32; 3], q: &[f64]) -> (f64, [f
     for (i, j) in [(0usize, 1usize), (1, 2), (2, 0)] {
         let (vi, vj) = (tri[i], tri[j]);
         let (mut num, mut den) = (0.0, 0.0);
-        for c in 0..k {
+        for (c, &qc) in q.iter().enumerate() {
             let d = row(vj, c) - row(vi, c);
-            num += d * (q[c] - row(vi, c));
+            num += d * (qc - row(vi, c));
             den += d * d;
         }
         let u = if den > 0.0 {

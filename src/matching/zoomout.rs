@@ -557,7 +557,7 @@ pub fn refine_candidates(
                 })?;
         }
     }
-    let seeds = super::vertex_pairs(&matches, &sa.vertices, &sb.vertices);
+    let seeds = super::vertex_pairs(matches, sa.vertices, sb.vertices);
     let start = fit_seeds(&sa.basis, &sb.basis, &seeds, params.k_start)?;
     let grown = |start: Mat<f64>| -> Result<Vec<Match>> {
         let c = grow(&sa.basis, &sb.basis, start, params)?;

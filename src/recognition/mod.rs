@@ -152,12 +152,14 @@ impl Recognizer {
         let first = features[0];
         let kind = first.kind.unwrap_or(FeatureKind::Ldf);
         for (i, f) in features.iter().enumerate() {
-            if f.kind.is_some() && first.kind.is_some() && f.kind != first.kind {
-                return Err(Error::InvalidArgument(format!(
-                    "training shape {i} has {} features, shape 0 {}: use one kind",
-                    kind_name(f.kind.unwrap()),
-                    kind_name(kind)
-                )));
+            if let (Some(fk), Some(k0)) = (f.kind, first.kind) {
+                if fk != k0 {
+                    return Err(Error::InvalidArgument(format!(
+                        "training shape {i} has {} features, shape 0 {}: use one kind",
+                        kind_name(fk),
+                        kind_name(kind)
+                    )));
+                }
             }
             if f.model_id != first.model_id {
                 return Err(Error::InvalidArgument(format!(

@@ -49,7 +49,7 @@ pub fn retrieval_scores(distances: &[f64], labels: &[u32]) -> RetrievalScores {
     let n = labels.len();
     assert_eq!(distances.len(), n * n, "distances must be n x n");
     let mut sums = [0.0f64; 5];
-    let mut pr = vec![0.0f64; RECALL_LEVELS];
+    let mut pr = [0.0f64; RECALL_LEVELS];
     let mut queries = 0;
     let mut skipped = 0;
     for q in 0..n {
