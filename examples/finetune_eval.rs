@@ -14,7 +14,9 @@
 //! `--seeds N` (fine-tuning seeds 0..N; default 3), `--max-pairs N` (test pairs per
 //! class; default 100), `--steps N`, `--lr X`, `--temperature T`, `--head H`,
 //! `--points N` (fine-tuning parameters; defaults `TuneParams::default()`), `--epochs N`
-//! (pretraining epochs per layer), `--cross FILE` (also score this other model, e.g.
+//! (pretraining epochs per layer), `--pretrain-seed N` (seeds the pretraining: the
+//! codebook's clustering and the network's weights and batches; default 0; the feature
+//! points keep seed 0 so every model is scored on the same points), `--cross FILE` (also score this other model, e.g.
 //! one fine-tuned on another data set, as the row `LDF cross`), `--save-tuned` (write
 //! each fine-tuned model as `DIR/model-<mode>-<seed>.ldf`).
 
@@ -60,6 +62,9 @@ fn correspondence(ds: &Dataset, i: usize, vertices: usize) -> Vec<u32> {
         }
     }
 }
+
+/// A score of one (variant, method): strict share, mirror-tolerant share, mean error.
+type Scores = (f64, f64, f64);
 
 struct Variant {
     name: String,
@@ -108,6 +113,11 @@ fn main() {
             "--decay" => tuning.tune.weight_decay = num(value()) as f32,
             "--rounds" => tuning.self_supervised.rounds = num(value()) as usize,
             "--epochs" => pre.dbn.epochs = num(value()) as usize,
+            "--pretrain-seed" => {
+                let seed = num(value()) as u64;
+                pre.dbn.seed = seed;
+                pre.codebook.clustering.seed = seed;
+            }
             "--save-tuned" => save_tuned = true,
             "--pretrain-only" => pretrain_only = true,
             "--tune-only" => {
@@ -355,9 +365,8 @@ fn main() {
         variants.len()
     );
     let h = ds.headline;
-    // (variant, method) -> per class, per pair (strict, tolerant) fractions.
     let mut csv = String::from("dataset,feature,seed,method,strict,mirror_tolerant,mean_error\n");
-    let mut rows: BTreeMap<(String, &str), Vec<(f64, f64, f64)>> = BTreeMap::new();
+    let mut rows: BTreeMap<(String, &str), Vec<Scores>> = BTreeMap::new();
     for v in &variants {
         for method in METHODS {
             let mp = params(method, 0);
@@ -380,11 +389,11 @@ fn main() {
                 })
                 .collect();
             // Mean over a class's pairs, then over classes.
-            let mut by_class: BTreeMap<&str, Vec<(f64, f64, f64)>> = BTreeMap::new();
+            let mut by_class: BTreeMap<&str, Vec<Scores>> = BTreeMap::new();
             for (c, s, t, m) in &per_pair {
                 by_class.entry(c).or_default().push((*s, *t, *m));
             }
-            let mean_of = |k: fn(&(f64, f64, f64)) -> f64| {
+            let mean_of = |k: fn(&Scores) -> f64| {
                 by_class
                     .values()
                     .map(|v| v.iter().map(k).sum::<f64>() / v.len() as f64)
