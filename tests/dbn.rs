@@ -2,6 +2,7 @@
 //! hand computation, class separation, determinism across thread counts, the file
 //! format, and every refused input.
 
+use crate::threads::on_threads;
 use ldf::dbn::rng::Stream;
 use ldf::dbn::{
     CdHyper, CdState, Dbn, DbnObserver, DbnParams, Draws, EpochReport, Rbm, VisibleUnits,
@@ -373,11 +374,7 @@ fn deterministic_whatever_the_thread_count() {
     let (data, n, v, params) = multi_block_case();
     let mut results = Vec::new();
     for threads in [1, 2, 3] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let (bytes, features) = pool.install(|| {
+        let (bytes, features) = on_threads(threads, || {
             let dbn = Dbn::train(&data, n, v, &params, &ldf::dbn::Quiet).unwrap();
             let f = dbn.forward(&data, n, v).unwrap();
             (bits_of(&dbn), f)

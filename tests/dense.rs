@@ -8,6 +8,7 @@
 //! the orientation-preserving start map); with that start map, a symmetric tube seeded
 //! 50-80% mirrored maps right side right where the seed fit alone maps it mirrored.
 
+use crate::threads::on_threads;
 use std::sync::OnceLock;
 
 use ldf::extract::{ExtractParams, FeatureKind, Features};
@@ -232,17 +233,7 @@ fn a_symmetric_tube_maps_to_itself_not_to_its_mirror_image() {
     let b = tube([30.0, -30.0, 25.0], &SYMMETRIC_BUMPS);
     let mirror = articulated_tube_mirror(RINGS, AROUND);
     let m = map(&a, &b, FeatureKind::Sihks);
-    let strict = errors(&m, &b, |v| v);
-    let mirrored = errors(&m, &b, |v| mirror[v as usize]);
-    let right = share(&strict, 0.05);
-    // Right only as the mirror image (vertices near the symmetry plane, right both
-    // ways, do not count).
-    let mirror_only = strict
-        .iter()
-        .zip(&mirrored)
-        .filter(|&(&s, &r)| r <= 0.05 && s > 0.05)
-        .count() as f64
-        / strict.len() as f64;
+    let (right, mirror_only) = right_and_mirrored(&m, &b, &mirror);
     println!("strict {right:.3}, mirror only {mirror_only:.3}");
     assert!(right >= 0.95, "strict {right}");
     assert!(mirror_only < 0.02, "mirrored {mirror_only}");
@@ -364,13 +355,7 @@ fn bad_input_is_refused_and_a_cancelled_run_makes_nothing() {
 fn the_map_is_the_same_on_one_and_three_threads() {
     let a = tube([0.0; 3], &ASYMMETRIC_BUMPS);
     let b = tube([-30.0, 40.0, -20.0], &ASYMMETRIC_BUMPS);
-    let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| map(&a, &b, FeatureKind::Ldf))
-    };
+    let run = |threads: usize| on_threads(threads, || map(&a, &b, FeatureKind::Ldf));
     let (one, three) = (run(1), run(3));
     assert!(one == three, "the maps differ between 1 and 3 threads");
     // The oriented start map too (its two shapes' operators are built in parallel).
@@ -383,11 +368,9 @@ fn the_map_is_the_same_on_one_and_three_threads() {
         ..DenseParams::default()
     };
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| dense_map_from_seeds(&a, &b, &seeds, &oriented, &NoProgress).unwrap())
+        on_threads(threads, || {
+            dense_map_from_seeds(&a, &b, &seeds, &oriented, &NoProgress).unwrap()
+        })
     };
     let (one, three) = (run(1), run(3));
     assert!(
@@ -544,11 +527,9 @@ fn the_collection_of_dense_maps_is_checked_deterministic_and_cancellable() {
     let (m, f): (Vec<&Mesh>, Vec<&Features>) = (meshes.iter().collect(), feats.iter().collect());
     let (dp, cp) = (DenseParams::default(), CycleParams::default());
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| match_collection_dense(&m, &f, &pairs, &dp, &cp, &NoProgress).unwrap())
+        on_threads(threads, || {
+            match_collection_dense(&m, &f, &pairs, &dp, &cp, &NoProgress).unwrap()
+        })
     };
     let (one, three) = (run(1), run(3));
     assert!(
@@ -612,7 +593,8 @@ fn the_collection_of_dense_maps_is_checked_deterministic_and_cancellable() {
 // ---- the orientation-preserving start map -------------------------------------------
 
 /// The share of `m`'s vertices right within 0.05 D and the share right only as the
-/// mirror image (the symmetric tube's twin), against the identity numbering.
+/// mirror image (the symmetric tube's twin; vertices near the symmetry plane, right
+/// both ways, do not count), against the identity numbering.
 fn right_and_mirrored(m: &DenseMap, b: &Mesh, mirror: &[u32]) -> (f64, f64) {
     let strict = errors(m, b, |v| v);
     let mirrored = errors(m, b, |v| mirror[v as usize]);

@@ -3,6 +3,7 @@
 //! a pose it never saw; the self-supervised mode runs without ground truth; the result
 //! is the same on 1 and 3 threads; files round-trip; bad supervision is refused.
 
+use crate::threads::on_threads;
 use ldf::extract::Features;
 use ldf::finetune::{Supervision, TrainingMode, TuningParams};
 use ldf::matching::{match_points, MatchParams};
@@ -138,10 +139,6 @@ fn fine_tuning_is_the_same_on_one_and_three_threads_and_round_trips_its_file() {
     let refs: Vec<&Mesh> = train.iter().collect();
     let model = Model::train(&refs, &small_params(), &NoProgress).unwrap();
     let run = |threads: usize, mode: TrainingMode| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
         let ids: Vec<Vec<u32>> = train.iter().map(identity).collect();
         let sup = Supervision {
             correspondences: if mode == TrainingMode::Supervised {
@@ -153,7 +150,9 @@ fn fine_tuning_is_the_same_on_one_and_three_threads_and_round_trips_its_file() {
         };
         let mut t = tuning(mode);
         t.tune.steps = 40;
-        pool.install(|| model.fine_tune(&refs, &sup, &t, &NoProgress).unwrap())
+        on_threads(threads, || {
+            model.fine_tune(&refs, &sup, &t, &NoProgress).unwrap()
+        })
     };
     for mode in [TrainingMode::Supervised, TrainingMode::SelfSupervised] {
         let one = run(1, mode);

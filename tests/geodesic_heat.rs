@@ -9,6 +9,7 @@
 //! what was measured (the measured values are in the comments), and refinement must
 //! shrink the error.
 
+use crate::threads::on_threads;
 use ldf::geodesic::heat::{HeatParams, HeatSolver};
 use ldf::shapes::{grid, icosphere, torus};
 use ldf::{Error, Mesh};
@@ -316,11 +317,9 @@ fn results_do_not_depend_on_the_thread_count() {
     let mesh = Mesh::new(&p, &t).unwrap();
     let sources: Vec<u32> = (0..100).map(|i| i * 25).collect();
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| solver(&mesh).distances_from_each(&sources).unwrap())
+        on_threads(threads, || {
+            solver(&mesh).distances_from_each(&sources).unwrap()
+        })
     };
     let one = run(1);
     assert!(one == run(2), "1 and 2 threads differ");

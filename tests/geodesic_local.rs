@@ -2,6 +2,7 @@
 //! geodesic diameter and the modified AGD. Measured errors are printed
 //! (`cargo test --release --test suite geodesic_local:: -- --nocapture`).
 
+use crate::threads::on_threads;
 use ldf::geodesic::agd::{modified_agd, modified_agd_exact};
 use ldf::geodesic::local::LocalGeodesics;
 use ldf::geodesic::sampling::{farthest_point_sampling, geodesic_diameter, FpsOptions};
@@ -195,11 +196,9 @@ fn ball_pairwise_is_symmetric_and_close_to_full_fields() {
     // map_balls: same result whatever the thread count, results in centre order.
     let centres = [3u32, 500, 11, 2000];
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| geo.balls_pairwise(&centres, 0.3, Some(30)).unwrap())
+        on_threads(threads, || {
+            geo.balls_pairwise(&centres, 0.3, Some(30)).unwrap()
+        })
     };
     let (one, three) = (run(1), run(3));
     assert_eq!(one, three);
@@ -217,13 +216,8 @@ fn balls_all_vertices_are_exact_symmetric_deterministic_and_great_circle() {
     let m = mesh(icosphere(4));
     let geo = LocalGeodesics::new(&m);
     let centres = [0u32, 7, 300, 1200, 2561];
-    let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| geo.balls_pairwise(&centres, 0.3, None).unwrap())
-    };
+    let run =
+        |threads: usize| on_threads(threads, || geo.balls_pairwise(&centres, 0.3, None).unwrap());
     let (one, two) = (run(1), run(2));
     assert_eq!(one, two);
     let mut worst: f64 = 0.0;
@@ -263,11 +257,9 @@ fn fps_is_deterministic_spread_and_covers_like_the_ideal() {
         fields: true,
     };
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| farthest_point_sampling(&m, &geo, &opts).unwrap())
+        on_threads(threads, || {
+            farthest_point_sampling(&m, &geo, &opts).unwrap()
+        })
     };
     let (a, b, c) = (run(1), run(2), run(4));
     assert_eq!(a, b);

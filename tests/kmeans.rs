@@ -3,6 +3,7 @@
 //! counts, degenerate inputs, and agreement with the authors' reference algorithm on
 //! `tests/fixtures/mwk_reference.txt` (made by `tests/fixtures/make_mwk_fixture.py`).
 
+use crate::threads::on_threads;
 use ldf::codebook::kmeans::{cluster, ClusterMethod, ClusterParams, Clustering};
 use ldf::progress::{NoProgress, Tracker};
 use ldf::Error;
@@ -309,13 +310,7 @@ fn the_same_bits_whatever_the_thread_count() {
     for params in &cases {
         let results: Vec<Clustering> = [1, 2, 3]
             .iter()
-            .map(|&t| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .unwrap()
-                    .install(|| run(&data, dim, params).unwrap())
-            })
+            .map(|&t| on_threads(t, || run(&data, dim, params).unwrap()))
             .collect();
         let bits = |c: &Clustering| {
             let mut v: Vec<u64> = c.centres.iter().map(|x| x.to_bits()).collect();

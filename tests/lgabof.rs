@@ -3,6 +3,7 @@
 //! under remeshing (area-weighted against plain), determinism, the codebook file (round
 //! trip, refused and fuzzed files), and bad input.
 
+use crate::threads::on_threads;
 use ldf::codebook::descriptor::DescriptorKind;
 use ldf::codebook::kmeans::ClusterParams;
 use ldf::codebook::{Codebook, CodebookParams};
@@ -377,20 +378,16 @@ fn area_weighted_lgabof_changes_little_when_the_surface_is_remeshed() {
 #[test]
 fn training_and_bags_are_the_same_whatever_the_thread_count() {
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let a = mesh_of(bumpy(3));
-                let (p, t) = bumpy(3);
-                let b = transformed(&p, &t, |v| [v[0] * 1.1, v[1], v[2] * 0.9]);
-                let cb = Codebook::train(&[&a, &b], &small_params(8), &NoProgress).unwrap();
-                let bags = cb
-                    .lgabof(&a, &[1, 100, 400], &LgaBofParams::default(), &NoProgress)
-                    .unwrap();
-                (cb, bags)
-            })
+        on_threads(threads, || {
+            let a = mesh_of(bumpy(3));
+            let (p, t) = bumpy(3);
+            let b = transformed(&p, &t, |v| [v[0] * 1.1, v[1], v[2] * 0.9]);
+            let cb = Codebook::train(&[&a, &b], &small_params(8), &NoProgress).unwrap();
+            let bags = cb
+                .lgabof(&a, &[1, 100, 400], &LgaBofParams::default(), &NoProgress)
+                .unwrap();
+            (cb, bags)
+        })
     };
     let (c1, b1) = run(1);
     let (c2, b2) = run(2);

@@ -2,6 +2,7 @@
 //! mutual filtering, spectral matching recovering a map that the features alone get
 //! wrong, mirror-symmetric pairs, determinism across thread counts, and bad input.
 
+use crate::threads::on_threads;
 use ldf::matching::raw::raw_matches;
 use ldf::matching::spectral::{spectral_matches, SpectralParams};
 use ldf::matching::symmetry::symmetric_pairs;
@@ -143,14 +144,9 @@ fn spectral_matching_is_the_same_whatever_the_thread_count() {
     let s = scene(100, 6);
     let (fa, da, fb, db) = shapes(&s, 0.04, 7);
     let run = |t: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .unwrap()
-            .install(|| {
-                spectral_matches(&set(&fa, &da), &set(&fb, &db), &SpectralParams::default())
-                    .unwrap()
-            })
+        on_threads(t, || {
+            spectral_matches(&set(&fa, &da), &set(&fb, &db), &SpectralParams::default()).unwrap()
+        })
     };
     let one = run(1);
     assert_eq!(one, run(2));

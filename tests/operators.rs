@@ -1,5 +1,6 @@
 //! The cotangent stiffness L and lumped mass M against cases with known answers.
 
+use crate::threads::on_threads;
 use ldf::shapes::{grid, icosphere, torus};
 use ldf::{CsrMatrix, Mesh};
 
@@ -253,11 +254,7 @@ fn left_out_vertices_have_empty_rows_and_nan_mass() {
 fn operators_are_bitwise_identical_across_thread_counts() {
     let (p, t) = torus(1.0, 0.3, 40, 20);
     let build = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mesh = Mesh::new(&p, &t).unwrap();
             (
                 mesh.stiffness_csr(),

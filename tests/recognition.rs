@@ -5,6 +5,7 @@
 //! field is validated at load; bad input refused with its reason; the same result on 1
 //! and 3 threads; the retrieval metrics on worked cases.
 
+use crate::threads::on_threads;
 use std::sync::OnceLock;
 
 use ldf::extract::{ExtractParams, FeatureKind, Features};
@@ -491,11 +492,7 @@ fn bad_training_input_is_refused_with_its_reason() {
 #[test]
 fn training_is_deterministic_on_1_and_3_threads() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             (
                 trained(FeatureKind::Ldf, ClassifierKind::NearestClass),
                 trained(FeatureKind::Ldf, ClassifierKind::Logistic),

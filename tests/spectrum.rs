@@ -1,6 +1,7 @@
 //! The eigensolver against known spectra: the unit sphere's l(l+1) with complete
 //! clusters, a dense solve, the Neumann rectangle, and invariances.
 
+use crate::threads::on_threads;
 use ldf::shapes::{grid, icosphere, torus};
 use ldf::spectrum::{smallest_eigenpairs, Completeness, EigenOptions};
 use ldf::Mesh;
@@ -236,13 +237,7 @@ fn neumann_square_finds_every_member_of_its_double_eigenvalues() {
 #[test]
 fn the_same_bits_whatever_the_thread_count() {
     let (p, t) = torus(1.0, 0.4, 96, 48);
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| solve(&p, &t, 40))
-    };
+    let run = |threads: usize| on_threads(threads, || solve(&p, &t, 40));
     let one = run(1);
     for threads in [2, 3] {
         let other = run(threads);

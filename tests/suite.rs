@@ -51,5 +51,7 @@ mod resource_bounds;
 mod signatures;
 #[path = "spectrum.rs"]
 mod spectrum;
+#[path = "threads.rs"]
+mod threads;
 #[path = "zoomout.rs"]
 mod zoomout;

@@ -2,6 +2,7 @@
 //! the articulated tube (same numbering, near-isometric), from sparse seeds that are
 //! partly wrong; and its refusals of bad input.
 
+use crate::threads::on_threads;
 use ldf::matching::zoomout::{zoomout, Basis, FunctionalMap, ZoomOutParams};
 use ldf::shapes::articulated_tube;
 use ldf::Mesh;
@@ -112,11 +113,9 @@ fn zoomout_is_deterministic_whatever_the_thread_count() {
         ..ZoomOutParams::default()
     };
     let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| zoomout(&basis(&a), &basis(&b), &seeds, &params).unwrap())
+        on_threads(threads, || {
+            zoomout(&basis(&a), &basis(&b), &seeds, &params).unwrap()
+        })
     };
     assert_eq!(run(1), run(2));
 }

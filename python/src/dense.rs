@@ -11,8 +11,8 @@ use ldf::operators::Laplacian;
 use ldf::Error;
 
 use crate::{
-    every_ordered_pair, match_params, need_geometry, progress_callable, run, to_py, view1, view2,
-    Features, Mesh,
+    every_ordered_pair, match_params, need_geometry, need_geometry_each, progress_callable, run,
+    to_py, view1, view2, Features, Mesh,
 };
 
 /// A dense map from mesh ``a`` to mesh ``b``, per vertex of ``a`` in its caller
@@ -177,14 +177,7 @@ pub(crate) fn match_collection_dense(
     let cb = progress_callable(py, progress)?;
     let ms: Vec<&ldf::Mesh> = meshes.iter().map(|m| &m.get().mesh).collect();
     let fs: Vec<&ldf::extract::Features> = features.iter().map(|f| &f.get().features).collect();
-    for (i, f) in fs.iter().enumerate() {
-        need_geometry(
-            py,
-            f,
-            &format!("features[{i}]"),
-            "the collection's dense maps",
-        )?;
-    }
+    need_geometry_each(py, fs.iter().copied(), "the collection's dense maps")?;
     let pairs = pairs.unwrap_or_else(|| every_ordered_pair(fs.len()));
     let cycle = CycleParams {
         tolerance,

@@ -1134,6 +1134,18 @@ fn need_geometry(py: Python<'_>, f: &RsFeatures, name: &str, what: &str) -> PyRe
     }
 }
 
+/// [`need_geometry`] for each of a collection's features, named `features[i]`.
+fn need_geometry_each<'f>(
+    py: Python<'_>,
+    features: impl IntoIterator<Item = &'f RsFeatures>,
+    what: &str,
+) -> PyResult<()> {
+    for (i, f) in features.into_iter().enumerate() {
+        need_geometry(py, f, &format!("features[{i}]"), what)?;
+    }
+    Ok(())
+}
+
 /// Matches the feature points of ``a`` to those of ``b`` (the library's
 /// ``match_points``, as ``ldf_match``): ``method`` ``"raw"`` (nearest feature, the
 /// default), ``"mutual"`` or ``"spectral"``; ``orient`` the orientation refinement (on
@@ -1207,14 +1219,11 @@ fn match_collection<'py>(
     let cb = progress_callable(py, progress)?;
     let mp = match_params(py, method, orient, zoomout)?;
     let shapes: Vec<&Features> = features.iter().map(|f| f.get()).collect();
-    for (i, f) in shapes.iter().enumerate() {
-        need_geometry(
-            py,
-            &f.features,
-            &format!("features[{i}]"),
-            "cycle-consistent matching",
-        )?;
-    }
+    need_geometry_each(
+        py,
+        shapes.iter().map(|f| &f.features),
+        "cycle-consistent matching",
+    )?;
     let pairs = pairs.unwrap_or_else(|| every_ordered_pair(shapes.len()));
     let cycle = CycleParams {
         tolerance,

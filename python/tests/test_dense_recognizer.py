@@ -80,6 +80,14 @@ def test_a_collection_of_copies_maps_exactly_and_bad_input_is_refused(meshes, fe
         ldf.match_collection_dense(meshes[:3], features[:3], progress=lambda x: x < 0.2)
 
 
+def test_collections_name_the_features_without_geometry(model, meshes, features):
+    nogeo = model.extract(meshes[1], geometry=False)
+    with pytest.raises(ldf.InvalidArgumentError, match=r"features\[1\].*geometry=True"):
+        ldf.match_collection_dense(meshes[:2], [features[0], nogeo])
+    with pytest.raises(ldf.InvalidArgumentError, match=r"features\[1\].*geometry=True"):
+        ldf.match_collection([features[0], nogeo])
+
+
 def test_recognizer_train_classify_save_load(features, tmp_path):
     classes = ["first", "second"]
     labels = [0, 0, 1, 1]

@@ -11,7 +11,7 @@ pub(crate) mod thin;
 
 use faer::linalg::matmul::matmul;
 use faer::traits::ComplexField;
-use faer::{Accum, MatMut, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// `dst (+)= alpha * lhs * rhs` on the calling thread. Every dense product in libldf
 /// goes through here, except the Gram–Schmidt products of [`thin`]: callers
@@ -26,4 +26,12 @@ pub(crate) fn gemm<T: ComplexField>(
     alpha: T,
 ) {
     matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
+}
+
+/// `lhs * rhs` as a new matrix, through [`gemm`] (sequential, so thread-count
+/// independent).
+pub(crate) fn product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(lhs.nrows(), rhs.ncols());
+    gemm(out.as_mut(), Accum::Replace, lhs, rhs, 1.0);
+    out
 }

@@ -30,7 +30,7 @@
 //! to 80% mirrored (tests/dense.rs); it is an option, not the default (docs/dense.md,
 //! "The orientation-preserving start map").
 
-use faer::{Accum, Mat, MatRef};
+use faer::{Mat, MatRef};
 use rayon::prelude::*;
 
 use super::fmap_energy::{oriented_start, EnergyWeights, Shape};
@@ -480,14 +480,7 @@ pub(super) fn best_explained(
     if drop == 0 || n - drop < k {
         return None;
     }
-    let mut fitted = Mat::<f64>::zeros(n, k);
-    crate::linalg::gemm(
-        fitted.as_mut(),
-        Accum::Replace,
-        pa.as_ref(),
-        c.as_ref(),
-        1.0,
-    );
+    let fitted = crate::linalg::product(pa.as_ref(), c.as_ref());
     let mut residual: Vec<(f64, usize)> = (0..n)
         .map(|i| {
             let r: f64 = (0..k).map(|j| (fitted[(i, j)] - pb[(i, j)]).powi(2)).sum();
@@ -545,15 +538,7 @@ fn sample_image(b: &Basis, c: &Mat<f64>, queries: MatRef<'_, f32>, candidates: &
 fn embedding(b: &Basis, c: &Mat<f64>, rows: &[u32]) -> Mat<f64> {
     let k = c.nrows();
     let pb = b.rows(rows, k);
-    let mut out = Mat::<f64>::zeros(rows.len(), k);
-    crate::linalg::gemm(
-        out.as_mut(),
-        Accum::Replace,
-        pb.as_ref(),
-        c.transpose(),
-        1.0,
-    );
-    out
+    crate::linalg::product(pb.as_ref(), c.transpose())
 }
 
 /// The working map in the callers' numbering, with confidences and, when asked,

@@ -230,16 +230,8 @@ fn seed_term(pa: &Mat<f64>, pb: &Mat<f64>, w: &[f64], keep: &[usize], k: usize) 
     let wa = Mat::from_fn(keep.len(), k, |i, j| w[keep[i]] * pa[(keep[i], j)]);
     let ka = Mat::from_fn(keep.len(), k, |i, j| pa[(keep[i], j)]);
     let kb = Mat::from_fn(keep.len(), k, |i, j| pb[(keep[i], j)]);
-    let mut g = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(g.as_mut(), Accum::Replace, wa.transpose(), ka.as_ref(), 1.0);
-    let mut rhs = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(
-        rhs.as_mut(),
-        Accum::Replace,
-        wa.transpose(),
-        kb.as_ref(),
-        1.0,
-    );
+    let g = crate::linalg::product(wa.transpose(), ka.as_ref());
+    let rhs = crate::linalg::product(wa.transpose(), kb.as_ref());
     let mut out = Normal::new(k);
     for a in 0..k {
         for a2 in 0..k {
@@ -257,16 +249,8 @@ fn seed_term(pa: &Mat<f64>, pb: &Mat<f64>, w: &[f64], keep: &[usize], k: usize) 
 /// `|C D_B - D_A|^2`: Hessian `delta_aa' (D_B D_B^T)[b][b']`, right-hand side
 /// `D_A D_B^T`.
 fn descriptor_term(da: &Mat<f64>, db: &Mat<f64>, k: usize) -> Normal {
-    let mut g = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(g.as_mut(), Accum::Replace, db.as_ref(), db.transpose(), 1.0);
-    let mut rhs = Mat::<f64>::zeros(k, k);
-    crate::linalg::gemm(
-        rhs.as_mut(),
-        Accum::Replace,
-        da.as_ref(),
-        db.transpose(),
-        1.0,
-    );
+    let g = crate::linalg::product(db.as_ref(), db.transpose());
+    let rhs = crate::linalg::product(da.as_ref(), db.transpose());
     let mut out = Normal::new(k);
     for a in 0..k {
         for b in 0..k {
@@ -389,14 +373,7 @@ fn reduce(s: Shape, k: usize, w: &EnergyWeights) -> Result<Reduced> {
     // row of the row-major eigenvectors.
     let phi_t = Mat::from_fn(k, n, |j, x| ev[x * width + j]);
     let mf = Mat::from_fn(n, p, |x, c| mass[x] * fs[c][x]);
-    let mut descr = Mat::<f64>::zeros(k, p);
-    crate::linalg::gemm(
-        descr.as_mut(),
-        Accum::Replace,
-        phi_t.as_ref(),
-        mf.as_ref(),
-        1.0,
-    );
+    let descr = crate::linalg::product(phi_t.as_ref(), mf.as_ref());
     // Every operator of a kind from one product: `Phi^T [G_1 | .. | G_p]`, `k x p k`.
     let split = |all: Mat<f64>| -> Vec<Mat<f64>> {
         (0..p)
@@ -406,14 +383,7 @@ fn reduce(s: Shape, k: usize, w: &EnergyWeights) -> Result<Reduced> {
     let mut mult = Vec::new();
     if w.commutativity > 0.0 {
         let g_t = Mat::from_fn(p * k, n, |cj, x| mf[(x, cj / k)] * ev[x * width + cj % k]);
-        let mut all = Mat::<f64>::zeros(k, p * k);
-        crate::linalg::gemm(
-            all.as_mut(),
-            Accum::Replace,
-            phi_t.as_ref(),
-            g_t.transpose(),
-            1.0,
-        );
+        let all = crate::linalg::product(phi_t.as_ref(), g_t.transpose());
         mult = split(all);
     }
     let mut orient = Vec::new();
@@ -436,14 +406,7 @@ fn reduce(s: Shape, k: usize, w: &EnergyWeights) -> Result<Reduced> {
             let (tri, sc) = (tris[t], coef[c][t]);
             sc[0] * row(tri[0], j) + sc[1] * row(tri[1], j) + sc[2] * row(tri[2], j)
         });
-        let mut all = Mat::<f64>::zeros(k, p * k);
-        crate::linalg::gemm(
-            all.as_mut(),
-            Accum::Replace,
-            u_t.as_ref(),
-            w_t.transpose(),
-            1.0,
-        );
+        let all = crate::linalg::product(u_t.as_ref(), w_t.transpose());
         orient = split(all);
     }
     Ok(Reduced {
